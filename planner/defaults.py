@@ -1,0 +1,32 @@
+"""Every tolerance and default of the planner, in one place (SI units)."""
+
+from __future__ import annotations
+
+GRAVITY = 9.81  # [m/s^2]
+WATER_KINEMATIC_VISCOSITY = 1.004e-6  # [m^2/s], water at 20 degC
+
+RESIDUAL_WINDOW = 5.0  # [s] residual sway: largest angle in this window after the motion ends
+SIM_RTOL = 1e-9  # relative tolerance of the pendulum integrator
+SIM_ATOL = 1e-11  # absolute tolerance of the pendulum integrator
+
+EI_VIBRATION = 0.05  # tolerable vibration V of the EI shapers (5 %)
+
+# NLP (seed 000 eq. 19)
+ACCEL_WEIGHT = 1e-4  # w_a of the objective [s / (rad/s^2)^2 s]
+CLEARANCE_MARGIN = 0.01  # [m] required clearance between robot and obstacle capsules in the NLP
+TILT_TOLERANCE_DEG = 1.0  # [deg] container axis off the world z axis
+SAMPLES_PER_SEGMENT = 8  # collision / tilt samples per spline segment inside the NLP
+VELOCITY_PIECES = 2  # Bernstein subdivisions of each segment's velocity (sound bound)
+SEGMENTS = 6
+IPOPT_MAX_ITER = 500
+IPOPT_TOL = 1e-6
+SOLVE_FEASIBILITY_TOL = 1e-6  # largest constraint violation accepted from IPOPT
+
+# verification on a dense grid
+VERIFY_DT = 1e-3  # [s]
+LIMIT_TOL = 1e-6  # relative slack for velocity and jerk limits in verification
+POSITION_TOL = 1e-6  # [rad]
+TILT_VERIFY_TOL_DEG = 1.0 + 1e-3  # [deg]
+
+SAMPLE_PERIOD = 0.01  # [s] of a returned trajectory
+DEADLINE = 10.0  # [s] per request

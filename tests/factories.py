@@ -1,0 +1,36 @@
+"""Problem factories shared by the tests: the seed cases, in one place."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from planner.pendulum import Pendulum
+
+SEED_PENDULUM = Pendulum(length=0.2)  # seed 000 section 3.1: omega 7.0 rad/s, zeta 0
+
+
+def rest_to_rest(distance: float = 0.5, duration: float = 1.0, dt: float = 0.01, axis: int = 0):
+    """Quintic rest-to-rest move along one axis: times (n,), positions (n, 3)."""
+    t = np.arange(0.0, duration + dt / 2, dt)
+    s = t / duration
+    pos = np.zeros((t.size, 3))
+    pos[:, axis] = distance * (10 * s**3 - 15 * s**4 + 6 * s**5)
+    return t, pos
+
+
+def seed_reference_request(**overrides) -> dict:
+    """The seed 000 sections 3.1-3.2 case as container poses (wrist + 0.2 m along the hand)."""
+    req = {
+        "robot": "pa10",
+        "start": {"position": [0.3, -1.0, 0.2], "yaw": -math.pi / 2},
+        "goal": {"position": [0.7, 0.5, 0.2], "yaw": 0.0},
+        "obstacles": [{"a": [0.5, -0.3, 0.0], "b": [0.5, -0.3, 1.0], "radius": 0.05}],
+        "liquid": {"pendulum": {"length": 0.2}},
+        "suppression": {"method": "none"},
+        "segments": 6,
+        "sample_period": 0.01,
+    }
+    req.update(overrides)
+    return req
