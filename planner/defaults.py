@@ -13,8 +13,12 @@ EI_VIBRATION = 0.05  # tolerable vibration V of the EI shapers (5 %)
 
 # NLP (seed 000 eq. 19)
 ACCEL_WEIGHT = 1e-4  # w_a of the objective [s / (rad/s^2)^2 s]
+FLOOR_Z = (
+    0.0  # [m] the plane the robot base and the obstacles stand on (seed 000's obstacle from z = 0)
+)
 CLEARANCE_MARGIN = 0.01  # [m] required clearance between robot and obstacle capsules in the NLP
 TILT_TOLERANCE_DEG = 1.0  # [deg] container axis off the world z axis
+TILT_NLP_FRACTION = 0.9  # the NLP holds the tilt at samples to this fraction of the tolerance
 SAMPLES_PER_SEGMENT = 8  # collision / tilt samples per spline segment inside the NLP
 VELOCITY_PIECES = 2  # Bernstein subdivisions of each segment's velocity (sound bound)
 SEGMENTS = 6
@@ -26,7 +30,8 @@ SOLVE_FEASIBILITY_TOL = 1e-6  # largest constraint violation accepted from IPOPT
 VERIFY_DT = 1e-3  # [s]
 LIMIT_TOL = 1e-6  # relative slack for velocity and jerk limits in verification
 POSITION_TOL = 1e-6  # [rad]
-TILT_VERIFY_TOL_DEG = 1.0 + 1e-3  # [deg]
+TILT_VERIFY_SLACK_DEG = 1e-3  # [deg] numerical slack on the tilt tolerance in verification
 
+SHAPED_CANDIDATES = 3  # NLP local optima that are post-shaped; the fastest final motion wins
 SAMPLE_PERIOD = 0.01  # [s] of a returned trajectory
 DEADLINE = 10.0  # [s] per request

@@ -1,0 +1,121 @@
+"""Initial guesses for the non-convex trajectory NLP.
+
+An obstacle splits the solution space, so one straight-line guess falls into poor local minima;
+the planner solves from several structured guesses and keeps the best (see pipeline.py).
+Each guess is a joint-space polyline through waypoints, timed by a quintic s(t) whose duration
+respects the velocity and jerk limits, sampled at n + 1 uniform knots.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from planner.spline import SplineTrajectory, from_samples
+
+
+def _quintic(u):
+    s = 10 * u**3 - 15 * u**4 + 6 * u**5
+    sd = 30 * u**2 - 60 * u**3 + 30 * u**4
+    sdd = 60 * u - 180 * u**2 + 120 * u**3
+    return s, sd, sdd
+
+
+def through_waypoints(
+    waypoints: np.ndarray, n_segments: int, velocity: np.ndarray, jerk: np.ndarray
+) -> SplineTrajectory:
+    """Guess through joint-space waypoints (k, n_joints), first and last at rest.
+
+    The duration makes the quintic's peak rate 1.875 L_j / T and peak jerk 60 L_j / T^3 meet the
+    limits, L_j the polyline length of joint j.
+    """
+    w = np.asarray(waypoints, dtype=float)
+    seg_len = np.abs(np.diff(w, axis=0))  # (k-1, nj)
+    total = seg_len.sum(axis=0)
+    duration = max(
+        float(np.max(1.875 * total / velocity)), float(np.max((60 * total / jerk) ** (1 / 3))), 0.2
+    )
+    # path parameter of each waypoint: proportional to the largest normalised joint travel
+    step = np.max(seg_len / np.maximum(total, 1e-9), axis=1) + 1e-9
+    s_way = np.concatenate([[0.0], np.cumsum(step)]) / step.sum()
+    t = np.linspace(0.0, duration, n_segments + 1)
+    s, sd, sdd = _quintic(t / duration)
+    sd, sdd = sd / duration, sdd / duration**2
+    idx = np.clip(np.searchsorted(s_way, s, side="right") - 1, 0, len(w) - 2)
+    slope = (w[idx + 1] - w[idx]) / (s_way[idx + 1] - s_way[idx])[:, None]
+    q = w[idx] + slope * (s - s_way[idx])[:, None]
+    q[-1] = w[-1]
+    qd = slope * sd[:, None]
+    qdd = slope * sdd[:, None]
+    return from_samples(t, q, qd, qdd)
+
+
+def resampled(traj: SplineTrajectory, n_segments: int) -> SplineTrajectory:
+    """A solved trajectory re-cut into ``n_segments`` uniform segments (a warm start for a
+    different number of segments)."""
+    t = np.linspace(0.0, traj.duration, n_segments + 1)
+    q, qd, qdd, _ = traj.evaluate(t)
+    q[-1], qd[-1], qdd[-1] = traj.positions[-1], 0.0, 0.0
+    return from_samples(t, q, qd, qdd)
+
+
+def split(traj: SplineTrajectory, n_segments: int) -> SplineTrajectory:
+    """The same trajectory with more segments, by halving the longest one until there are
+    ``n_segments``: an exact, feasible warm start for a larger NLP."""
+    h = list(traj.durations)
+    p, v, a = list(traj.positions), list(traj.velocities), list(traj.accelerations)
+    j = list(traj.jerks)
+    while len(h) < n_segments:
+        i = int(np.argmax(h))
+        half = h[i] / 2
+        pm = p[i] + v[i] * half + a[i] * half**2 / 2 + j[i] * half**3 / 6
+        vm = v[i] + a[i] * half + j[i] * half**2 / 2
+        am = a[i] + j[i] * half
+        h[i : i + 1] = [half, half]
+        p.insert(i + 1, pm)
+        v.insert(i + 1, vm)
+        a.insert(i + 1, am)
+        j.insert(i + 1, j[i])
+    return SplineTrajectory(np.array(h), np.array(p), np.array(v), np.array(a), np.array(j))
+
+
+def _polar(p: np.ndarray) -> tuple[float, float]:
+    return float(np.hypot(p[0], p[1])), float(np.arctan2(p[1], p[0]))
+
+
+# (radius as a fraction of the mean start/goal radius, yaw relative to the radial direction)
+DETOURS = (
+    ("inward", 0.45, np.pi),
+    ("inward-deep", 0.3, np.pi),
+    ("retracted", 0.58, 0.0),
+    ("around-left", 1.0, np.pi / 2),
+    ("around-right", 1.0, -np.pi / 2),
+)
+
+
+def candidates(
+    robot, q_start: np.ndarray, q_goal: np.ndarray, n_segments: int, velocity, jerk, detours: bool
+) -> list[tuple[str, SplineTrajectory]]:
+    """Structured initial guesses: the straight joint-space line, and with ``detours`` one
+    waypoint halfway round the base (in cylindrical coordinates) at several reaches and hand
+    headings (pulled in with the hand pointing back to the base, retracted, swung round)."""
+    from robots.base import ContainerPose, UnreachableError
+
+    out = [
+        ("straight", through_waypoints(np.vstack([q_start, q_goal]), n_segments, velocity, jerk))
+    ]
+    if not detours:
+        return out
+    kin = robot.fk(np.vstack([q_start, q_goal]))
+    (rs, ts), (rg, tg) = _polar(kin.container_position[0]), _polar(kin.container_position[1])
+    tm = ts + np.angle(np.exp(1j * (tg - ts))) / 2
+    zm = float(kin.container_position[:, 2].mean())
+    rm = (rs + rg) / 2
+    for name, frac, heading in DETOURS:
+        pos = np.array([frac * rm * np.cos(tm), frac * rm * np.sin(tm), zm])
+        try:
+            q_mid = robot.ik(ContainerPose(pos, tm + heading), reference=q_start)
+        except UnreachableError:
+            continue
+        way = np.vstack([q_start, q_mid, q_goal])
+        out.append((name, through_waypoints(way, n_segments, velocity, jerk)))
+    return out

@@ -1,0 +1,393 @@
+"""plan(spec) -> PlanResult: the whole data flow of one plan, and nothing else.
+
+1. robot, limits and slosh pendulum from the spec; start and goal to joints by IK; reject
+   unreachable, in-collision or contradictory input with a clear error.
+2. The NLP from several structured initial guesses; every IPOPT success is verified on the dense
+   grid and the fastest verified one is kept.
+3. Suppression: "none" keeps it; "shape" shapes the container's translation and yaw in task space
+   (seed 000 sec. 3) and maps every sample back to joints by IK.
+4. The final trajectory is verified on the dense grid (limits, clearance, tilt, floor); if it fails,
+   it is repaired (slower limits, larger margin) and planned again; an unverified trajectory is
+   never returned.
+5. Metrics from a simulation of the nonlinear spherical pendulum on the final container motion.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+import robots
+from planner import defaults, guess, nlp, shaping, slosh, verify
+from planner.errors import (
+    DeadlineExceeded,
+    GoalInCollision,
+    Infeasible,
+    InvalidInput,
+    PlannerError,
+    SolverFailed,
+    StartInCollision,
+    UnreachableGoal,
+    UnreachableStart,
+    VerificationFailed,
+)
+from planner.geometry import capsule_clearance
+from planner.pendulum import Pendulum, simulate
+from planner.spec import (
+    METHODS,
+    JointTarget,
+    Metrics,
+    PlanResult,
+    PlanSpec,
+    SloshModel,
+)
+from robots.base import Robot, UnreachableError
+
+REPAIR_ATTEMPTS = 3
+
+
+def robot_of(name: str) -> Robot:
+    try:
+        return robots.get(name)
+    except KeyError:
+        raise InvalidInput(
+            f"unknown robot {name!r}; known: {', '.join(robots.names())}", field="robot"
+        ) from None
+
+
+def pendulum_of(liquid) -> Pendulum:
+    """The equivalent pendulum of the first sloshing mode, or the explicit pendulum."""
+    if isinstance(liquid, Pendulum):
+        return liquid
+    mode = slosh.modes(liquid, 1)[0]
+    return Pendulum(mode.pendulum_length, mode.zeta, liquid.gravity)
+
+
+def limits_of(robot: Robot, spec: PlanSpec) -> nlp.Limits:
+    if not (math.isfinite(spec.velocity_scale) and 0.0 < spec.velocity_scale <= 1.0):
+        raise Infeasible(
+            f"velocity_scale must be in (0, 1], got {spec.velocity_scale!r}", field="velocity_scale"
+        )
+    if not (math.isfinite(spec.tilt_tolerance) and spec.tilt_tolerance > 0.0):
+        raise Infeasible(
+            f"tilt tolerance must be positive, got {math.degrees(spec.tilt_tolerance)!r} deg",
+            field="tilt_tolerance",
+        )
+    if not (math.isfinite(spec.clearance_margin) and spec.clearance_margin >= 0.0):
+        raise Infeasible(
+            f"clearance margin must be >= 0, got {spec.clearance_margin!r} m",
+            field="clearance_margin",
+        )
+    lim = nlp.Limits.of(
+        robot,
+        velocity_scale=spec.velocity_scale,
+        clearance_margin=spec.clearance_margin,
+        tilt_tolerance=spec.tilt_tolerance,
+    )
+    validate_limits(robot, lim)
+    return lim
+
+
+def validate_limits(robot: Robot, lim: nlp.Limits) -> None:
+    """Contradictory limits are an Infeasible error naming the joint."""
+    for j, name in enumerate(robot.joint_names):
+        if not lim.position_lower[j] < lim.position_upper[j]:
+            raise Infeasible(
+                f"joint {name}: lower position limit {lim.position_lower[j]:.4f} rad is not below "
+                f"the upper {lim.position_upper[j]:.4f} rad",
+                field="limits",
+            )
+        for what, value in (("velocity", lim.velocity[j]), ("jerk", lim.jerk[j])):
+            if not (math.isfinite(value) and value > 0.0):
+                raise Infeasible(
+                    f"joint {name}: {what} limit must be positive, got {value!r}", field="limits"
+                )
+
+
+def resolve(robot: Robot, end, reference, which: str, lim: nlp.Limits) -> np.ndarray:
+    """Joint configuration of a start or goal (IK of a container pose, or joints as given)."""
+    err = UnreachableStart if which == "start" else UnreachableGoal
+    if isinstance(end, JointTarget):
+        q = np.asarray(end.q, dtype=float)
+        if q.shape != (robot.n_joints,):
+            raise InvalidInput(
+                f"{which}.joints must have {robot.n_joints} values "
+                f"({', '.join(robot.joint_names)}), "
+                f"got {q.size}",
+                field=f"{which}.joints",
+            )
+        for j, name in enumerate(robot.joint_names):
+            if not lim.position_lower[j] <= q[j] <= lim.position_upper[j]:
+                raise err(
+                    f"{which}: joint {name} = {q[j]:.4f} rad is outside its limits "
+                    f"[{lim.position_lower[j]:.4f}, {lim.position_upper[j]:.4f}] rad",
+                    field=f"{which}.joints",
+                )
+        tilt = float(robot.fk(q).tilt[0])
+        if tilt > lim.tilt_tolerance:
+            raise err(
+                f"{which}: the container tilts {math.degrees(tilt):.2f} deg in this configuration "
+                f"(tolerance {math.degrees(lim.tilt_tolerance):.2f} deg)",
+                field=f"{which}.joints",
+            )
+        return q
+    try:
+        return robot.ik(end, reference=reference)
+    except UnreachableError as e:
+        pos = ", ".join(f"{x:.3f}" for x in end.position)
+        raise err(f"{which} pose ({pos}) m, yaw {end.yaw:.3f} rad: {e}", field=which) from None
+
+
+def check_clear(robot: Robot, q: np.ndarray, spec: PlanSpec, which: str) -> None:
+    """Start and goal must keep the clearance margin to every obstacle and to the floor."""
+    err = StartInCollision if which == "start" else GoalInCollision
+    a, b, radii = robot.capsules(q[None])
+    for o, obs in enumerate(spec.obstacles):
+        c = capsule_clearance(a[0], b[0], radii, obs.a, obs.b, obs.radius)
+        k = int(np.argmin(c))
+        if c[k] < spec.clearance_margin:
+            raise err(
+                f"{which}: {robot.capsule_names[k]} is {c[k] * 1000:.1f} mm from obstacle {o} "
+                f"(margin {spec.clearance_margin * 1000:.1f} mm)",
+                field=f"obstacles[{o}]",
+            )
+    low = np.minimum(a[0, :, 2], b[0, :, 2]) - radii
+    k = int(np.argmin(low))
+    if low[k] < spec.floor:
+        raise err(
+            f"{which}: {robot.capsule_names[k]} reaches below the floor (z = {low[k]:.3f} m)",
+            field=which,
+        )
+
+
+@dataclass(frozen=True)
+class _Best:
+    solution: nlp.Solution
+    name: str
+
+
+def solve_nlp(
+    robot: Robot, q0, qf, spec: PlanSpec, lim: nlp.Limits, deadline: float
+) -> list[_Best]:
+    """Solve from every structured guess; the trajectories that pass the dense check, fastest
+    first (distinct local optima: post-shaping may favour a slower one)."""
+    shape = nlp.Shape(robot.name, spec.segments, len(spec.obstacles))
+    built, hit = nlp.get(robot, shape)
+    prob = nlp.Problem(q0, qf, spec.obstacles, lim, floor=spec.floor)
+    cands = guess.candidates(
+        robot, q0, qf, spec.segments, lim.velocity, lim.jerk, bool(spec.obstacles)
+    )
+    found, last, statuses = [], None, []
+    for name, g in cands:
+        if time.perf_counter() > deadline:
+            break
+        sol = built.solve(prob, g, cache_hit=hit)
+        hit = True
+        last = sol
+        statuses.append(sol.stats.status)
+        if not sol.stats.success:
+            continue
+        rep = verify.check(
+            robot, verify.Samples.of_spline(sol.trajectory), spec.obstacles, lim, floor=spec.floor
+        )
+        if rep.ok and not any(
+            abs(b.solution.trajectory.duration - sol.trajectory.duration) < 1e-4 for b in found
+        ):
+            found.append(_Best(sol, name))
+    if found:
+        return sorted(found, key=lambda b: b.solution.trajectory.duration)
+    if last is None or time.perf_counter() > deadline:
+        raise DeadlineExceeded(f"no verified trajectory within the {spec.deadline:.1f} s deadline")
+    worst = last.stats.worst
+    where = (
+        f"; worst violation: {worst.block} at {worst.label} ({worst.amount:.2e})" if worst else ""
+    )
+    if all(s is nlp.SolveStatus.INFEASIBLE for s in statuses):
+        raise Infeasible(f"no trajectory satisfies every constraint{where}")
+    raise SolverFailed(
+        f"IPOPT found no verified solution from {len(statuses)} initial guesses "
+        f"(last: {last.stats.return_status}){where}"
+    )
+
+
+def resolve_with(robot: Robot, q0, qf, spec: PlanSpec, lim: nlp.Limits, warm, deadline: float):
+    """One solve warm-started from a previous trajectory (a repair with other limits)."""
+    built, hit = nlp.get(robot, nlp.Shape(robot.name, spec.segments, len(spec.obstacles)))
+    prob = nlp.Problem(q0, qf, spec.obstacles, lim, floor=spec.floor)
+    sol = built.solve(prob, warm, cache_hit=hit)
+    if not sol.stats.success:
+        raise SolverFailed(f"repair solve failed: {sol.stats.return_status}")
+    return sol.trajectory
+
+
+def _fine_dt(sample_period: float) -> tuple[float, int]:
+    k = max(int(math.ceil(sample_period / defaults.VERIFY_DT - 1e-9)), 1)
+    return sample_period / k, k
+
+
+def _derivatives(q: np.ndarray, dt: float) -> verify.Samples:
+    """Velocities, accelerations and jerks of a sampled path at rest at both ends (central
+    differences on a grid padded with the resting ends)."""
+    pad = np.vstack([np.repeat(q[:1], 3, axis=0), q, np.repeat(q[-1:], 3, axis=0)])
+    qd = np.gradient(pad, dt, axis=0)
+    qdd = np.gradient(qd, dt, axis=0)
+    qddd = np.gradient(qdd, dt, axis=0)
+    inner = slice(3, 3 + q.shape[0])
+    t = dt * np.arange(q.shape[0])
+    return verify.Samples(t, q, qd[inner], qdd[inner], qddd[inner])
+
+
+def post_shape(
+    robot: Robot, s: verify.Samples, pend: Pendulum, spec: PlanSpec, dt: float
+) -> verify.Samples:
+    """Seed 000 sec. 3: shape the container pivot's translation (all axes alike) and its yaw in
+    task space, then map every sample back to joints by IK on one branch."""
+    kin = robot.fk(s.q)
+    pos = kin.container_position
+    yaw = np.unwrap(kin.yaw)
+    trans = shaping.design(spec.suppression.shaper, pend.omega, pend.damping_ratio)
+    rot = shaping.design(spec.suppression.rotation_shaper, pend.omega, pend.damping_ratio)
+    p_sh = shaping.shape(pos, dt, trans)
+    y_sh = shaping.shape(yaw, dt, rot)
+    n = max(p_sh.shape[0], y_sh.shape[0])
+    p_sh = np.vstack([p_sh, np.repeat(p_sh[-1:], n - p_sh.shape[0], axis=0)])
+    y_sh = np.concatenate([y_sh, np.repeat(y_sh[-1:], n - y_sh.shape[0])])
+    try:
+        q = robot.ik_path(p_sh, y_sh, reference=s.q[0])
+    except UnreachableError as e:
+        raise VerificationFailed(f"the shaped path leaves the workspace: {e}") from None
+    return _derivatives(q, dt)
+
+
+def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
+    """Suppression of one NLP solution, verified; repaired when it fails (slower uniformly when a
+    limit is exceeded, re-solved with a larger margin when clearance is lost)."""
+    notes = [] if cand.name == "straight" else [f"initial guess: {cand.name}"]
+    original = verify.Samples.of_spline(cand.solution.trajectory.on_grid(spec.sample_period), dt)
+    traj, margin = cand.solution.trajectory, spec.clearance_margin
+    for attempt in range(REPAIR_ATTEMPTS + 1):
+        unshaped = verify.Samples.of_spline(traj.on_grid(spec.sample_period), dt)
+        try:
+            final = (
+                post_shape(robot, unshaped, pend, spec, dt)
+                if spec.suppression.method == "shape"
+                else unshaped
+            )
+            report = verify.check(robot, final, spec.obstacles, lim, floor=spec.floor)
+            failures = report.failures
+        except VerificationFailed as e:
+            report, failures = None, (str(e),)
+        if not failures:
+            return cand, final, original, report, notes
+        if attempt == REPAIR_ATTEMPTS or time.perf_counter() > deadline:
+            break
+        if report is not None and not any(
+            w in f for f in failures for w in ("clearance", "floor", "tilt")
+        ):
+            factor = 1.01 * max(
+                float(report.velocity_ratio.max()), float(report.jerk_ratio.max()) ** (1 / 3)
+            )
+            traj = traj.time_scaled(factor)
+            notes.append(
+                f"repair {attempt + 1}: slowed the NLP motion by x{factor:.3f} "
+                f"({'; '.join(failures)})"
+            )
+        else:
+            margin += defaults.CLEARANCE_MARGIN
+            lim = replace(lim, clearance_margin=margin)
+            traj = resolve_with(robot, q0, qf, spec, lim, traj, deadline)
+            notes.append(
+                f"repair {attempt + 1}: re-solved with clearance margin {margin * 1000:.0f} mm "
+                f"({'; '.join(failures)})"
+            )
+    raise VerificationFailed(
+        f"no verified trajectory after {REPAIR_ATTEMPTS} repairs: " + "; ".join(failures)
+    )
+
+
+def _sway(robot: Robot, q: np.ndarray, dt: float, pend: Pendulum):
+    """Simulated sway of the container's pendulum, on a grid of at most 10 ms."""
+    step = max(int(round(0.01 / dt)), 1)
+    qs = q[::step]
+    if (q.shape[0] - 1) % step:
+        qs = np.vstack([qs, q[-1:]])
+    pos = robot.fk(qs).container_position
+    return simulate(dt * step * np.arange(qs.shape[0]), pos, pend)
+
+
+def plan(spec: PlanSpec) -> PlanResult:
+    """Plan, suppress, verify: a trajectory is returned only after every check passed."""
+    t_begin = time.perf_counter()
+    deadline = t_begin + spec.deadline
+    if spec.suppression.method not in METHODS:
+        raise InvalidInput(
+            f"suppression.method {spec.suppression.method!r} is not available; "
+            f"use one of {METHODS}",
+            field="suppression.method",
+        )
+    robot = robot_of(spec.robot)
+    lim = limits_of(robot, spec)
+    pend = pendulum_of(spec.liquid)
+    q0 = resolve(robot, spec.start, None, "start", lim)
+    qf = resolve(robot, spec.goal, q0, "goal", lim)
+    check_clear(robot, q0, spec, "start")
+    check_clear(robot, qf, spec, "goal")
+    if np.allclose(q0, qf, atol=1e-9):
+        raise InvalidInput(
+            "start and goal are the same configuration: nothing to plan", field="goal"
+        )
+    dt, k = _fine_dt(spec.sample_period)
+    candidates = solve_nlp(robot, q0, qf, spec, lim, deadline)
+    outcome, errors = None, []
+    for cand in candidates[
+        : defaults.SHAPED_CANDIDATES if spec.suppression.method == "shape" else 1
+    ]:
+        if outcome is not None and time.perf_counter() > deadline:
+            break
+        try:
+            result = suppress_and_verify(robot, q0, qf, spec, lim, pend, cand, dt, deadline)
+        except (VerificationFailed, SolverFailed) as e:
+            errors.append(f"{cand.name}: {e}")
+            continue
+        if outcome is None or result[1].times[-1] < outcome[1].times[-1]:
+            outcome = result
+    if outcome is None:
+        raise VerificationFailed("; ".join(errors))
+    best, final, unshaped, report, notes = outcome
+    sway = _sway(robot, final.q, dt, pend)
+    sway_unshaped = _sway(robot, unshaped.q, dt, pend)
+    kin = robot.fk(final.q[::k])
+    z_acc = np.gradient(np.gradient(robot.fk(final.q).container_position[:, 2], dt), dt)
+    w_lo, w_hi = slosh.frequency_band(pend.omega, z_acc, pend.gravity)
+    metrics = Metrics(
+        motion_time=float(final.times[-1]),
+        motion_time_unshaped=float(unshaped.times[-1]),
+        residual_sway_deg=sway.residual_deg,
+        residual_sway_unshaped_deg=sway_unshaped.residual_deg,
+        max_sway_deg=sway.peak_deg,
+        min_clearance=report.min_clearance,
+        max_velocity_ratio=float(report.velocity_ratio.max()),
+        max_jerk_ratio=float(report.jerk_ratio.max()),
+        max_tilt_deg=math.degrees(report.max_tilt),
+    )
+    return PlanResult(
+        joint_names=robot.joint_names,
+        times=final.times[::k],
+        q=final.q[::k],
+        qd=final.qd[::k],
+        qdd=final.qdd[::k],
+        container_positions=kin.container_position,
+        container_yaw=np.unwrap(kin.yaw),
+        knot_times=best.solution.trajectory.on_grid(spec.sample_period).knot_times,
+        knot_positions=best.solution.trajectory.positions,
+        slosh_model=SloshModel(pend.omega, pend.damping_ratio, pend.length, w_lo, w_hi),
+        metrics=metrics,
+        solver=best.solution.stats,
+        notes=tuple(notes),
+    )
+
+
+__all__ = ["plan", "PlannerError"]

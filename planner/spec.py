@@ -1,0 +1,108 @@
+"""The planner's request and result types (frozen dataclasses; the API converts to and from them).
+
+Shapes and units: q (n_samples, n_joints) [rad], positions (n_samples, 3) [m], times [s].
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from planner import defaults
+from planner.geometry import Capsule
+from planner.nlp import SolveStats
+from planner.pendulum import Pendulum
+from planner.slosh import Container
+from robots.base import ContainerPose
+
+
+@dataclass(frozen=True)
+class JointTarget:
+    """A configuration of all active joints, (n_joints,) [rad]."""
+
+    q: np.ndarray
+
+
+Endpoint = ContainerPose | JointTarget
+Liquid = Container | Pendulum
+
+METHODS = ("none", "shape")
+
+
+@dataclass(frozen=True)
+class Suppression:
+    """method: "none" or "shape" (task-space post-shaping, seed 000 sec. 3);
+    shaper: translation shaper; rotation_shaper: yaw shaper (names of planner.shaping)."""
+
+    method: str = "shape"
+    shaper: str = "zvd"
+    rotation_shaper: str = "zvd"
+
+
+@dataclass(frozen=True)
+class PlanSpec:
+    robot: str
+    start: Endpoint
+    goal: Endpoint
+    obstacles: tuple[Capsule, ...] = ()
+    liquid: Liquid = field(default_factory=lambda: Pendulum(length=0.2))
+    suppression: Suppression = field(default_factory=Suppression)
+    segments: int = defaults.SEGMENTS
+    sample_period: float = defaults.SAMPLE_PERIOD
+    clearance_margin: float = defaults.CLEARANCE_MARGIN
+    tilt_tolerance: float = math.radians(defaults.TILT_TOLERANCE_DEG)
+    velocity_scale: float = 1.0
+    floor: float = defaults.FLOOR_Z
+    deadline: float = defaults.DEADLINE  # [s] wall time for the whole plan
+
+
+@dataclass(frozen=True)
+class SloshModel:
+    """The pendulum used: omega [rad/s], zeta, pendulum_length [m]; the band of frequencies
+    [rad/s] that the final motion's vertical accelerations sweep (seed 000 sec. 4)."""
+
+    omega: float
+    zeta: float
+    pendulum_length: float
+    omega_min: float
+    omega_max: float
+
+
+@dataclass(frozen=True)
+class Metrics:
+    """motion_time [s]; motion_time_unshaped [s] of the NLP solution; sway angles [deg] of the
+    simulated nonlinear spherical pendulum (residual: largest in the 5 s after the end);
+    min_clearance [m] on the dense grid; ratios: largest |q'| / limit and |q'''| / limit."""
+
+    motion_time: float
+    motion_time_unshaped: float
+    residual_sway_deg: float
+    residual_sway_unshaped_deg: float
+    max_sway_deg: float
+    min_clearance: float
+    max_velocity_ratio: float
+    max_jerk_ratio: float
+    max_tilt_deg: float
+
+
+@dataclass(frozen=True)
+class PlanResult:
+    """times (m,) uniform with the sample period from 0; q, qd, qdd (m, n_joints);
+    container_positions (m, 3) [m] and container_yaw (m,) [rad] on the same grid;
+    knot_times (n + 1,), knot_positions (n + 1, n_joints) of the NLP spline."""
+
+    joint_names: tuple[str, ...]
+    times: np.ndarray
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+    container_positions: np.ndarray
+    container_yaw: np.ndarray
+    knot_times: np.ndarray
+    knot_positions: np.ndarray
+    slosh_model: SloshModel
+    metrics: Metrics
+    solver: SolveStats
+    notes: tuple[str, ...] = ()

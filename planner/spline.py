@@ -1,0 +1,108 @@
+"""Cubic-spline joint trajectories: n cubic segments joined C2 at the knots (seed 000 eq. 17).
+
+A C2 cubic spline is piecewise constant jerk, so a segment is fixed by its start state
+(q, q', q'') and its jerk; this is the form the NLP optimises (equivalent to seed eq. 18, see
+planner/nlp.py).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class SplineTrajectory:
+    """Joint trajectory of n cubic segments.
+
+    durations: (n,) segment durations h_i [s]; positions, velocities, accelerations:
+    (n + 1, n_joints) knot states [rad, rad/s, rad/s^2]; jerks: (n, n_joints) constant jerk of each
+    segment [rad/s^3]. The state at knot i + 1 is the start state of segment i integrated over h_i.
+    """
+
+    durations: np.ndarray
+    positions: np.ndarray
+    velocities: np.ndarray
+    accelerations: np.ndarray
+    jerks: np.ndarray
+
+    @property
+    def knot_times(self) -> np.ndarray:
+        """(n + 1,) [s], starting at 0."""
+        return np.concatenate([[0.0], np.cumsum(self.durations)])
+
+    @property
+    def duration(self) -> float:
+        return float(np.sum(self.durations))
+
+    @property
+    def n_segments(self) -> int:
+        return int(self.durations.size)
+
+    def evaluate(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """q, q', q'', q''' at times t (m,) [s] -> four (m, n_joints) arrays; clamps outside
+        [0, duration] to rest at the ends."""
+        t = np.atleast_1d(np.asarray(t, dtype=float))
+        knots = self.knot_times
+        seg = np.clip(np.searchsorted(knots, t, side="right") - 1, 0, self.n_segments - 1)
+        tau = np.clip(t - knots[seg], 0.0, self.durations[seg])[:, None]
+        p, v, a, j = (
+            self.positions[seg],
+            self.velocities[seg],
+            self.accelerations[seg],
+            self.jerks[seg],
+        )
+        q = p + v * tau + a * tau**2 / 2 + j * tau**3 / 6
+        qd = v + a * tau + j * tau**2 / 2
+        qdd = a + j * tau
+        qddd = np.array(j)
+        after = t >= knots[-1]
+        before = t < 0.0
+        q[after] = self.positions[-1]
+        for arr in (qd, qdd, qddd):
+            arr[after | before] = 0.0
+        q[before] = self.positions[0]
+        return q, qd, qdd, qddd
+
+    def sample(self, dt: float) -> tuple[np.ndarray, tuple[np.ndarray, ...]]:
+        """Uniform grid 0, dt, ..., ending at or just after the motion; returns (times, states)."""
+        n = int(math.ceil(self.duration / dt - 1e-9))
+        t = dt * np.arange(n + 1)
+        return t, self.evaluate(t)
+
+    def time_scaled(self, factor: float) -> SplineTrajectory:
+        """The same path, ``factor`` times slower (factor > 1 lowers velocity by 1/factor,
+        acceleration by 1/factor^2, jerk by 1/factor^3)."""
+        return SplineTrajectory(
+            durations=self.durations * factor,
+            positions=self.positions,
+            velocities=self.velocities / factor,
+            accelerations=self.accelerations / factor**2,
+            jerks=self.jerks / factor**3,
+        )
+
+    def on_grid(self, dt: float) -> SplineTrajectory:
+        """Stretched (never sped up) so that the motion ends exactly on a multiple of dt."""
+        n = max(int(math.ceil(self.duration / dt - 1e-9)), 1)
+        return self.time_scaled(n * dt / self.duration)
+
+    def knot_continuity_error(self) -> float:
+        """Largest mismatch between each integrated segment end and the next knot state."""
+        h = self.durations[:, None]
+        p, v, a, j = self.positions[:-1], self.velocities[:-1], self.accelerations[:-1], self.jerks
+        err_p = p + v * h + a * h**2 / 2 + j * h**3 / 6 - self.positions[1:]
+        err_v = v + a * h + j * h**2 / 2 - self.velocities[1:]
+        err_a = a + j * h - self.accelerations[1:]
+        return float(max(np.abs(err_p).max(), np.abs(err_v).max(), np.abs(err_a).max()))
+
+
+def from_samples(
+    times: np.ndarray, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray
+) -> SplineTrajectory:
+    """A C2 spline whose knots take the given states; each segment's jerk is the mean jerk
+    (qdd[i+1] - qdd[i]) / h_i. Used for initial guesses (knot states need not be consistent)."""
+    h = np.diff(times)
+    jerks = (qdd[1:] - qdd[:-1]) / h[:, None]
+    return SplineTrajectory(h, np.asarray(q), np.asarray(qd), np.asarray(qdd), jerks)
