@@ -19,10 +19,10 @@ FLOOR_Z = (
 CLEARANCE_MARGIN = 0.01  # [m] required clearance between robot and obstacle capsules in the NLP
 TILT_TOLERANCE_DEG = 1.0  # [deg] container axis off the world z axis
 TILT_NLP_FRACTION = 0.9  # the NLP holds the tilt at samples to this fraction of the tolerance
-SAMPLES_PER_SEGMENT = 8  # collision / tilt samples per spline segment inside the NLP
+SAMPLES_PER_SEGMENT = 6  # collision / tilt samples per spline segment inside the NLP
 VELOCITY_PIECES = 2  # Bernstein subdivisions of each segment's velocity (sound bound)
 SEGMENTS = 6
-IPOPT_MAX_ITER = 500
+IPOPT_MAX_ITER = 300
 IPOPT_TOL = 1e-6
 SOLVE_FEASIBILITY_TOL = 1e-6  # largest constraint violation accepted from IPOPT
 

@@ -87,8 +87,6 @@ DETOURS = (
     ("inward", 0.45, np.pi),
     ("inward-deep", 0.3, np.pi),
     ("retracted", 0.58, 0.0),
-    ("around-left", 1.0, np.pi / 2),
-    ("around-right", 1.0, -np.pi / 2),
 )
 
 

@@ -58,7 +58,7 @@ class SplineTrajectory:
         qd = v + a * tau + j * tau**2 / 2
         qdd = a + j * tau
         qddd = np.array(j)
-        after = t >= knots[-1]
+        after = t > knots[-1]
         before = t < 0.0
         q[after] = self.positions[-1]
         for arr in (qd, qdd, qddd):

@@ -34,3 +34,32 @@ def seed_reference_request(**overrides) -> dict:
     }
     req.update(overrides)
     return req
+
+
+def seed_reference_spec(**overrides):
+    """The same case as a planner PlanSpec."""
+    from planner.geometry import Capsule
+    from planner.spec import PlanSpec, Suppression
+    from robots.base import ContainerPose
+
+    fields = dict(
+        robot="pa10",
+        start=ContainerPose(np.array([0.3, -1.0, 0.2]), -math.pi / 2),
+        goal=ContainerPose(np.array([0.7, 0.5, 0.2]), 0.0),
+        obstacles=(Capsule(np.array([0.5, -0.3, 0.0]), np.array([0.5, -0.3, 1.0]), 0.05),),
+        liquid=SEED_PENDULUM,
+        suppression=Suppression("none"),
+        segments=6,
+        deadline=60.0,
+    )
+    fields.update(overrides)
+    return PlanSpec(**fields)
+
+
+def jerk_limited_time(distance: float, v_max: float, j_max: float) -> float:
+    """Minimum rest-to-rest time of one joint with velocity and jerk limits (no acceleration
+    limit): jerk +J, -J, (cruise), -J, +J. Written out independently of the planner."""
+    d = abs(distance)
+    if d >= 2 * v_max**1.5 / j_max**0.5:
+        return d / v_max + 2 * math.sqrt(v_max / j_max)
+    return 4 * (d / (2 * j_max)) ** (1 / 3)

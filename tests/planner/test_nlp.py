@@ -1,0 +1,138 @@
+import math
+
+import casadi as ca
+import numpy as np
+import pytest
+
+import robots
+from planner import guess, nlp, pipeline, verify
+from planner.geometry import Capsule, capsule_clearance
+from robots.base import ContainerPose
+from tests.factories import jerk_limited_time, seed_reference_spec
+
+ROBOT = robots.get("pa10")
+
+
+def _endpoints(spec):
+    lim = pipeline.limits_of(ROBOT, spec)
+    q0 = pipeline.resolve(ROBOT, spec.start, None, "start", lim)
+    qf = pipeline.resolve(ROBOT, spec.goal, q0, "goal", lim)
+    return q0, qf, lim
+
+
+def _solve(spec):
+    q0, qf, lim = _endpoints(spec)
+    return pipeline.solve_nlp(ROBOT, q0, qf, spec, lim, deadline=1e18)[0], lim
+
+
+def _independent_dense_check(traj, obstacles, lim):
+    """1 ms grid, computed here without verify.check: every limit and every capsule."""
+    t, (q, qd, _, qddd) = traj.sample(1e-3)
+    assert np.all(np.abs(qd) <= lim.velocity * (1 + 1e-6))
+    assert np.all(np.abs(traj.jerks) <= lim.jerk * (1 + 1e-6))
+    assert np.all(np.abs(qddd) <= lim.jerk * (1 + 1e-6))
+    assert np.all(q >= lim.position_lower - 1e-9) and np.all(q <= lim.position_upper + 1e-9)
+    a, b, radii = ROBOT.capsules(q)
+    clear = (
+        min(float(capsule_clearance(a, b, radii, o.a, o.b, o.radius).min()) for o in obstacles)
+        if obstacles
+        else math.inf
+    )
+    assert clear >= 0.0
+    assert np.degrees(ROBOT.fk(q).tilt.max()) <= 1.0
+    return clear
+
+
+@pytest.fixture(scope="module")
+def reference():
+    return _solve(seed_reference_spec())
+
+
+@pytest.mark.slow
+def test_reference_case_solves_and_holds_every_limit(reference):
+    best, lim = reference
+    spec = seed_reference_spec()
+    assert best.solution.stats.success
+    clear = _independent_dense_check(best.solution.trajectory, spec.obstacles, lim)
+    assert clear >= 0.0
+    # every capsule checked, floor at z = 0: the seed's 2.7 s (arm links only) is not reachable,
+    # see bench/latency.py for the arm-only time; this bounds a regression
+    assert best.solution.trajectory.duration < 3.0
+    assert best.solution.trajectory.knot_continuity_error() < 1e-6
+
+
+@pytest.mark.slow
+def test_more_segments_never_slower(reference):
+    """Six segments and up (fewer leave too few free knots to pass the obstacle: with n
+    segments each joint has n - 3 free degrees of freedom)."""
+    six = reference[0].solution.trajectory.duration
+    seven = _solve(seed_reference_spec(segments=7))[0].solution.trajectory.duration
+    eight = _solve(seed_reference_spec(segments=8))[0].solution.trajectory.duration
+    assert seven <= six * 1.001
+    assert eight <= seven * 1.001
+
+
+@pytest.mark.slow
+def test_without_obstacles_within_2_percent_of_jerk_limited_optimum():
+    spec = seed_reference_spec(obstacles=())
+    best, lim = _solve(spec)
+    q0, qf, _ = _endpoints(spec)
+    bound = max(
+        jerk_limited_time(d, v, j) for d, v, j in zip(qf - q0, lim.velocity, lim.jerk, strict=True)
+    )
+    duration = best.solution.trajectory.duration
+    assert bound * (1 - 1e-6) <= duration <= 1.02 * bound
+    _independent_dense_check(best.solution.trajectory, (), lim)
+
+
+def test_cache_hit_never_calls_nlpsol(monkeypatch):
+    shape = nlp.Shape("pa10", 3, 0, samples_per_segment=2)
+    first, hit1 = nlp.get(ROBOT, shape)
+
+    def forbidden(*_a, **_k):
+        raise AssertionError("nlpsol called on a cache hit")
+
+    monkeypatch.setattr(ca, "nlpsol", forbidden)
+    again, hit2 = nlp.get(ROBOT, shape)
+    assert again is first and not hit1 and hit2
+
+
+def test_parameters_change_without_rebuild():
+    """Two different problems through the same built NLP: start, goal, limits are numbers."""
+    built, _ = nlp.get(ROBOT, nlp.Shape("pa10", 4, 0, samples_per_segment=2))
+    q0 = ROBOT.ik(ContainerPose(np.array([0.6, -0.3, 0.4]), -0.5))
+    qf = ROBOT.ik(ContainerPose(np.array([0.6, 0.3, 0.4]), 0.5), reference=q0)
+    out = []
+    for scale in (1.0, 0.5):
+        lim = nlp.Limits.of(ROBOT, velocity_scale=scale)
+        prob = nlp.Problem(q0, qf, (), lim, floor=-np.inf)
+        g = guess.through_waypoints(np.vstack([q0, qf]), 4, lim.velocity, lim.jerk)
+        sol = built.solve(prob, g)
+        assert sol.stats.success, sol.stats
+        out.append(sol.trajectory.duration)
+    assert out[1] > out[0] * 1.3  # half the velocity limit: clearly slower
+
+
+def test_violated_block_is_named():
+    """A guess through the obstacle: the worst row names block, segment and capsule."""
+    built, _ = nlp.get(ROBOT, nlp.Shape("pa10", 3, 1, samples_per_segment=2))
+    q0 = np.array([-1.2, -1.2, -0.9, -2.5, -0.6, -0.5])
+    qf = np.array([0.8, -1.0, -1.4, -2.2, -1.1, -0.6])
+    wall = Capsule(np.array([0.8, -0.4, 0.0]), np.array([0.0, 0.8, 0.0]), 0.3)
+    lim = nlp.Limits.of(ROBOT)
+    prob = nlp.Problem(q0, qf, (wall,), lim, floor=-np.inf)
+    g = guess.through_waypoints(np.vstack([q0, qf]), 3, lim.velocity, lim.jerk)
+    worst = built.worst_violation(built.pack(g), prob)
+    assert worst.block == "clearance" and "vs obstacle 0" in worst.label and worst.amount > 0.01
+
+
+def test_solution_states_are_consistent_with_the_dense_check(reference):
+    best, lim = reference
+    rep = verify.check(
+        ROBOT,
+        verify.Samples.of_spline(best.solution.trajectory),
+        seed_reference_spec().obstacles,
+        lim,
+    )
+    assert rep.ok, rep.failures
+    assert rep.min_clearance >= 0.0 and rep.velocity_ratio.max() <= 1 + 1e-6

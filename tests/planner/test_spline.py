@@ -1,0 +1,69 @@
+import numpy as np
+import pytest
+
+from planner import guess
+from planner.spline import SplineTrajectory
+
+
+def _spline(rng, n=5, nj=3):
+    """A C2 spline built by integrating random jerks from rest."""
+    h = rng.uniform(0.2, 0.6, n)
+    jerks = rng.normal(size=(n, nj))
+    p, v, a = [rng.normal(size=nj)], [np.zeros(nj)], [np.zeros(nj)]
+    for i in range(n):
+        hi, j = h[i], jerks[i]
+        p.append(p[-1] + v[-1] * hi + a[-1] * hi**2 / 2 + j * hi**3 / 6)
+        v.append(v[-1] + a[-1] * hi + j * hi**2 / 2)
+        a.append(a[-1] + j * hi)
+    return SplineTrajectory(h, np.array(p), np.array(v), np.array(a), jerks)
+
+
+def test_evaluation_matches_knots_and_derivatives():
+    tr = _spline(np.random.default_rng(1))
+    assert tr.knot_continuity_error() < 1e-12
+    q, qd, qdd, _ = tr.evaluate(tr.knot_times)
+    np.testing.assert_allclose(q, tr.positions, atol=1e-12)
+    np.testing.assert_allclose(qd, tr.velocities, atol=1e-12)
+    np.testing.assert_allclose(qdd, tr.accelerations, atol=1e-12)
+    # derivatives against central differences of the positions
+    t = np.linspace(0.01, tr.duration - 0.01, 300)
+    eps = 1e-5
+    qp, qm = tr.evaluate(t + eps)[0], tr.evaluate(t - eps)[0]
+    np.testing.assert_allclose((qp - qm) / (2 * eps), tr.evaluate(t)[1], atol=1e-6)
+
+
+def test_c2_continuity_at_knots():
+    tr = _spline(np.random.default_rng(2))
+    eps = 1e-9
+    for tk in tr.knot_times[1:-1]:
+        left, right = tr.evaluate([tk - eps]), tr.evaluate([tk + eps])
+        for k in range(3):
+            np.testing.assert_allclose(left[k], right[k], atol=1e-6)
+
+
+def test_rest_outside_and_grid():
+    tr = _spline(np.random.default_rng(3))
+    q, qd, _, qddd = tr.evaluate([-1.0, tr.duration + 1.0])
+    np.testing.assert_allclose(q, tr.positions[[0, -1]])
+    assert np.all(qd == 0) and np.all(qddd == 0)
+    g = tr.on_grid(0.01)
+    assert g.duration == pytest.approx(round(g.duration / 0.01) * 0.01, abs=1e-12)
+    assert tr.duration <= g.duration < tr.duration + 0.01
+    assert np.all(np.abs(g.velocities) <= np.abs(tr.velocities) + 1e-15)  # slowed, never sped up
+
+
+def test_split_is_exact():
+    tr = _spline(np.random.default_rng(4), n=4)
+    fine = guess.split(tr, 9)
+    assert fine.n_segments == 9 and fine.knot_continuity_error() < 1e-12
+    t = np.linspace(0, tr.duration, 500)
+    for a, b in zip(tr.evaluate(t), fine.evaluate(t), strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-12)
+
+
+def test_resampled_guess_hits_the_trajectory_at_its_knots():
+    tr = _spline(np.random.default_rng(5), n=4)
+    g = guess.resampled(tr, 7)
+    np.testing.assert_allclose(
+        g.evaluate(g.knot_times)[0][:-1], tr.evaluate(g.knot_times)[0][:-1], atol=1e-12
+    )
