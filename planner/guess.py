@@ -90,19 +90,29 @@ DETOURS = (
 )
 
 
+def _collides(robot, traj: SplineTrajectory, obstacles, dt: float = 0.01) -> bool:
+    from planner.geometry import capsule_clearance
+
+    q = traj.sample(dt)[1][0]
+    a, b, radii = robot.capsules(q)
+    return any(
+        float(capsule_clearance(a, b, radii, o.a, o.b, o.radius).min()) < 0 for o in obstacles
+    )
+
+
 def candidates(
-    robot, q_start: np.ndarray, q_goal: np.ndarray, n_segments: int, velocity, jerk, detours: bool
+    robot, q_start: np.ndarray, q_goal: np.ndarray, n_segments: int, velocity, jerk, obstacles=()
 ) -> list[tuple[str, SplineTrajectory]]:
-    """Structured initial guesses: the straight joint-space line, and with ``detours`` one
-    waypoint halfway round the base (in cylindrical coordinates) at several reaches and hand
-    headings (pulled in with the hand pointing back to the base, retracted, swung round)."""
+    """Structured initial guesses: the straight joint-space line (unless it hits an obstacle),
+    and with obstacles one waypoint halfway round the base (in cylindrical coordinates) at
+    several reaches and hand headings (pulled in with the hand pointing back to the base,
+    deeper, or retracted with the hand pointing out)."""
     from robots.base import ContainerPose, UnreachableError
 
-    out = [
-        ("straight", through_waypoints(np.vstack([q_start, q_goal]), n_segments, velocity, jerk))
-    ]
-    if not detours:
-        return out
+    straight = through_waypoints(np.vstack([q_start, q_goal]), n_segments, velocity, jerk)
+    if not obstacles:
+        return [("straight", straight)]
+    out = [] if _collides(robot, straight, obstacles) else [("straight", straight)]
     kin = robot.fk(np.vstack([q_start, q_goal]))
     (rs, ts), (rg, tg) = _polar(kin.container_position[0]), _polar(kin.container_position[1])
     tm = ts + np.angle(np.exp(1j * (tg - ts))) / 2
@@ -116,4 +126,4 @@ def candidates(
             continue
         way = np.vstack([q_start, q_mid, q_goal])
         out.append((name, through_waypoints(way, n_segments, velocity, jerk)))
-    return out
+    return out or [("straight", straight)]

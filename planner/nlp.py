@@ -148,6 +148,12 @@ class _Block:
     kind: list = field(default_factory=list)  # per row: key into the bound table
 
 
+# Decision variables are solved for in these units, so that all are of order one for IPOPT:
+# durations [0.5 s], knot positions [rad], velocities [rad/s], accelerations [4 rad/s^2],
+# jerks [10 rad/s^3].
+VARIABLE_SCALE = {"h": 0.5, "P": 1.0, "V": 1.0, "A": 4.0, "J": 10.0}
+
+
 class BuiltNLP:
     """An IPOPT solver for one :class:`Shape`; call :meth:`solve` with a :class:`Problem`."""
 
@@ -156,11 +162,14 @@ class BuiltNLP:
         self.robot, self.shape = robot, shape
         n, nj, m = shape.n_segments, robot.n_joints, shape.samples_per_segment
         self.n, self.nj = n, nj
-        h = ca.SX.sym("h", n)
-        p_int = ca.SX.sym("P", nj, n - 1)
-        v_int = ca.SX.sym("V", nj, n - 1)
-        a_int = ca.SX.sym("A", nj, n - 1)
-        jerk = ca.SX.sym("J", nj, n)
+        sc = VARIABLE_SCALE
+        h_s = ca.SX.sym("h", n)
+        p_s = ca.SX.sym("P", nj, n - 1)
+        v_s = ca.SX.sym("V", nj, n - 1)
+        a_s = ca.SX.sym("A", nj, n - 1)
+        j_s = ca.SX.sym("J", nj, n)
+        h, p_int, v_int = sc["h"] * h_s, sc["P"] * p_s, sc["V"] * v_s
+        a_int, jerk = sc["A"] * a_s, sc["J"] * j_s
         q0 = ca.SX.sym("q_start", nj)
         qf = ca.SX.sym("q_goal", nj)
         obs = ca.SX.sym("obstacles", 7, shape.n_obstacles)
@@ -258,7 +267,18 @@ class BuiltNLP:
         self.blocks = [b for b in blocks.values() if b.rows]
         g = ca.vertcat(*[r for b in self.blocks for r in b.rows])
         self.n_samples = len(lifted)
-        x = ca.vertcat(h, ca.vec(p_int), ca.vec(v_int), ca.vec(a_int), ca.vec(jerk), *lifted)
+        x = ca.vertcat(h_s, ca.vec(p_s), ca.vec(v_s), ca.vec(a_s), ca.vec(j_s), *lifted)
+        size = nj * (n - 1)
+        self._scale = np.concatenate(
+            [
+                np.full(n, sc["h"]),
+                np.full(size, sc["P"]),
+                np.full(size, sc["V"]),
+                np.full(size, sc["A"]),
+                np.full(nj * n, sc["J"]),
+                np.ones(nj * len(lifted)),
+            ]
+        )
         par = ca.vertcat(q0, qf, ca.vec(obs), w_a)
         self.n_x, self.n_g, self.n_p = x.numel(), g.numel(), par.numel()
         self._g_fn = ca.Function("g", [x, par], [g])
@@ -322,7 +342,7 @@ class BuiltNLP:
                     lo, hi = table[kind]
                 lbg.append(lo)
                 ubg.append(hi)
-        return lbx, ubx, np.array(lbg), np.array(ubg)
+        return lbx / self._scale, ubx / self._scale, np.array(lbg), np.array(ubg)
 
     def parameters(self, prob: Problem) -> np.ndarray:
         obs = np.zeros((7, self.shape.n_obstacles))
@@ -333,17 +353,20 @@ class BuiltNLP:
         )
 
     def pack(self, traj: SplineTrajectory) -> np.ndarray:
-        """Decision vector of a trajectory with this shape's number of segments."""
+        """Decision vector (scaled) of a trajectory with this shape's number of segments."""
         inner = slice(1, self.n)
-        return np.concatenate(
-            [
-                traj.durations,
-                traj.positions[inner].ravel(),
-                traj.velocities[inner].ravel(),
-                traj.accelerations[inner].ravel(),
-                traj.jerks.ravel(),
-                self._sample_configs(traj).ravel(),
-            ]
+        return (
+            np.concatenate(
+                [
+                    traj.durations,
+                    traj.positions[inner].ravel(),
+                    traj.velocities[inner].ravel(),
+                    traj.accelerations[inner].ravel(),
+                    traj.jerks.ravel(),
+                    self._sample_configs(traj).ravel(),
+                ]
+            )
+            / self._scale
         )
 
     def _sample_configs(self, traj: SplineTrajectory) -> np.ndarray:
@@ -355,6 +378,7 @@ class BuiltNLP:
 
     def unpack(self, x: np.ndarray, prob: Problem) -> SplineTrajectory:
         n, nj = self.n, self.nj
+        x = x * self._scale
         k = n * 0 + n
         size = nj * (n - 1)
         h = x[:n]

@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 import robots
-from planner import defaults, guess, nlp, shaping, slosh, verify
+from planner import defaults, guess, nlp, shaping, slosh, spline, verify
 from planner.errors import (
     DeadlineExceeded,
     GoalInCollision,
@@ -46,7 +46,7 @@ from planner.spec import (
 )
 from robots.base import Robot, UnreachableError
 
-REPAIR_ATTEMPTS = 3
+REPAIR_ATTEMPTS = 4
 
 
 def robot_of(name: str) -> Robot:
@@ -177,9 +177,7 @@ def solve_nlp(
     shape = nlp.Shape(robot.name, spec.segments, len(spec.obstacles))
     built, hit = nlp.get(robot, shape)
     prob = nlp.Problem(q0, qf, spec.obstacles, lim, floor=spec.floor)
-    cands = guess.candidates(
-        robot, q0, qf, spec.segments, lim.velocity, lim.jerk, bool(spec.obstacles)
-    )
+    cands = guess.candidates(robot, q0, qf, spec.segments, lim.velocity, lim.jerk, spec.obstacles)
     found, last, statuses = [], None, []
     for name, g in cands:
         if time.perf_counter() > deadline:
@@ -262,20 +260,38 @@ def post_shape(
     return _derivatives(q, dt)
 
 
+def _slowdown_needed(report: verify.Report, final: verify.Samples, lim, window: int) -> np.ndarray:
+    """Per final sample, the slow-down that would bring every joint within its velocity and jerk
+    limits, spread back over the shaper's window (a shaped sample mixes the last ``window``
+    samples of the unshaped motion)."""
+    ratio = np.maximum(
+        np.max(np.abs(final.qd) / lim.velocity, axis=1),
+        np.max(np.abs(final.qddd) / lim.jerk, axis=1) ** (1 / 3),
+    )
+    need = np.maximum(ratio * 1.02, 1.0)
+    padded = np.concatenate([need, np.ones(window)])
+    return np.lib.stride_tricks.sliding_window_view(padded, window + 1).max(axis=1)
+
+
 def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
-    """Suppression of one NLP solution, verified; repaired when it fails (slower uniformly when a
-    limit is exceeded, re-solved with a larger margin when clearance is lost)."""
+    """Suppression of one NLP solution, verified; repaired when it fails. A joint too fast after
+    shaping slows the unshaped motion down locally, where the shaped motion exceeds a limit
+    (shaping after any re-timing still cancels the sway); lost clearance re-solves the NLP
+    with a larger margin."""
     notes = [] if cand.name == "straight" else [f"initial guess: {cand.name}"]
     original = verify.Samples.of_spline(cand.solution.trajectory.on_grid(spec.sample_period), dt)
     traj, margin = cand.solution.trajectory, spec.clearance_margin
+    slowdown = np.ones(int(round(traj.duration / dt)) + 1)
+    shaping_on = spec.suppression.method == "shape"
+    window = int(math.ceil(shaper_duration(spec, pend) / dt)) if shaping_on else 0
+    first_factor = None
     for attempt in range(REPAIR_ATTEMPTS + 1):
-        unshaped = verify.Samples.of_spline(traj.on_grid(spec.sample_period), dt)
+        if np.all(slowdown == 1.0):
+            unshaped = verify.Samples.of_spline(traj.on_grid(spec.sample_period), dt)
+        else:
+            unshaped = _derivatives(spline.warped(traj, slowdown, dt, spec.sample_period), dt)
         try:
-            final = (
-                post_shape(robot, unshaped, pend, spec, dt)
-                if spec.suppression.method == "shape"
-                else unshaped
-            )
+            final = post_shape(robot, unshaped, pend, spec, dt) if shaping_on else unshaped
             report = verify.check(robot, final, spec.obstacles, lim, floor=spec.floor)
             failures = report.failures
         except VerificationFailed as e:
@@ -284,27 +300,49 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
             return cand, final, original, report, notes
         if attempt == REPAIR_ATTEMPTS or time.perf_counter() > deadline:
             break
-        if report is not None and not any(
+        limits_only = report is not None and not any(
             w in f for f in failures for w in ("clearance", "floor", "tilt")
-        ):
+        )
+        if limits_only:
             factor = 1.01 * max(
                 float(report.velocity_ratio.max()), float(report.jerk_ratio.max()) ** (1 / 3)
             )
-            traj = traj.time_scaled(factor)
+            if attempt == 0:
+                first_factor = factor
+                need = _slowdown_needed(report, final, lim, window)
+                box = np.ones(window + 1) / (window + 1)
+                smooth = np.convolve(np.convolve(need, box, mode="same"), box, mode="same")
+                slowdown = np.maximum(smooth[: slowdown.size], 1.0)
+                how = "locally, where the shaped motion was too fast"
+            elif attempt == 1 and first_factor is not None:
+                slowdown = np.full(slowdown.size, first_factor)  # local did not do: uniformly
+                how = "uniformly"
+            else:
+                slowdown = slowdown * factor
+                how = "uniformly"
+            added = float(np.sum(slowdown - 1.0) * dt)
             notes.append(
-                f"repair {attempt + 1}: slowed the NLP motion by x{factor:.3f} "
+                f"repair {attempt + 1}: slowed the NLP motion {how}, +{added:.3f} s "
                 f"({'; '.join(failures)})"
             )
         else:
             margin += defaults.CLEARANCE_MARGIN
             lim = replace(lim, clearance_margin=margin)
             traj = resolve_with(robot, q0, qf, spec, lim, traj, deadline)
+            slowdown = np.ones(int(round(traj.duration / dt)) + 1)
             notes.append(
                 f"repair {attempt + 1}: re-solved with clearance margin {margin * 1000:.0f} mm "
                 f"({'; '.join(failures)})"
             )
     raise VerificationFailed(
         f"no verified trajectory after {REPAIR_ATTEMPTS} repairs: " + "; ".join(failures)
+    )
+
+
+def shaper_duration(spec: PlanSpec, pend: Pendulum) -> float:
+    return max(
+        shaping.design(name, pend.omega, pend.damping_ratio).duration
+        for name in (spec.suppression.shaper, spec.suppression.rotation_shaper)
     )
 
 

@@ -106,3 +106,22 @@ def from_samples(
     h = np.diff(times)
     jerks = (qdd[1:] - qdd[:-1]) / h[:, None]
     return SplineTrajectory(h, np.asarray(q), np.asarray(qd), np.asarray(qdd), jerks)
+
+
+def warped(traj: SplineTrajectory, slowdown: np.ndarray, dt: float, period: float) -> np.ndarray:
+    """Positions of ``traj`` re-timed by a local slow-down, sampled every dt.
+
+    slowdown: (m,) factor >= 1 on the grid dt * arange(m) of the original time (dt'/dt, the
+    local stretch of time); the warped motion is padded at rest to a multiple of ``period``.
+    Returns (n, n_joints) positions on the new uniform grid.
+    """
+    from scipy.interpolate import CubicSpline
+
+    t = dt * np.arange(slowdown.size)
+    warped_t = np.concatenate([[0.0], np.cumsum(0.5 * (slowdown[1:] + slowdown[:-1]) * dt)])
+    total = warped_t[-1]
+    n_steps = int(math.ceil(total / period - 1e-9) * round(period / dt))
+    grid = dt * np.arange(n_steps + 1)
+    # the inverse time map must be smooth (C2), or the warped motion's jerk spikes at every sample
+    back = CubicSpline(warped_t, t, bc_type=((1, 1.0 / slowdown[0]), (1, 1.0 / slowdown[-1])))
+    return traj.evaluate(np.clip(back(np.minimum(grid, total)), 0.0, traj.duration))[0]

@@ -1,0 +1,66 @@
+"""Command line: ``slosh-planner serve`` and ``slosh-planner plan REQUEST.json``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from pydantic import ValidationError
+
+
+def _serve(args) -> int:
+    import os
+
+    import uvicorn
+
+    os.environ.setdefault("SLOSH_DEADLINE", str(args.deadline))
+    uvicorn.run("api.app:app", host=args.host, port=args.port, workers=args.workers)
+    return 0
+
+
+def _plan(args) -> int:
+    from api import convert, schemas
+    from planner import pipeline
+    from planner.errors import PlannerError
+
+    try:
+        text = (
+            sys.stdin.read() if args.request == "-" else open(args.request, encoding="utf-8").read()
+        )
+        req = schemas.PlanRequest.model_validate_json(text)
+        result = pipeline.plan(convert.plan_spec(req, args.deadline))
+    except OSError as e:
+        print(json.dumps({"error": {"code": "io_error", "message": str(e)}}))
+        return 2
+    except ValidationError as e:
+        msg = "; ".join(f"{'.'.join(map(str, x['loc']))}: {x['msg']}" for x in e.errors()[:5])
+        print(json.dumps({"error": {"code": "invalid_request", "message": msg}}))
+        return 2
+    except PlannerError as e:
+        print(json.dumps({"error": {"code": e.code, "message": e.message}}))
+        return 1
+    print(convert.plan_response(result).model_dump_json(indent=args.indent))
+    return 0
+
+
+def main(argv: list[str] | None = None) -> int:
+    p = argparse.ArgumentParser(prog="slosh-planner", description=__doc__)
+    sub = p.add_subparsers(dest="command", required=True)
+    s = sub.add_parser("serve", help="run the HTTP API")
+    s.add_argument("--host", default="127.0.0.1")
+    s.add_argument("--port", type=int, default=8000)
+    s.add_argument("--workers", type=int, default=1, help="server processes")
+    s.add_argument("--deadline", type=float, default=10.0, help="per-request deadline [s]")
+    s.set_defaults(func=_serve)
+    pl = sub.add_parser("plan", help="plan one request and print the response JSON")
+    pl.add_argument("request", help="request JSON file, or - for standard input")
+    pl.add_argument("--deadline", type=float, default=60.0)
+    pl.add_argument("--indent", type=int, default=None)
+    pl.set_defaults(func=_plan)
+    args = p.parse_args(argv)
+    return args.func(args)
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,139 @@
+"""Conversion between the API's pydantic models and the planner's dataclasses."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from api import schemas
+from planner import defaults, shaping
+from planner.geometry import Capsule
+from planner.pendulum import Pendulum
+from planner.slosh import Container, SloshMode
+from planner.spec import JointTarget, PlanResult, PlanSpec, Suppression
+from robots.base import ContainerPose, Robot
+
+
+def _endpoint(e: schemas.Pose | schemas.Joints):
+    if isinstance(e, schemas.Joints):
+        return JointTarget(np.array(e.joints, dtype=float))
+    return ContainerPose(np.array(e.position, dtype=float), float(e.yaw))
+
+
+def container(c: schemas.ContainerIn) -> Container:
+    kw = {k: v for k, v in c.model_dump().items() if v is not None}
+    kw.setdefault("height", max(0.25, c.fill_height))
+    return Container(**kw)
+
+
+def _liquid(liq: schemas.ContainerLiquid | schemas.PendulumLiquid):
+    if isinstance(liq, schemas.PendulumLiquid):
+        return Pendulum(liq.pendulum.length, liq.pendulum.damping_ratio)
+    return container(liq.container)
+
+
+def plan_spec(req: schemas.PlanRequest, default_deadline: float = defaults.DEADLINE) -> PlanSpec:
+    return PlanSpec(
+        robot=req.robot,
+        start=_endpoint(req.start),
+        goal=_endpoint(req.goal),
+        obstacles=tuple(
+            Capsule(np.array(o.a, dtype=float), np.array(o.b, dtype=float), o.radius)
+            for o in req.obstacles
+        ),
+        liquid=_liquid(req.liquid),
+        suppression=Suppression(
+            req.suppression.method, req.suppression.shaper, req.suppression.rotation_shaper
+        ),
+        segments=req.segments,
+        sample_period=req.sample_period,
+        clearance_margin=req.clearance_margin,
+        tilt_tolerance=math.radians(req.tilt_tolerance_deg),
+        velocity_scale=req.velocity_scale,
+        floor=-math.inf if req.floor is None else req.floor,
+        deadline=default_deadline if req.deadline is None else req.deadline,
+    )
+
+
+def plan_response(r: PlanResult) -> schemas.PlanResponse:
+    points = [
+        schemas.TrajectoryPoint(
+            positions=r.q[i].tolist(),
+            velocities=r.qd[i].tolist(),
+            accelerations=r.qdd[i].tolist(),
+            time_from_start=float(r.times[i]),
+        )
+        for i in range(r.times.size)
+    ]
+    m = r.metrics
+    return schemas.PlanResponse(
+        trajectory=schemas.Trajectory(joint_names=list(r.joint_names), points=points),
+        container=schemas.ContainerPath(
+            times=r.times.tolist(),
+            positions=r.container_positions.tolist(),
+            yaw=r.container_yaw.tolist(),
+        ),
+        knots=schemas.Knots(times=r.knot_times.tolist(), positions=r.knot_positions.tolist()),
+        slosh_model=schemas.SloshModelOut(**vars(r.slosh_model)),
+        metrics=schemas.MetricsOut(
+            **{**vars(m), "min_clearance": None if math.isinf(m.min_clearance) else m.min_clearance}
+        ),
+        solver=schemas.SolverOut(
+            status=r.solver.return_status,
+            success=r.solver.success,
+            iterations=r.solver.iterations,
+            solve_time_s=r.solver.solve_time,
+            cache_hit=r.solver.cache_hit,
+        ),
+        notes=list(r.notes),
+    )
+
+
+def robot_out(robot: Robot) -> schemas.RobotOut:
+    return schemas.RobotOut(
+        name=robot.name,
+        joint_names=list(robot.joint_names),
+        position_limits=np.stack([robot.position_lower, robot.position_upper], axis=1).tolist(),
+        velocity_limits=robot.velocity_limits.tolist(),
+        jerk_limits=robot.jerk_limits.tolist(),
+        link_capsules=[
+            {"name": c.name, "frames": [c.frame_a, c.frame_b], "radius": c.radius}
+            for c in robot.link_capsules
+        ]
+        + [
+            {
+                "name": "container",
+                "radius": robot.container.radius,
+                "height": robot.container.height,
+            }
+        ],
+    )
+
+
+def mode_out(m: SloshMode) -> schemas.SloshModeOut:
+    return schemas.SloshModeOut(
+        omega=m.omega,
+        frequency_hz=m.frequency_hz,
+        zeta=m.zeta,
+        pendulum_length=m.pendulum_length,
+        mass_fraction=m.mass_fraction,
+    )
+
+
+def shaper_out(req: schemas.ShaperRequest) -> schemas.ShaperResponse:
+    kw = (
+        {}
+        if req.vibration is None or req.type not in ("ei", "ei2")
+        else {"vibration": req.vibration}
+    )
+    f = shaping.design(req.type, req.omega, req.zeta, **kw)
+    if isinstance(f, shaping.Shaper):
+        return schemas.ShaperResponse(
+            amplitudes=f.amplitudes.tolist(), times=f.times.tolist(), duration=f.duration
+        )
+    dt = f.duration / 100
+    taps = f.kernel(dt)
+    return schemas.ShaperResponse(
+        amplitudes=taps.tolist(), times=(dt * np.arange(taps.size)).tolist(), duration=f.duration
+    )
