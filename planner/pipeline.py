@@ -250,7 +250,9 @@ def post_shape(
     rot = shaping.design(spec.suppression.rotation_shaper, pend.omega, pend.damping_ratio)
     p_sh = shaping.shape(pos, dt, trans)
     y_sh = shaping.shape(yaw, dt, rot)
-    n = max(p_sh.shape[0], y_sh.shape[0])
+    # at rest after the longer of the two, up to the next sample of the returned grid
+    k = max(int(round(spec.sample_period / dt)), 1)
+    n = int(math.ceil((max(p_sh.shape[0], y_sh.shape[0]) - 1) / k)) * k + 1
     p_sh = np.vstack([p_sh, np.repeat(p_sh[-1:], n - p_sh.shape[0], axis=0)])
     y_sh = np.concatenate([y_sh, np.repeat(y_sh[-1:], n - y_sh.shape[0])])
     try:
@@ -284,7 +286,6 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
     slowdown = np.ones(int(round(traj.duration / dt)) + 1)
     shaping_on = spec.suppression.method == "shape"
     window = int(math.ceil(shaper_duration(spec, pend) / dt)) if shaping_on else 0
-    first_factor = None
     for attempt in range(REPAIR_ATTEMPTS + 1):
         if np.all(slowdown == 1.0):
             unshaped = verify.Samples.of_spline(traj.on_grid(spec.sample_period), dt)
@@ -307,16 +308,19 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
             factor = 1.01 * max(
                 float(report.velocity_ratio.max()), float(report.jerk_ratio.max()) ** (1 / 3)
             )
-            if attempt == 0:
-                first_factor = factor
-                need = _slowdown_needed(report, final, lim, window)
+            if attempt < REPAIR_ATTEMPTS - 1:
+                # the excess over 1, filtered twice by a box: the time stretch is then C2, so
+                # the re-timed motion's jerk stays bounded (a kink in it is a jerk impulse);
+                # it is found on the re-timed clock and mapped back to the NLP's own clock
+                excess = _slowdown_needed(report, final, lim, window) - 1.0
                 box = np.ones(window + 1) / (window + 1)
-                smooth = np.convolve(np.convolve(need, box, mode="same"), box, mode="same")
-                slowdown = np.maximum(smooth[: slowdown.size], 1.0)
+                smooth = np.convolve(np.convolve(excess, box, mode="same"), box, mode="same")
+                clock = np.concatenate(
+                    [[0.0], np.cumsum(0.5 * (slowdown[1:] + slowdown[:-1]) * dt)]
+                )
+                extra = np.interp(clock, dt * np.arange(smooth.size), np.maximum(smooth, 0.0))
+                slowdown = slowdown * (1.0 + extra)
                 how = "locally, where the shaped motion was too fast"
-            elif attempt == 1 and first_factor is not None:
-                slowdown = np.full(slowdown.size, first_factor)  # local did not do: uniformly
-                how = "uniformly"
             else:
                 slowdown = slowdown * factor
                 how = "uniformly"

@@ -1,0 +1,134 @@
+import json
+import math
+
+import pytest
+
+from tests.factories import seed_reference_request
+
+
+def test_healthz_and_robots(client):
+    assert client.get("/healthz").json() == {"status": "ok"}
+    robots = client.get("/v1/robots").json()
+    assert [r["name"] for r in robots] == ["pa10"]
+    pa10 = robots[0]
+    assert pa10["joint_names"] == ["S1", "S2", "E1", "E2", "W1", "W2"]
+    assert pa10["velocity_limits"][0] == 1.0 and pa10["jerk_limits"] == [15.0] * 6
+    assert pa10["position_limits"][0][1] == pytest.approx(math.radians(177))
+    assert {c["name"] for c in pa10["link_capsules"]} == {
+        "upper_arm",
+        "forearm",
+        "hand",
+        "container",
+    }
+
+
+def test_slosh_modes(client):
+    r = client.post(
+        "/v1/slosh/modes", json={"container": {"radius": 0.075, "fill_height": 0.17}, "n_modes": 3}
+    )
+    assert r.status_code == 200
+    modes = r.json()["modes"]
+    xi = 1.8411837813406595
+    assert modes[0]["omega"] == pytest.approx(
+        math.sqrt(9.81 * xi / 0.075 * math.tanh(xi * 0.17 / 0.075))
+    )
+    assert modes[0]["frequency_hz"] == pytest.approx(modes[0]["omega"] / (2 * math.pi))
+    assert [m["omega"] for m in modes] == sorted(m["omega"] for m in modes)
+
+
+def test_shapers(client):
+    r = client.post("/v1/shapers", json={"type": "zvd", "omega": 7.0})
+    body = r.json()
+    assert body["amplitudes"] == pytest.approx([0.25, 0.5, 0.25])
+    assert body["times"] == pytest.approx([0, math.pi / 7, 2 * math.pi / 7])
+    assert body["duration"] == pytest.approx(2 * math.pi / 7)
+    ei = client.post("/v1/shapers", json={"type": "ei", "omega": 7.0, "vibration": 0.1}).json()
+    assert ei["amplitudes"] == pytest.approx([0.275, 0.45, 0.275])
+    exp = client.post("/v1/shapers", json={"type": "exp", "omega": 7.0, "zeta": 0.05}).json()
+    assert sum(exp["amplitudes"]) == pytest.approx(1.0) and len(exp["amplitudes"]) == 101
+
+
+@pytest.mark.parametrize(
+    ("body", "field"),
+    [
+        ({"type": "zv3", "omega": 7.0}, "type"),
+        ({"type": "zv", "omega": -1.0}, "omega"),
+        ({"type": "zv", "omega": 7.0, "zeta": 1.0}, "zeta"),
+    ],
+)
+def test_shaper_errors_name_the_field(client, body, field):
+    r = client.post("/v1/shapers", json=body)
+    assert r.status_code == 422
+    err = r.json()["error"]
+    assert err["code"] == "invalid_request" and err["message"].startswith(field)
+
+
+def _plan(client, **overrides):
+    return client.post("/v1/plans", json=seed_reference_request(**overrides))
+
+
+@pytest.mark.parametrize(
+    ("overrides", "field"),
+    [
+        ({"start": {"position": [0.3, -1.0], "yaw": 0.0}}, "start"),
+        ({"segments": 2}, "segments"),
+        ({"segments": 25}, "segments"),
+        ({"sample_period": 0.5}, "sample_period"),
+        ({"obstacles": [{"a": [0, 0, 0], "b": [0, 0, 1], "radius": 0.1}] * 33}, "obstacles"),
+        ({"obstacles": [{"a": [0, 0, 0], "b": [0, 0, 1], "radius": -0.1}]}, "obstacles.0.radius"),
+        ({"liquid": {"pendulum": {"length": 0.0}}}, "liquid"),
+        ({"suppression": {"method": "teleport"}}, "suppression.method"),
+        ({"unknown_field": 1}, "unknown_field"),
+    ],
+)
+def test_invalid_plan_requests_name_the_field(client, overrides, field):
+    r = _plan(client, **overrides)
+    assert r.status_code == 422, r.text
+    err = r.json()["error"]
+    assert err["code"] == "invalid_request"
+    assert field in err["message"]
+
+
+def test_non_finite_and_malformed_bodies(client):
+    text = json.dumps(seed_reference_request()).replace("0.05", "NaN", 1)
+    r = client.post("/v1/plans", content=text, headers={"content-type": "application/json"})
+    assert r.status_code == 422 and "radius" in r.json()["error"]["message"]
+    r = client.post("/v1/plans", content=b"{not json", headers={"content-type": "application/json"})
+    assert r.status_code == 422 and r.json()["error"]["code"] == "invalid_request"
+    r = client.post(
+        "/v1/plans", content=b"x" * (1 << 20 + 1), headers={"content-type": "application/json"}
+    )
+    assert r.status_code == 413 and r.json()["error"]["code"] == "body_too_large"
+
+
+def test_domain_errors_are_422_with_stable_codes(client):
+    r = _plan(client, goal={"position": [2.0, 0.5, 0.2], "yaw": 0.0})
+    assert r.status_code == 422 and r.json()["error"]["code"] == "unreachable_goal"
+    r = _plan(client, obstacles=[{"a": [0.3, -1.0, 0.0], "b": [0.3, -1.0, 0.5], "radius": 0.03}])
+    assert r.status_code == 422 and r.json()["error"]["code"] == "start_in_collision"
+    r = _plan(client, start={"joints": [0.0, -1.0, -1.0]})
+    assert r.status_code == 422 and r.json()["error"]["code"] == "invalid_input"
+    assert (
+        "start.joints" in r.json()["error"]["message"] or "6 values" in r.json()["error"]["message"]
+    )
+    r = _plan(client, liquid={"container": {"radius": 0.05, "fill_height": 0.3, "height": 0.2}})
+    assert r.status_code == 422 and "fill_height" in r.json()["error"]["message"]
+
+
+@pytest.mark.slow
+def test_plan_without_obstacles_is_verified(client):
+    r = _plan(client, obstacles=[], suppression={"method": "shape", "shaper": "zvd"})
+    assert r.status_code == 200, r.text
+    body = r.json()
+    pts = body["trajectory"]["points"]
+    times = [p["time_from_start"] for p in pts]
+    assert times[0] == 0.0
+    assert max(abs(b - a - 0.01) for a, b in zip(times, times[1:], strict=False)) < 1e-9
+    assert body["metrics"]["motion_time"] == pytest.approx(times[-1])
+    assert body["metrics"]["max_velocity_ratio"] <= 1.0 and body["metrics"]["max_jerk_ratio"] <= 1.0
+    assert (
+        body["metrics"]["residual_sway_deg"] < 0.02 * body["metrics"]["residual_sway_unshaped_deg"]
+    )
+    for p in (pts[0], pts[-1]):  # at rest at both ends (finite differences: ~1e-7)
+        assert p["velocities"] == pytest.approx([0.0] * 6, abs=1e-6)
+    assert body["solver"]["success"] and body["metrics"]["min_clearance"] is None  # no obstacles
