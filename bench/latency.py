@@ -1,0 +1,142 @@
+"""Latency of the trajectory NLP on the seed 000 reference case (6 segments, one obstacle).
+
+Prints: cold time (NLP build + first solve), median and 95th percentile of cached solves from
+the same initial guess (target: 100 ms median on a 2-core machine), the motion time with every
+capsule and with the arm links only (the seed's 2.7 s checked only the arm links), and the same
+NLP solved by scipy's SLSQP with the same exact CasADi derivatives (the seed's SQP baseline),
+as a speed ratio in the same run.
+"""
+
+from __future__ import annotations
+
+import math
+import statistics
+import sys
+import time
+
+import numpy as np
+from scipy.optimize import minimize
+
+import robots
+from planner import guess, nlp
+from planner.geometry import Capsule
+from robots.base import ContainerPose
+
+N_CACHED = int(sys.argv[1]) if len(sys.argv) > 1 else 30
+
+
+def reference():
+    robot = robots.get("pa10")
+    lim = nlp.Limits.of(robot)
+    q0 = robot.ik(ContainerPose(np.array([0.3, -1.0, 0.2]), -math.pi / 2))
+    qf = robot.ik(ContainerPose(np.array([0.7, 0.5, 0.2]), 0.0), reference=q0)
+    obs = (Capsule(np.array([0.5, -0.3, 0.0]), np.array([0.5, -0.3, 1.0]), 0.05),)
+    return robot, lim, q0, qf, obs
+
+
+def best_time(robot, lim, q0, qf, obs, capsules=None, floor=0.0):
+    shape = nlp.Shape(robot.name, 6, 1, checked_capsules=capsules)
+    built, _ = nlp.get(robot, shape)
+    prob = nlp.Problem(q0, qf, obs, lim, floor=floor)
+    best = math.inf
+    for _name, g in guess.candidates(robot, q0, qf, 6, lim.velocity, lim.jerk, obs):
+        sol = built.solve(prob, g)
+        if sol.stats.success:
+            best = min(best, sol.trajectory.duration)
+    return best
+
+
+def slsqp(built: nlp.BuiltNLP, prob: nlp.Problem, g):
+    """The same NLP through scipy SLSQP with CasADi's exact gradients and Jacobians."""
+    p = built.parameters(prob)
+    f_fn = built.solver.get_function("nlp_f")
+    grad_f = built.solver.get_function("nlp_grad_f")
+    g_fn = built.solver.get_function("nlp_g")
+    jac_g = built.solver.get_function("nlp_jac_g")
+    lbx, ubx, lbg, ubg = built.bounds(prob)
+    x0 = np.clip(built.pack(g), lbx, ubx)
+    eq = np.flatnonzero(lbg == ubg)
+    lo = np.flatnonzero((lbg > -np.inf) & (lbg != ubg))
+    hi = np.flatnonzero((ubg < np.inf) & (lbg != ubg))
+
+    def gv(xx):
+        return np.asarray(g_fn(xx, p)).ravel()
+
+    def jac(xx):
+        return np.asarray(jac_g(xx, p)[1].full())
+
+    cons = [
+        {"type": "eq", "fun": lambda xx: gv(xx)[eq] - lbg[eq], "jac": lambda xx: jac(xx)[eq]},
+        {"type": "ineq", "fun": lambda xx: gv(xx)[lo] - lbg[lo], "jac": lambda xx: jac(xx)[lo]},
+        {"type": "ineq", "fun": lambda xx: ubg[hi] - gv(xx)[hi], "jac": lambda xx: -jac(xx)[hi]},
+    ]
+    t0 = time.perf_counter()
+    res = minimize(
+        lambda xx: float(f_fn(xx, p)),
+        x0,
+        jac=lambda xx: np.asarray(grad_f(xx, p)[1]).ravel(),
+        bounds=list(zip(lbx, ubx, strict=True)),
+        constraints=cons,
+        method="SLSQP",
+        options={"maxiter": 300, "ftol": 1e-8},
+    )
+    elapsed = time.perf_counter() - t0
+    viol = built.worst_violation(res.x, prob)
+    ok = res.success and (viol is None or viol.amount < 1e-5)
+    return elapsed, ok, float(np.sum(res.x[: built.n] * nlp.VARIABLE_SCALE["h"])), res.nit
+
+
+def main() -> None:
+    robot, lim, q0, qf, obs = reference()
+    prob = nlp.Problem(q0, qf, obs, lim)
+    cands = guess.candidates(robot, q0, qf, 6, lim.velocity, lim.jerk, obs)
+    name, g = cands[0]
+    t0 = time.perf_counter()
+    built = nlp.BuiltNLP(robot, nlp.Shape(robot.name, 6, 1))
+    build = time.perf_counter() - t0
+    first = built.solve(prob, g)
+    cold = time.perf_counter() - t0
+    times = []
+    for _ in range(N_CACHED):
+        sol = built.solve(prob, g)
+        times.append(sol.stats.solve_time)
+    med = statistics.median(times)
+    p95 = float(np.percentile(times, 95))
+    print(f"reference case, 6 segments, guess '{name}': {first.stats.iterations} IPOPT iterations, "
+          f"motion time {first.trajectory.duration:.3f} s")
+    print("| measure | value |")
+    print("|---|---|")
+    print(f"| NLP build | {build:.3f} s |")
+    print(f"| cold (build + first solve) | {cold:.3f} s |")
+    print(f"| cached solve, median of {N_CACHED} | {med * 1000:.0f} ms (target 100 ms) |")
+    print(f"| cached solve, 95th percentile | {p95 * 1000:.0f} ms |")
+    sq_time, sq_ok, sq_T, sq_it = slsqp(built, prob, g)
+    print(f"| SLSQP, same NLP and derivatives | {sq_time:.3f} s, {sq_it} iterations, "
+          f"{'converged' if sq_ok else 'not converged'}, motion {sq_T:.3f} s |")
+    print(f"| speed ratio SLSQP / IPOPT (median) | {sq_time / med:.1f} |")
+    all_caps = best_time(robot, lim, q0, qf, obs)
+    arm_only = best_time(robot, lim, q0, qf, obs, capsules=("upper_arm", "forearm"))
+    arm_no_floor = best_time(robot, lim, q0, qf, obs, capsules=("upper_arm", "forearm"), floor=-np.inf)
+    print()
+    print("| capsules checked (best of the structured guesses) | motion time |")
+    print("|---|---|")
+    print("| seed 000 (arm links only, SQP) | 2.7 s |")
+    print(f"| arm links only, no floor | {arm_no_floor:.3f} s |")
+    print(f"| arm links only, floor at z = 0 | {arm_only:.3f} s |")
+    print(f"| every capsule (arm, hand, container), floor at z = 0 | {all_caps:.3f} s |")
+    spec_lb = max(
+        bound(d, v, j) for d, v, j in zip(qf - q0, lim.velocity, lim.jerk, strict=True)
+    )
+    print(f"| no obstacle at all (jerk-limited lower bound {spec_lb:.3f} s) | "
+          f"{best_time(robot, lim, q0, qf, ()):.3f} s |")
+
+
+def bound(d, v, j):
+    d = abs(d)
+    if d >= 2 * v**1.5 / j**0.5:
+        return d / v + 2 * math.sqrt(v / j)
+    return 4 * (d / (2 * j)) ** (1 / 3)
+
+
+if __name__ == "__main__":
+    main()
