@@ -102,8 +102,10 @@ def main() -> None:
         times.append(sol.stats.solve_time)
     med = statistics.median(times)
     p95 = float(np.percentile(times, 95))
-    print(f"reference case, 6 segments, guess '{name}': {first.stats.iterations} IPOPT iterations, "
-          f"motion time {first.trajectory.duration:.3f} s")
+    print(
+        f"reference case, 6 segments, guess '{name}': {first.stats.iterations} IPOPT iterations, "
+        f"motion time {first.trajectory.duration:.3f} s"
+    )
     print("| measure | value |")
     print("|---|---|")
     print(f"| NLP build | {build:.3f} s |")
@@ -111,12 +113,16 @@ def main() -> None:
     print(f"| cached solve, median of {N_CACHED} | {med * 1000:.0f} ms (target 100 ms) |")
     print(f"| cached solve, 95th percentile | {p95 * 1000:.0f} ms |")
     sq_time, sq_ok, sq_T, sq_it = slsqp(built, prob, g)
-    print(f"| SLSQP, same NLP and derivatives | {sq_time:.3f} s, {sq_it} iterations, "
-          f"{'converged' if sq_ok else 'not converged'}, motion {sq_T:.3f} s |")
+    print(
+        f"| SLSQP, same NLP and derivatives | {sq_time:.3f} s, {sq_it} iterations, "
+        f"{'converged' if sq_ok else 'not converged'}, motion {sq_T:.3f} s |"
+    )
     print(f"| speed ratio SLSQP / IPOPT (median) | {sq_time / med:.1f} |")
     all_caps = best_time(robot, lim, q0, qf, obs)
     arm_only = best_time(robot, lim, q0, qf, obs, capsules=("upper_arm", "forearm"))
-    arm_no_floor = best_time(robot, lim, q0, qf, obs, capsules=("upper_arm", "forearm"), floor=-np.inf)
+    arm_no_floor = best_time(
+        robot, lim, q0, qf, obs, capsules=("upper_arm", "forearm"), floor=-np.inf
+    )
     print()
     print("| capsules checked (best of the structured guesses) | motion time |")
     print("|---|---|")
@@ -124,11 +130,11 @@ def main() -> None:
     print(f"| arm links only, no floor | {arm_no_floor:.3f} s |")
     print(f"| arm links only, floor at z = 0 | {arm_only:.3f} s |")
     print(f"| every capsule (arm, hand, container), floor at z = 0 | {all_caps:.3f} s |")
-    spec_lb = max(
-        bound(d, v, j) for d, v, j in zip(qf - q0, lim.velocity, lim.jerk, strict=True)
+    spec_lb = max(bound(d, v, j) for d, v, j in zip(qf - q0, lim.velocity, lim.jerk, strict=True))
+    print(
+        f"| no obstacle at all (jerk-limited lower bound {spec_lb:.3f} s) | "
+        f"{best_time(robot, lim, q0, qf, ()):.3f} s |"
     )
-    print(f"| no obstacle at all (jerk-limited lower bound {spec_lb:.3f} s) | "
-          f"{best_time(robot, lim, q0, qf, ()):.3f} s |")
 
 
 def bound(d, v, j):

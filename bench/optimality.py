@@ -58,8 +58,10 @@ def main() -> None:
         sol = built.solve(nlp.Problem(q0, qf, (), lim), g)
         t_ruckig = ruckig_time(q0, qf, lim.velocity, lim.jerk)
         t_nlp = sol.trajectory.duration if sol.stats.success else float("nan")
-        print(f"| {name} | {t_nlp:.3f} | {t_ruckig:.3f} | {t_nlp / t_ruckig:.4f} | "
-              f"{sol.stats.iterations} |")
+        print(
+            f"| {name} | {t_nlp:.3f} | {t_ruckig:.3f} | {t_nlp / t_ruckig:.4f} | "
+            f"{sol.stats.iterations} |"
+        )
 
 
 if __name__ == "__main__":

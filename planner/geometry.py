@@ -12,7 +12,8 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-EPS = 1e-12
+EPS = 1e-24  # [m^2] squared length below which a segment is a point
+PARALLEL = 1e-12  # relative |d1 x d2|^2 below which two segments count as parallel
 
 
 @dataclass(frozen=True)
@@ -37,7 +38,9 @@ def segment_distance(p1, q1, p2, q2) -> np.ndarray:
     a_safe, e_safe = np.where(a_ok, a, 1.0), np.where(e_ok, e, 1.0)
     denom = a * e - b * b
     s = np.where(
-        denom > EPS * np.maximum(a * e, EPS), (b * f - c * e) / np.where(denom > 0, denom, 1.0), 0.0
+        denom > PARALLEL * np.maximum(a * e, EPS),
+        (b * f - c * e) / np.where(denom > 0, denom, 1.0),
+        0.0,
     )
     s = np.clip(s, 0.0, 1.0)
     t = (b * s + f) / e_safe
@@ -51,7 +54,21 @@ def segment_distance(p1, q1, p2, q2) -> np.ndarray:
     s = np.where(a_ok, np.where(e_ok, s, np.clip(-c / a_safe, 0.0, 1.0)), 0.0)
     t = np.where(e_ok, np.where(a_ok, t, np.clip(f / e_safe, 0.0, 1.0)), 0.0)
     diff = p1 + d1 * s[..., None] - p2 - d2 * t[..., None]
-    return np.linalg.norm(diff, axis=-1)
+    best = np.linalg.norm(diff, axis=-1)
+    # near-parallel pairs: the closest points may sit at an end the case analysis did not pick
+    ends = (
+        _point_segment(p1, p2, d2, e),
+        _point_segment(q1, p2, d2, e),
+        _point_segment(p2, p1, d1, a),
+        _point_segment(q2, p1, d1, a),
+    )
+    return np.minimum.reduce([best, *ends])
+
+
+def _point_segment(x, p, d, dd) -> np.ndarray:
+    """Distance from points x to segments p + u d, u in [0, 1]; dd = |d|^2."""
+    u = np.clip(np.sum((x - p) * d, axis=-1) / np.where(dd > EPS, dd, 1.0), 0.0, 1.0)
+    return np.linalg.norm(x - p - d * u[..., None], axis=-1)
 
 
 def capsule_clearance(a1, b1, r1, a2, b2, r2) -> np.ndarray:

@@ -305,9 +305,6 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
             w in f for f in failures for w in ("clearance", "floor", "tilt")
         )
         if limits_only:
-            factor = 1.01 * max(
-                float(report.velocity_ratio.max()), float(report.jerk_ratio.max()) ** (1 / 3)
-            )
             if attempt < REPAIR_ATTEMPTS - 1:
                 # the excess over 1, filtered twice by a box: the time stretch is then C2, so
                 # the re-timed motion's jerk stays bounded (a kink in it is a jerk impulse);
@@ -315,14 +312,19 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
                 excess = _slowdown_needed(report, final, lim, window) - 1.0
                 box = np.ones(window + 1) / (window + 1)
                 smooth = np.convolve(np.convolve(excess, box, mode="same"), box, mode="same")
-                clock = np.concatenate(
-                    [[0.0], np.cumsum(0.5 * (slowdown[1:] + slowdown[:-1]) * dt)]
-                )
+                clock = spline.warp_clock(slowdown, dt)
                 extra = np.interp(clock, dt * np.arange(smooth.size), np.maximum(smooth, 0.0))
                 slowdown = slowdown * (1.0 + extra)
                 how = "locally, where the shaped motion was too fast"
             else:
-                slowdown = slowdown * factor
+                slowdown = (
+                    slowdown
+                    * 1.01
+                    * max(
+                        float(report.velocity_ratio.max()),
+                        float(report.jerk_ratio.max()) ** (1 / 3),
+                    )
+                )
                 how = "uniformly"
             added = float(np.sum(slowdown - 1.0) * dt)
             notes.append(

@@ -108,6 +108,11 @@ def from_samples(
     return SplineTrajectory(h, np.asarray(q), np.asarray(qd), np.asarray(qdd), jerks)
 
 
+def warp_clock(slowdown: np.ndarray, dt: float) -> np.ndarray:
+    """The re-timed clock t'(t) = integral of the slow-down, at the samples dt * arange(m)."""
+    return np.concatenate([[0.0], np.cumsum(0.5 * (slowdown[1:] + slowdown[:-1]) * dt)])
+
+
 def warped(traj: SplineTrajectory, slowdown: np.ndarray, dt: float, period: float) -> np.ndarray:
     """Positions of ``traj`` re-timed by a local slow-down, sampled every dt.
 
@@ -118,7 +123,7 @@ def warped(traj: SplineTrajectory, slowdown: np.ndarray, dt: float, period: floa
     from scipy.interpolate import CubicSpline
 
     t = dt * np.arange(slowdown.size)
-    warped_t = np.concatenate([[0.0], np.cumsum(0.5 * (slowdown[1:] + slowdown[:-1]) * dt)])
+    warped_t = warp_clock(slowdown, dt)
     total = warped_t[-1]
     n_steps = int(math.ceil(total / period - 1e-9) * round(period / dt))
     grid = dt * np.arange(n_steps + 1)

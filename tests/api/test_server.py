@@ -27,7 +27,10 @@ def start_server(python: str, cwd: Path, env_extra: dict) -> tuple[subprocess.Po
     env = {**os.environ, **env_extra}
     proc = subprocess.Popen(
         [python, "-m", "uvicorn", "api.app:app", "--host", "127.0.0.1", "--port", str(port)],
-        cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        cwd=cwd,
+        env=env,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
     )
     url = f"http://127.0.0.1:{port}"
     end = time.monotonic() + 180
@@ -75,8 +78,12 @@ def test_real_server_plans_answers_health_and_rejects_when_full():
         worker.join(timeout=120)
         assert results["plan"].status_code == 200, results["plan"].text
         assert results["plan"].json()["solver"]["success"]
-        bad = httpx.post(f"{url}/v1/plans", content=b'{"start": 1}', timeout=10,
-                         headers={"content-type": "application/json"})
+        bad = httpx.post(
+            f"{url}/v1/plans",
+            content=b'{"start": 1}',
+            timeout=10,
+            headers={"content-type": "application/json"},
+        )
         assert bad.status_code == 422 and bad.json()["error"]["code"] == "invalid_request"
     finally:
         stop(proc)
