@@ -8,6 +8,7 @@ import numpy as np
 
 from api import schemas
 from planner import defaults, shaping
+from planner.errors import InvalidInput
 from planner.geometry import Capsule
 from planner.pendulum import Pendulum
 from planner.slosh import Container, SloshMode
@@ -44,7 +45,10 @@ def plan_spec(req: schemas.PlanRequest, default_deadline: float = defaults.DEADL
         ),
         liquid=_liquid(req.liquid),
         suppression=Suppression(
-            req.suppression.method, req.suppression.shaper, req.suppression.rotation_shaper
+            req.suppression.method,
+            req.suppression.shaper,
+            req.suppression.rotation_shaper,
+            req.suppression.decomposition,
         ),
         segments=req.segments,
         sample_period=req.sample_period,
@@ -122,11 +126,15 @@ def mode_out(m: SloshMode) -> schemas.SloshModeOut:
 
 
 def shaper_out(req: schemas.ShaperRequest) -> schemas.ShaperResponse:
-    kw = (
-        {}
-        if req.vibration is None or req.type not in ("ei", "ei2")
-        else {"vibration": req.vibration}
-    )
+    kw = {}
+    if req.vibration is not None and req.type in ("ei", "ei2"):
+        kw = {"vibration": req.vibration}
+    if req.type == "zv2lin":
+        if req.angular_velocity is None or req.radius is None:
+            raise InvalidInput("zv2lin needs angular_velocity [rad/s] and radius [m]", field="type")
+        kw = {"angular_velocity": req.angular_velocity, "radius": req.radius}
+        if req.travel is not None:
+            kw["travel"] = req.travel
     f = shaping.design(req.type, req.omega, req.zeta, **kw)
     if isinstance(f, shaping.Shaper):
         return schemas.ShaperResponse(

@@ -11,6 +11,7 @@ Finite = Annotated[float, Field(allow_inf_nan=False)]
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 ShaperName = Literal["zv", "zvd", "zvdd", "ei", "ei2", "exp"]
+RotationShaperName = Literal["zv", "zvd", "zvdd", "ei", "ei2", "exp", "zv2lin"]
 
 
 class _Strict(BaseModel):
@@ -62,7 +63,8 @@ class PendulumLiquid(_Strict):
 class SuppressionIn(_Strict):
     method: Literal["none", "shape"] = "shape"
     shaper: ShaperName = "zvd"
-    rotation_shaper: ShaperName = "zvd"
+    rotation_shaper: RotationShaperName = "zvd"
+    decomposition: Literal["container", "wrist_and_yaw"] = "container"
 
 
 PLAN_EXAMPLE = {
@@ -207,10 +209,14 @@ class ShaperRequest(_Strict):
         extra="forbid", json_schema_extra={"examples": [{"type": "zvd", "omega": 7.0, "zeta": 0.0}]}
     )
 
-    type: ShaperName
+    type: RotationShaperName
     omega: Annotated[float, Field(gt=0, le=1e4, allow_inf_nan=False)]
     zeta: Annotated[float, Field(ge=0, lt=1, allow_inf_nan=False)] = 0.0
     vibration: Annotated[float, Field(gt=0, lt=0.5, allow_inf_nan=False)] | None = None
+    # zv2lin: yaw rate [rad/s], pendulum radius from the yaw axis [m], yaw travel [rad]
+    angular_velocity: Annotated[float, Field(gt=0, le=10, allow_inf_nan=False)] | None = None
+    radius: Annotated[float, Field(gt=0, le=5, allow_inf_nan=False)] | None = None
+    travel: Annotated[float, Field(gt=0, le=4 * math.pi, allow_inf_nan=False)] | None = None
 
 
 class ShaperResponse(BaseModel):

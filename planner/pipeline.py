@@ -37,6 +37,7 @@ from planner.errors import (
 from planner.geometry import capsule_clearance
 from planner.pendulum import Pendulum, simulate
 from planner.spec import (
+    DECOMPOSITIONS,
     METHODS,
     JointTarget,
     Metrics,
@@ -238,23 +239,52 @@ def _derivatives(q: np.ndarray, dt: float) -> verify.Samples:
     return verify.Samples(t, q, qd[inner], qdd[inner], qddd[inner])
 
 
+def rotation_shaper(robot: Robot, spec: PlanSpec, pend: Pendulum, travel: float, duration: float):
+    """The yaw shaper; ZV2lin is designed for the hand radius and the mean yaw rate of eq. 21."""
+    name = spec.suppression.rotation_shaper
+    if name != "zv2lin":
+        return shaping.design(name, pend.omega, pend.damping_ratio)
+    if abs(travel) < 1e-3:  # no rotation to shape: the translation shaper's mode is enough
+        return shaping.design("zvd", pend.omega, pend.damping_ratio)
+    return shaping.design(
+        "zv2lin",
+        pend.omega,
+        pend.damping_ratio,
+        angular_velocity=abs(travel) / duration,
+        radius=robot.hand_length,
+        travel=abs(travel),
+    )
+
+
 def post_shape(
     robot: Robot, s: verify.Samples, pend: Pendulum, spec: PlanSpec, dt: float
 ) -> verify.Samples:
-    """Seed 000 sec. 3: shape the container pivot's translation (all axes alike) and its yaw in
-    task space, then map every sample back to joints by IK on one branch."""
+    """Seed 000 sec. 3: shape the translation (all axes alike) and the yaw in task space, then
+    map every sample back to joints by IK on one branch.
+
+    decomposition "container": the container pivot's path and its yaw are shaped;
+    "wrist_and_yaw" (sec. 3.2): the wrist's path is shaped, and the yaw follows a rectangular
+    rate (gamma_f - gamma_s) / T over the unshaped time T (eq. 21), shaped by the rotation shaper.
+    """
     kin = robot.fk(s.q)
-    pos = kin.container_position
     yaw = np.unwrap(kin.yaw)
+    travel, duration = float(yaw[-1] - yaw[0]), float(s.times[-1])
     trans = shaping.design(spec.suppression.shaper, pend.omega, pend.damping_ratio)
-    rot = shaping.design(spec.suppression.rotation_shaper, pend.omega, pend.damping_ratio)
-    p_sh = shaping.shape(pos, dt, trans)
-    y_sh = shaping.shape(yaw, dt, rot)
+    rot = rotation_shaper(robot, spec, pend, travel, duration)
+    if spec.suppression.decomposition == "wrist_and_yaw":
+        p_sh = shaping.shape(kin.frames[:, robot.wrist_index], dt, trans)
+        y_sh = shaping.shape(yaw[0] + travel * s.times / duration, dt, rot)
+    else:
+        p_sh = shaping.shape(kin.container_position, dt, trans)
+        y_sh = shaping.shape(yaw, dt, rot)
     # at rest after the longer of the two, up to the next sample of the returned grid
     k = max(int(round(spec.sample_period / dt)), 1)
     n = int(math.ceil((max(p_sh.shape[0], y_sh.shape[0]) - 1) / k)) * k + 1
     p_sh = np.vstack([p_sh, np.repeat(p_sh[-1:], n - p_sh.shape[0], axis=0)])
     y_sh = np.concatenate([y_sh, np.repeat(y_sh[-1:], n - y_sh.shape[0])])
+    if spec.suppression.decomposition == "wrist_and_yaw":
+        heading = np.stack([np.cos(y_sh), np.sin(y_sh), np.zeros_like(y_sh)], axis=1)
+        p_sh = p_sh + robot.hand_length * heading
     try:
         q = robot.ik_path(p_sh, y_sh, reference=s.q[0])
     except UnreachableError as e:
@@ -346,8 +376,11 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
 
 
 def shaper_duration(spec: PlanSpec, pend: Pendulum) -> float:
+    """The longer shaper's duration [s] (ZV2lin is at most one damped period by design)."""
     return max(
-        shaping.design(name, pend.omega, pend.damping_ratio).duration
+        pend.period
+        if name == "zv2lin"
+        else shaping.design(name, pend.omega, pend.damping_ratio).duration
         for name in (spec.suppression.shaper, spec.suppression.rotation_shaper)
     )
 
@@ -366,6 +399,12 @@ def plan(spec: PlanSpec) -> PlanResult:
     """Plan, suppress, verify: a trajectory is returned only after every check passed."""
     t_begin = time.perf_counter()
     deadline = t_begin + spec.deadline
+    if spec.suppression.decomposition not in DECOMPOSITIONS:
+        raise InvalidInput(
+            f"suppression.decomposition {spec.suppression.decomposition!r} is not available; "
+            f"use one of {DECOMPOSITIONS}",
+            field="suppression.decomposition",
+        )
     if spec.suppression.method not in METHODS:
         raise InvalidInput(
             f"suppression.method {spec.suppression.method!r} is not available; "

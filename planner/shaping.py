@@ -233,8 +233,16 @@ def exponential(omega: float, zeta: float = 0.0) -> ExponentialFilter:
     return ExponentialFilter(omega, zeta)
 
 
-# Designers by name, for the API and the pipeline; ZV2lin (seed 000 sec. 2.2) joins here.
+def _zv2lin(omega: float, zeta: float = 0.0, **params) -> Shaper:
+    """ZV2lin (seed 000 sec. 2.2), designed numerically in planner/zv2lin.py."""
+    from planner.zv2lin import zv2lin
+
+    return zv2lin(omega, zeta, **params)
+
+
+# Designers by name, for the API and the pipeline.
 DESIGNERS: dict[str, Callable[..., Filter]] = {
+    "zv2lin": _zv2lin,
     "zv": zv,
     "zvd": zvd,
     "zvdd": zvdd,

@@ -31,14 +31,21 @@ Liquid = Container | Pendulum
 METHODS = ("none", "shape")
 
 
+DECOMPOSITIONS = ("container", "wrist_and_yaw")
+
+
 @dataclass(frozen=True)
 class Suppression:
     """method: "none" or "shape" (task-space post-shaping, seed 000 sec. 3);
-    shaper: translation shaper; rotation_shaper: yaw shaper (names of planner.shaping)."""
+    shaper: translation shaper; rotation_shaper: yaw shaper (names of planner.shaping);
+    decomposition: "container" shapes the container pivot's path and its yaw; "wrist_and_yaw"
+    (seed 000 sec. 3.2) shapes the wrist's path and gives the yaw a rectangular rate profile
+    over the unshaped time (eq. 21), shaped with the rotation shaper."""
 
     method: str = "shape"
     shaper: str = "zvd"
     rotation_shaper: str = "zvd"
+    decomposition: str = "container"
 
 
 @dataclass(frozen=True)

@@ -91,6 +91,8 @@ class Robot(Protocol):
     jerk_limits: np.ndarray  # (n_joints,) [rad/s^3]
     link_capsules: tuple[LinkCapsule, ...]
     container: ContainerGeometry
+    hand_length: float  # [m] wrist centre to container centre, horizontal when upright
+    wrist_index: int  # index of the wrist centre in Kinematics.frames
 
     @property
     def n_joints(self) -> int: ...

@@ -55,6 +55,8 @@ class PA10:
     position_lower = -position_upper
     velocity_limits = np.array([1.0, 1.0, 2.0, 2 * math.pi, 2 * math.pi, 2 * math.pi])
     jerk_limits = np.full(6, 15.0)  # seed 000: "15 m/s^3", i.e. rad/s^3 on every joint
+    hand_length = HAND
+    wrist_index = CAPSULE_FRAMES.index(5)
     link_capsules = (
         LinkCapsule("upper_arm", 1, 3, 0.06),
         LinkCapsule("forearm", 3, 5, 0.05),
