@@ -256,24 +256,42 @@ def rotation_shaper(robot: Robot, spec: PlanSpec, pend: Pendulum, travel: float,
     )
 
 
+def shapers_for(robot: Robot, spec: PlanSpec, pend: Pendulum, s: verify.Samples):
+    """The translation and the yaw shaper for a motion (ZV2lin needs its yaw rate)."""
+    yaw = np.unwrap(robot.fk(s.q[[0, -1]]).yaw)
+    trans = shaping.design(spec.suppression.shaper, pend.omega, pend.damping_ratio)
+    return trans, rotation_shaper(robot, spec, pend, float(yaw[-1] - yaw[0]), float(s.times[-1]))
+
+
+def yaw_smoothing(robot: Robot, s: verify.Samples, rot) -> float:
+    """Moving-average length [s] that makes the shaped rate staircase of eq. 21 jerk-feasible."""
+    yaw = np.unwrap(robot.fk(s.q[[0, -1]]).yaw)
+    rate = abs(float(yaw[-1] - yaw[0])) / float(s.times[-1])
+    step = float(np.max(rot.amplitudes if isinstance(rot, shaping.Shaper) else [1.0])) * rate
+    return max(math.sqrt(4.0 * step / float(np.min(robot.jerk_limits))), 0.02)
+
+
 def post_shape(
-    robot: Robot, s: verify.Samples, pend: Pendulum, spec: PlanSpec, dt: float
+    robot: Robot, s: verify.Samples, spec: PlanSpec, dt: float, trans, rot
 ) -> verify.Samples:
     """Seed 000 sec. 3: shape the translation (all axes alike) and the yaw in task space, then
     map every sample back to joints by IK on one branch.
 
     decomposition "container": the container pivot's path and its yaw are shaped;
     "wrist_and_yaw" (sec. 3.2): the wrist's path is shaped, and the yaw follows a rectangular
-    rate (gamma_f - gamma_s) / T over the unshaped time T (eq. 21), shaped by the rotation shaper.
+    rate (gamma_f - gamma_s) / T over the unshaped time T (eq. 21), shaped by the rotation
+    shaper. A shaped rectangular rate is a staircase, whose steps no jerk-limited joint can
+    follow, so it is smoothed by two moving averages of tau = sqrt(4 dOmega_max / J_min) seconds
+    (yaw jerk at most about J_min / 4; linear filters commute with the shaper: its zero at the
+    mode stays).
     """
     kin = robot.fk(s.q)
     yaw = np.unwrap(kin.yaw)
-    travel, duration = float(yaw[-1] - yaw[0]), float(s.times[-1])
-    trans = shaping.design(spec.suppression.shaper, pend.omega, pend.damping_ratio)
-    rot = rotation_shaper(robot, spec, pend, travel, duration)
     if spec.suppression.decomposition == "wrist_and_yaw":
         p_sh = shaping.shape(kin.frames[:, robot.wrist_index], dt, trans)
-        y_sh = shaping.shape(yaw[0] + travel * s.times / duration, dt, rot)
+        ramp = yaw[0] + (yaw[-1] - yaw[0]) * s.times / s.times[-1]
+        smooth = shaping.exponential(2 * math.pi / yaw_smoothing(robot, s, rot))
+        y_sh = shaping.shape(shaping.shape(shaping.shape(ramp, dt, rot), dt, smooth), dt, smooth)
     else:
         p_sh = shaping.shape(kin.container_position, dt, trans)
         y_sh = shaping.shape(yaw, dt, rot)
@@ -315,14 +333,20 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
     traj, margin = cand.solution.trajectory, spec.clearance_margin
     slowdown = np.ones(int(round(traj.duration / dt)) + 1)
     shaping_on = spec.suppression.method == "shape"
-    window = int(math.ceil(shaper_duration(spec, pend) / dt)) if shaping_on else 0
+    if shaping_on:  # designed once, for the NLP's own timing
+        trans, rot = shapers_for(robot, spec, pend, original)
+        wrist = spec.suppression.decomposition == "wrist_and_yaw"
+        extra = 2 * yaw_smoothing(robot, original, rot) if wrist else 0.0
+        window = int(math.ceil((max(trans.duration, rot.duration) + extra) / dt))
+    else:
+        window = 0
     for attempt in range(REPAIR_ATTEMPTS + 1):
         if np.all(slowdown == 1.0):
             unshaped = verify.Samples.of_spline(traj.on_grid(spec.sample_period), dt)
         else:
             unshaped = _derivatives(spline.warped(traj, slowdown, dt, spec.sample_period), dt)
         try:
-            final = post_shape(robot, unshaped, pend, spec, dt) if shaping_on else unshaped
+            final = post_shape(robot, unshaped, spec, dt, trans, rot) if shaping_on else unshaped
             report = verify.check(robot, final, spec.obstacles, lim, floor=spec.floor)
             failures = report.failures
         except VerificationFailed as e:
@@ -372,16 +396,6 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
             )
     raise VerificationFailed(
         f"no verified trajectory after {REPAIR_ATTEMPTS} repairs: " + "; ".join(failures)
-    )
-
-
-def shaper_duration(spec: PlanSpec, pend: Pendulum) -> float:
-    """The longer shaper's duration [s] (ZV2lin is at most one damped period by design)."""
-    return max(
-        pend.period
-        if name == "zv2lin"
-        else shaping.design(name, pend.omega, pend.damping_ratio).duration
-        for name in (spec.suppression.shaper, spec.suppression.rotation_shaper)
     )
 
 

@@ -46,7 +46,8 @@ def _integrator() -> ca.Function:
     force = (ca.vertcat(0, 0, -g) - acc) / length
     ndd = force - ca.dot(n, force) * n - ca.dot(nd, nd) * n - c * (nd - ca.dot(n, nd) * n)
     dae = {"x": x, "p": p, "t": tau, "ode": dur * ca.vertcat(nd, ndd)}
-    return ca.integrator("yaw_piece", "cvodes", dae, 0.0, 1.0, {"abstol": 1e-11, "reltol": 1e-9})
+    opts = {"abstol": 1e-11, "reltol": 1e-9, "max_num_steps": 1_000_000}
+    return ca.integrator("yaw_piece", "cvodes", dae, 0.0, 1.0, opts)
 
 
 def _steps(y, gamma, delta_rate, radius, length):

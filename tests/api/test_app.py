@@ -132,3 +132,14 @@ def test_plan_without_obstacles_is_verified(client):
     for p in (pts[0], pts[-1]):  # at rest at both ends (finite differences: ~1e-7)
         assert p["velocities"] == pytest.approx([0.0] * 6, abs=1e-6)
     assert body["solver"]["success"] and body["metrics"]["min_clearance"] is None  # no obstacles
+
+
+def test_zv2lin_shaper_endpoint(client):
+    body = {"type": "zv2lin", "omega": 7.0, "angular_velocity": 0.58, "radius": 0.2}
+    r = client.post("/v1/shapers", json=body)
+    assert r.status_code == 200, r.text
+    out = r.json()
+    assert sum(out["amplitudes"]) == pytest.approx(1.0) and len(out["amplitudes"]) == 3
+    assert out["duration"] <= 2 * math.pi / 7.0 + 1e-9
+    r = client.post("/v1/shapers", json={"type": "zv2lin", "omega": 7.0})
+    assert r.status_code == 422 and "angular_velocity" in r.json()["error"]["message"]

@@ -56,3 +56,18 @@ def test_invalid_parameters():
         zv2lin.zv2lin(W, 0.0, RATE, -0.1)
     with pytest.raises(zv2lin.InvalidInput, match="travel"):
         zv2lin.zv2lin(W, 0.0, RATE, RADIUS, 0.0)
+
+
+@pytest.mark.slow
+def test_wrist_and_yaw_decomposition_plans_verified():
+    """Seed 000 sec. 3.2 as a suppression option: verified, and the sway is suppressed."""
+    from planner import pipeline
+    from planner.spec import Suppression
+    from tests.factories import seed_reference_spec
+
+    spec = seed_reference_spec(
+        obstacles=(), suppression=Suppression("shape", "zvd", "zv2lin", "wrist_and_yaw")
+    )
+    m = pipeline.plan(spec).metrics
+    assert m.max_velocity_ratio <= 1.0 + 1e-6 and m.max_jerk_ratio <= 1.0 + 1e-6
+    assert m.residual_sway_deg < 0.02 * m.residual_sway_unshaped_deg
