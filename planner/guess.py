@@ -49,35 +49,6 @@ def through_waypoints(
     return from_samples(t, q, qd, qdd)
 
 
-def resampled(traj: SplineTrajectory, n_segments: int) -> SplineTrajectory:
-    """A solved trajectory re-cut into ``n_segments`` uniform segments (a warm start for a
-    different number of segments)."""
-    t = np.linspace(0.0, traj.duration, n_segments + 1)
-    q, qd, qdd, _ = traj.evaluate(t)
-    q[-1], qd[-1], qdd[-1] = traj.positions[-1], 0.0, 0.0
-    return from_samples(t, q, qd, qdd)
-
-
-def split(traj: SplineTrajectory, n_segments: int) -> SplineTrajectory:
-    """The same trajectory with more segments, by halving the longest one until there are
-    ``n_segments``: an exact, feasible warm start for a larger NLP."""
-    h = list(traj.durations)
-    p, v, a = list(traj.positions), list(traj.velocities), list(traj.accelerations)
-    j = list(traj.jerks)
-    while len(h) < n_segments:
-        i = int(np.argmax(h))
-        half = h[i] / 2
-        pm = p[i] + v[i] * half + a[i] * half**2 / 2 + j[i] * half**3 / 6
-        vm = v[i] + a[i] * half + j[i] * half**2 / 2
-        am = a[i] + j[i] * half
-        h[i : i + 1] = [half, half]
-        p.insert(i + 1, pm)
-        v.insert(i + 1, vm)
-        a.insert(i + 1, am)
-        j.insert(i + 1, j[i])
-    return SplineTrajectory(np.array(h), np.array(p), np.array(v), np.array(a), np.array(j))
-
-
 def _polar(p: np.ndarray) -> tuple[float, float]:
     return float(np.hypot(p[0], p[1])), float(np.arctan2(p[1], p[0]))
 

@@ -449,7 +449,3 @@ def get(robot: Robot, shape: Shape) -> tuple[BuiltNLP, bool]:
         built = BuiltNLP(robot, shape)
         _CACHE[key] = built
         return built, False
-
-
-def cache_size() -> int:
-    return len(_CACHE)

@@ -1,7 +1,6 @@
 import numpy as np
 import pytest
 
-from planner import guess
 from planner.spline import SplineTrajectory
 
 
@@ -50,20 +49,3 @@ def test_rest_outside_and_grid():
     assert g.duration == pytest.approx(round(g.duration / 0.01) * 0.01, abs=1e-12)
     assert tr.duration <= g.duration < tr.duration + 0.01
     assert np.all(np.abs(g.velocities) <= np.abs(tr.velocities) + 1e-15)  # slowed, never sped up
-
-
-def test_split_is_exact():
-    tr = _spline(np.random.default_rng(4), n=4)
-    fine = guess.split(tr, 9)
-    assert fine.n_segments == 9 and fine.knot_continuity_error() < 1e-12
-    t = np.linspace(0, tr.duration, 500)
-    for a, b in zip(tr.evaluate(t), fine.evaluate(t), strict=True):
-        np.testing.assert_allclose(a, b, atol=1e-12)
-
-
-def test_resampled_guess_hits_the_trajectory_at_its_knots():
-    tr = _spline(np.random.default_rng(5), n=4)
-    g = guess.resampled(tr, 7)
-    np.testing.assert_allclose(
-        g.evaluate(g.knot_times)[0][:-1], tr.evaluate(g.knot_times)[0][:-1], atol=1e-12
-    )
