@@ -186,15 +186,13 @@ def _angle_direction(th, ph):
     return ca.vertcat(ca.sin(th) * ca.cos(ph), ca.sin(ph), -ca.cos(th) * ca.cos(ph))
 
 
-def casadi_nonlinear(pendulum: Pendulum) -> ca.Function:
-    """Nonlinear spherical pendulum in angles: xdot = f(x, a).
+def nonlinear_rhs(x, a, length, damping, gravity):
+    """xdot of the nonlinear spherical pendulum in angles (CasADi expressions).
 
-    x = [th, th', ph, ph'] [rad, rad/s]; a: (3,) support acceleration [m/s^2].
-    Derived from the direction-vector model by projecting n'' onto the tangent basis
-    dn/d(th, ph) (exact; singular only at ph = +-pi/2).
+    x = [th, th', ph, ph'] [rad, rad/s]; a: (3,) support acceleration [m/s^2]; damping is
+    2 zeta omega_0 [1/s]. Derived from the direction-vector model by projecting n'' onto the
+    tangent basis dn/d(th, ph) (exact; singular only at ph = +-pi/2).
     """
-    x = ca.SX.sym("x", 4)
-    a = ca.SX.sym("a", 3)
     th, thd, ph, phd = x[0], x[1], x[2], x[3]
     q = ca.vertcat(th, ph)
     qd = ca.vertcat(thd, phd)
@@ -202,11 +200,17 @@ def casadi_nonlinear(pendulum: Pendulum) -> ca.Function:
     jac = ca.jacobian(n, q)
     nd = jac @ qd
     jdot_qd = ca.jacobian(nd, q) @ qd
-    g_vec = ca.DM([0.0, 0.0, -pendulum.gravity])
-    c = 2.0 * pendulum.damping_ratio * pendulum.omega
-    rhs = (g_vec - a) / pendulum.length - c * nd - jdot_qd
+    rhs = (ca.vertcat(0, 0, -gravity) - a) / length - damping * nd - jdot_qd
     qdd = ca.solve(jac.T @ jac, jac.T @ rhs)
-    xdot = ca.vertcat(thd, qdd[0], phd, qdd[1])
+    return ca.vertcat(thd, qdd[0], phd, qdd[1])
+
+
+def casadi_nonlinear(pendulum: Pendulum) -> ca.Function:
+    """Nonlinear spherical pendulum in angles: xdot = f(x, a), see :func:`nonlinear_rhs`."""
+    x = ca.SX.sym("x", 4)
+    a = ca.SX.sym("a", 3)
+    c = 2.0 * pendulum.damping_ratio * pendulum.omega
+    xdot = nonlinear_rhs(x, a, pendulum.length, c, pendulum.gravity)
     return ca.Function("pendulum_nonlinear", [x, a], [ca.simplify(xdot)], ["x", "a"], ["xdot"])
 
 
