@@ -35,6 +35,7 @@ bench: $(VENV)/.installed-bench
 	$(BIN)/python bench/shapers.py
 	$(BIN)/python bench/latency.py
 	$(BIN)/python bench/optimality.py
+	$(BIN)/python bench/rotation.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache
