@@ -170,15 +170,29 @@ class _Best:
     name: str
 
 
+def reachable(robot: Robot, obstacles, margin: float) -> tuple:
+    """The obstacles that some configuration could come within ``margin`` of; the others cannot
+    constrain the NLP (the dense check still tests every obstacle)."""
+    from planner.geometry import segment_distance
+
+    c = robot.reach_centre
+    return tuple(
+        o
+        for o in obstacles
+        if segment_distance(c, c, o.a, o.b) - o.radius <= robot.reach_radius + margin
+    )
+
+
 def solve_nlp(
     robot: Robot, q0, qf, spec: PlanSpec, lim: nlp.Limits, deadline: float
 ) -> list[_Best]:
     """Solve from every structured guess; the trajectories that pass the dense check, fastest
     first (distinct local optima: post-shaping may favour a slower one)."""
-    shape = nlp.Shape(robot.name, spec.segments, len(spec.obstacles))
+    near = reachable(robot, spec.obstacles, lim.clearance_margin)
+    shape = nlp.Shape(robot.name, spec.segments, len(near))
     built, hit = nlp.get(robot, shape)
-    prob = nlp.Problem(q0, qf, spec.obstacles, lim, floor=spec.floor)
-    cands = guess.candidates(robot, q0, qf, spec.segments, lim.velocity, lim.jerk, spec.obstacles)
+    prob = nlp.Problem(q0, qf, near, lim, floor=spec.floor)
+    cands = guess.candidates(robot, q0, qf, spec.segments, lim.velocity, lim.jerk, near)
     found, last, statuses = [], None, []
     for name, g in cands:
         if time.perf_counter() > deadline:
@@ -214,8 +228,9 @@ def solve_nlp(
 
 def resolve_with(robot: Robot, q0, qf, spec: PlanSpec, lim: nlp.Limits, warm, deadline: float):
     """One solve warm-started from a previous trajectory (a repair with other limits)."""
-    built, hit = nlp.get(robot, nlp.Shape(robot.name, spec.segments, len(spec.obstacles)))
-    prob = nlp.Problem(q0, qf, spec.obstacles, lim, floor=spec.floor)
+    near = reachable(robot, spec.obstacles, lim.clearance_margin)
+    built, hit = nlp.get(robot, nlp.Shape(robot.name, spec.segments, len(near)))
+    prob = nlp.Problem(q0, qf, near, lim, floor=spec.floor)
     sol = built.solve(prob, warm, cache_hit=hit)
     if not sol.stats.success:
         raise SolverFailed(f"repair solve failed: {sol.stats.return_status}")

@@ -92,6 +92,8 @@ class Robot(Protocol):
     link_capsules: tuple[LinkCapsule, ...]
     container: ContainerGeometry
     hand_length: float  # [m] wrist centre to container centre, horizontal when upright
+    reach_centre: np.ndarray  # (3,) [m] every robot capsule stays within reach_radius of it
+    reach_radius: float  # [m]
     wrist_index: int  # index of the wrist centre in Kinematics.frames
 
     @property

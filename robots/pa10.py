@@ -56,6 +56,7 @@ class PA10:
     velocity_limits = np.array([1.0, 1.0, 2.0, 2 * math.pi, 2 * math.pi, 2 * math.pi])
     jerk_limits = np.full(6, 15.0)  # seed 000: "15 m/s^3", i.e. rad/s^3 on every joint
     hand_length = HAND
+    reach_centre = np.array([0.0, 0.0, L1])  # the shoulder
     wrist_index = CAPSULE_FRAMES.index(5)
     link_capsules = (
         LinkCapsule("upper_arm", 1, 3, 0.06),
@@ -65,6 +66,9 @@ class PA10:
 
     def __init__(self, container: ContainerGeometry | None = None):
         self.container = container or ContainerGeometry()
+        # shoulder to wrist, wrist to container centre, then the container capsule's far end
+        half = max(0.5 * self.container.height - self.container.radius, 0.0)
+        self.reach_radius = L2 + L3 + math.hypot(HAND, half) + self.container.radius
         q = ca.SX.sym("q", 6)
         frames = dh.transforms_casadi(DH_ROWS, _full(q))
         pos = ca.horzcat(*[frames[i][:3, 3] for i in CAPSULE_FRAMES])

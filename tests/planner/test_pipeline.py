@@ -87,3 +87,12 @@ def test_pendulum_of_container_is_the_first_mode():
         math.sqrt(9.81 * 1.8412 / 0.075 * math.tanh(1.8412 * 0.17 / 0.075)), rel=1e-4
     )
     assert pipeline.pendulum_of(SEED_PENDULUM) is SEED_PENDULUM
+
+
+def test_obstacles_out_of_reach_do_not_enter_the_nlp():
+    import robots
+
+    robot = robots.get("pa10")
+    far = Capsule(np.array([5.0, 0.0, 0.0]), np.array([5.0, 0.0, 1.0]), 0.1)
+    near = Capsule(np.array([0.5, -0.3, 0.0]), np.array([0.5, -0.3, 1.0]), 0.05)
+    assert pipeline.reachable(robot, (far, near), 0.01) == (near,)

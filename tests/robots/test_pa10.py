@@ -127,3 +127,19 @@ def test_capsules():
         np.testing.assert_allclose(np.asarray(sa).ravel(), a[0, k], atol=1e-12)
         np.testing.assert_allclose(np.asarray(sb).ravel(), b[0, k], atol=1e-12)
         assert r == radii[k]
+
+
+def test_every_capsule_stays_within_the_reach_sphere():
+    """The bound planner/ uses to drop obstacles no configuration can touch."""
+    rng = np.random.default_rng(11)
+    q = _random_q(rng, 5000)
+    a, b, radii = ROBOT.capsules(q)
+    far = (
+        np.maximum(
+            np.linalg.norm(a - ROBOT.reach_centre, axis=-1),
+            np.linalg.norm(b - ROBOT.reach_centre, axis=-1),
+        )
+        + radii
+    )
+    assert far.max() <= ROBOT.reach_radius + 1e-9
+    assert far.max() > 0.95 * ROBOT.reach_radius  # and it is not loose
