@@ -143,3 +143,21 @@ def test_zv2lin_shaper_endpoint(client):
     assert out["duration"] <= 2 * math.pi / 7.0 + 1e-9
     r = client.post("/v1/shapers", json={"type": "zv2lin", "omega": 7.0})
     assert r.status_code == 422 and "angular_velocity" in r.json()["error"]["message"]
+
+
+def test_openapi_docs_and_examples_validate(client):
+    from api import schemas
+
+    assert client.get("/docs").status_code == 200
+    spec = client.get("/openapi.json").json()
+    assert {"/healthz", "/v1/robots", "/v1/slosh/modes", "/v1/shapers", "/v1/plans"} <= set(
+        spec["paths"]
+    )
+    for model in (schemas.PlanRequest, schemas.SloshModesRequest, schemas.ShaperRequest):
+        for example in model.model_config["json_schema_extra"]["examples"]:
+            model.model_validate(example)  # the examples shown in /docs are valid requests
+    r = client.post(
+        "/v1/slosh/modes",
+        json=schemas.SloshModesRequest.model_config["json_schema_extra"]["examples"][0],
+    )
+    assert r.status_code == 200
