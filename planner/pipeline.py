@@ -471,8 +471,8 @@ def plan(spec: PlanSpec) -> PlanResult:
     best, final, unshaped, report, notes = outcome
     sway = _sway(robot, final.q, dt, pend)
     sway_unshaped = _sway(robot, unshaped.q, dt, pend)
-    kin = robot.fk(final.q[::k])
-    z_acc = np.gradient(np.gradient(robot.fk(final.q).container_position[:, 2], dt), dt)
+    kin = robot.fk(final.q)  # once, on the dense grid; the response takes every k-th sample
+    z_acc = np.gradient(np.gradient(kin.container_position[:, 2], dt), dt)
     w_lo, w_hi = slosh.frequency_band(pend.omega, z_acc, pend.gravity)
     metrics = Metrics(
         motion_time=float(final.times[-1]),
@@ -491,8 +491,8 @@ def plan(spec: PlanSpec) -> PlanResult:
         q=final.q[::k],
         qd=final.qd[::k],
         qdd=final.qdd[::k],
-        container_positions=kin.container_position,
-        container_yaw=np.unwrap(kin.yaw),
+        container_positions=kin.container_position[::k],
+        container_yaw=np.unwrap(kin.yaw)[::k],
         knot_times=best.solution.trajectory.on_grid(spec.sample_period).knot_times,
         knot_positions=best.solution.trajectory.positions,
         slosh_model=SloshModel(pend.omega, pend.damping_ratio, pend.length, w_lo, w_hi),
