@@ -271,17 +271,21 @@ def rotation_shaper(robot: Robot, spec: PlanSpec, pend: Pendulum, travel: float,
     )
 
 
+def yaw_travel(robot: Robot, s: verify.Samples) -> float:
+    """Net yaw of a motion [rad], unwrapped along the whole path (it may exceed pi)."""
+    yaw = np.unwrap(robot.fk(s.q).yaw)
+    return float(yaw[-1] - yaw[0])
+
+
 def shapers_for(robot: Robot, spec: PlanSpec, pend: Pendulum, s: verify.Samples):
     """The translation and the yaw shaper for a motion (ZV2lin needs its yaw rate)."""
-    yaw = np.unwrap(robot.fk(s.q[[0, -1]]).yaw)
     trans = shaping.design(spec.suppression.shaper, pend.omega, pend.damping_ratio)
-    return trans, rotation_shaper(robot, spec, pend, float(yaw[-1] - yaw[0]), float(s.times[-1]))
+    return trans, rotation_shaper(robot, spec, pend, yaw_travel(robot, s), float(s.times[-1]))
 
 
 def yaw_smoothing(robot: Robot, s: verify.Samples, rot) -> float:
     """Moving-average length [s] that makes the shaped rate staircase of eq. 21 jerk-feasible."""
-    yaw = np.unwrap(robot.fk(s.q[[0, -1]]).yaw)
-    rate = abs(float(yaw[-1] - yaw[0])) / float(s.times[-1])
+    rate = abs(yaw_travel(robot, s)) / float(s.times[-1])
     step = float(np.max(rot.amplitudes if isinstance(rot, shaping.Shaper) else [1.0])) * rate
     return max(math.sqrt(4.0 * step / float(np.min(robot.jerk_limits))), 0.02)
 
@@ -356,7 +360,9 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
     else:
         window = 0
     for attempt in range(REPAIR_ATTEMPTS + 1):
-        if np.all(slowdown == 1.0):
+        if traj is cand.solution.trajectory and np.all(slowdown == 1.0):
+            unshaped = original  # the NLP solution as solved: already sampled above
+        elif np.all(slowdown == 1.0):
             unshaped = verify.Samples.of_spline(traj.on_grid(spec.sample_period), dt)
         else:
             unshaped = _derivatives(spline.warped(traj, slowdown, dt, spec.sample_period), dt)
