@@ -61,7 +61,10 @@ class PendulumLiquid(_Strict):
 
 
 class SuppressionIn(_Strict):
-    method: Literal["none", "shape"] = "shape"
+    """method: "shape" post-shapes the NLP motion (seed 000); "dp" re-times the NLP path by
+    dynamic programming (seed 002); "none" returns the NLP motion as it is."""
+
+    method: Literal["none", "shape", "dp"] = "shape"
     shaper: ShaperName = "zvd"
     rotation_shaper: RotationShaperName = "zvd"
     decomposition: Literal["container", "wrist_and_yaw"] = "container"

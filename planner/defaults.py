@@ -35,3 +35,16 @@ TILT_VERIFY_SLACK_DEG = 1e-3  # [deg] numerical slack on the tilt tolerance in v
 SHAPED_CANDIDATES = 3  # NLP local optima that are post-shaped; the fastest final motion wins
 SAMPLE_PERIOD = 0.01  # [s] of a returned trajectory
 DEADLINE = 10.0  # [s] per request
+
+# slosh-aware methods (issue 6)
+RESIDUAL_TOLERANCE_DEG = 0.1  # [deg] largest residual sway the "nlp" and "dp" methods accept
+DP_DT = 0.016  # [s] step of the dynamic program (seed 002 sampled its robot at 16 ms)
+DP_STEP_MULTIPLE = 25  # the number of steps is a multiple of this (few cached builds)
+DP_TERMINAL_WEIGHT = 1e4  # p of seed 002 eq. 29, per terminal error in units of its tolerance
+DP_MAX_ITER = 60  # linearise / recurse / roll out, at most
+DP_RTOL = 1e-5  # the recursion has converged when the cost falls by less than this fraction
+DP_LIMIT_WEIGHT = 1e4  # penalty on joint velocity and jerk ratios beyond the margins below
+DP_VELOCITY_MARGIN = 0.98  # the DP holds |q'| / limit below this at its steps
+DP_JERK_MARGIN = 0.93  # and |q'''| / limit below this (the jerk varies within a step)
+DP_MIN_RATE = 0.05  # s' never falls below this: the path is never run backwards
+DP_HORIZONS = 8  # horizons tried by "dp": the NLP duration plus 1..8 quarter periods

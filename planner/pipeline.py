@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 import robots
-from planner import defaults, guess, nlp, shaping, slosh, spline, verify
+from planner import defaults, guess, nlp, retime, shaping, slosh, spline, verify
 from planner.errors import (
     DeadlineExceeded,
     GoalInCollision,
@@ -420,6 +420,44 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
     )
 
 
+def retime_and_verify(robot, spec, lim, pend, cand: _Best, dt, deadline):
+    """Method "dp" (seed 002): re-time the NLP's path so that the pendulum ends at rest. The
+    horizon grows from the NLP's duration in quarter periods; the first re-timing whose joint
+    motion passes the dense check and whose simulated residual is within the tolerance wins."""
+    traj = cand.solution.trajectory
+    original = verify.Samples.of_spline(traj.on_grid(spec.sample_period), dt)
+    tol = math.radians(defaults.RESIDUAL_TOLERANCE_DEG)
+    step = max(pend.period / 4, spec.sample_period)
+    tried = []
+    for k in range(1, defaults.DP_HORIZONS + 1):
+        if time.perf_counter() > deadline:
+            break
+        n = math.ceil((traj.duration + k * step) / spec.sample_period - 1e-9)
+        horizon = n * spec.sample_period
+        ret = retime.retime(robot, traj, pend, horizon, velocity=lim.velocity, jerk=lim.jerk)
+        if ret.terminal_sway > tol:
+            tried.append(
+                f"{horizon:.2f} s: model residual {math.degrees(ret.terminal_sway):.3f} deg"
+            )
+            continue
+        q, qd, qdd, qddd = retime.joint_samples(traj, ret, dt)
+        final = verify.Samples(dt * np.arange(q.shape[0]), q, qd, qdd, qddd)
+        report = verify.check(robot, final, spec.obstacles, lim, floor=spec.floor)
+        if report.failures:
+            tried.append(f"{horizon:.2f} s: {report.failures[0]}")
+            continue
+        residual = _sway(robot, q, dt, pend).residual
+        if residual > tol:
+            tried.append(f"{horizon:.2f} s: simulated residual {math.degrees(residual):.3f} deg")
+            continue
+        notes = [f"dp: re-timed over {horizon:.2f} s in {ret.iterations} iterations"]
+        return cand, final, original, report, notes
+    raise VerificationFailed(
+        "dp: no re-timing of the NLP path met the limits and the residual tolerance "
+        f"({'; '.join(tried) or 'deadline reached'})"
+    )
+
+
 def _sway(robot: Robot, q: np.ndarray, dt: float, pend: Pendulum):
     """Simulated sway of the container's pendulum, on a grid of at most 10 ms."""
     step = max(int(round(0.01 / dt)), 1)
@@ -466,7 +504,10 @@ def plan(spec: PlanSpec) -> PlanResult:
         if outcome is not None and time.perf_counter() > deadline:
             break
         try:
-            result = suppress_and_verify(robot, q0, qf, spec, lim, pend, cand, dt, deadline)
+            if spec.suppression.method == "dp":
+                result = retime_and_verify(robot, spec, lim, pend, cand, dt, deadline)
+            else:
+                result = suppress_and_verify(robot, q0, qf, spec, lim, pend, cand, dt, deadline)
         except (VerificationFailed, SolverFailed) as e:
             errors.append(f"{cand.name}: {e}")
             continue

@@ -28,7 +28,7 @@ class JointTarget:
 Endpoint = ContainerPose | JointTarget
 Liquid = Container | Pendulum
 
-METHODS = ("none", "shape")
+METHODS = ("none", "shape", "dp")
 
 
 DECOMPOSITIONS = ("container", "wrist_and_yaw")
@@ -36,7 +36,8 @@ DECOMPOSITIONS = ("container", "wrist_and_yaw")
 
 @dataclass(frozen=True)
 class Suppression:
-    """method: "none" or "shape" (task-space post-shaping, seed 000 sec. 3);
+    """method: "none"; "shape" (task-space post-shaping, seed 000 sec. 3); "dp" (re-timing of
+    the NLP path by dynamic programming, seed 002, planner/retime.py);
     shaper: translation shaper; rotation_shaper: yaw shaper (names of planner.shaping);
     decomposition: "container" shapes the container pivot's path and its yaw; "wrist_and_yaw"
     (seed 000 sec. 3.2) shapes the wrist's path and gives the yaw a rectangular rate profile

@@ -1,0 +1,366 @@
+"""Suppression method "dp": re-time the NLP's path so that the pendulum ends at rest (seed 002).
+
+The geometric path is kept: the joint path q(s) of the NLP solution, with s in [0, T0] the NLP's
+own clock. Seed 002 parameterises its path by arc length; the NLP clock is used here because it
+is a regular parameter of the *joint* path (the container's arc length stands still where only
+the yaw turns) and the path derivatives q_s, q_ss, q_sss come exactly from the spline. A re-timing
+s(t) passes through the same configurations, so the NLP's clearance is kept.
+
+State x = [th, th', ph, ph', s, s', s''], input u = s''' (seed 002 eqs. 9-12 with one more
+integrator: a jerk-limited arm cannot follow a path acceleration that jumps at every step). The
+pivot (container centre p) accelerates by a = p_s(s) s'' + p_ss(s) s'^2; the pendulum is the
+nonlinear spherical one of planner.pendulum (3-D pivot, vertical acceleration included).
+
+Cost: sum(u_k^2 dt) / 2 + p |(x_N - x_F) / scale|^2 (seed 002 eq. 29; the energy is written as
+an integral and each terminal error in units of its tolerance). x_F is at rest at the path's
+end with s' = 1 and s'' = 0 (and x_0 has s' = 1): the motion leaves the start and reaches the
+goal as the NLP's own jerk-limited motion does, which needs no extra jerk where q_s = 0.
+
+Solved as in seed 002 sec. II-B: the backward recursion of eqs. 20-24 on the dynamics linearised
+about the current trajectory, a forward pass with the nonlinear dynamics (closed on the
+recursion's gains), repeated until the cost settles.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from planner import defaults
+from planner.pendulum import Pendulum, nonlinear_rhs
+from planner.spline import SplineTrajectory
+from robots.base import Robot
+
+N_STATE = 7
+
+
+@dataclass(frozen=True)
+class LQGains:
+    """The optimal affine law of one backward recursion: du_k = kff_k + K_k dx_k.
+
+    K: (N, n_state); kff: (N,); W0, v0: the value function at step 0 (eq. 17)."""
+
+    K: np.ndarray
+    kff: np.ndarray
+    W0: np.ndarray
+    v0: np.ndarray
+
+
+@dataclass(frozen=True)
+class StageCost:
+    """The quadratic stage costs of seed 002 eq. 15 (eta dropped) for a scalar input:
+    Q (N, n, n), R (N, n), y (N, n), S (N,), z (N,)."""
+
+    Q: np.ndarray
+    R: np.ndarray
+    y: np.ndarray
+    S: np.ndarray
+    z: np.ndarray
+
+
+def lq_backward(
+    A: np.ndarray, B: np.ndarray, cost: StageCost, Q_N: np.ndarray, y_N: np.ndarray
+) -> LQGains:
+    """Seed 002 eqs. 20-27 for a scalar input.
+
+    A: (N, n, n), B: (N, n) the steps x_{k+1} = A_k x_k + B_k u_k; ``cost`` the stage weights;
+    Q_N, y_N the terminal weights (eqs. 26-27). Eq. 21 prints u_i = -H3^-1 [H2 x_i + h5]; with
+    H2 = R + A^T W B of size (n, m) the product must be H2^T x_i, which is what is used (the
+    transposition is lost in the text).
+    """
+    n_steps, n = B.shape
+    K = np.empty((n_steps, n))
+    kff = np.empty(n_steps)
+    W, v = Q_N.copy(), y_N.copy()
+    for k in range(n_steps - 1, -1, -1):
+        a, b = A[k], B[k]
+        wb = W @ b
+        h1 = cost.Q[k] + a.T @ W @ a
+        h2 = cost.R[k] + a.T @ wb
+        h3 = cost.S[k] + b @ wb
+        h4 = cost.y[k] + a.T @ v
+        h5 = cost.z[k] + b @ v
+        K[k] = -h2 / h3
+        kff[k] = -h5 / h3
+        v = h4 - h2 * (h5 / h3)
+        W = h1 - np.outer(h2, h2) / h3
+        W = 0.5 * (W + W.T)
+    return LQGains(K, kff, W, v)
+
+
+def spline_parameters(traj: SplineTrajectory) -> np.ndarray:
+    """The spline as a parameter vector: knot times (n + 1,), then per segment and joint the
+    start state (q, q', q'') and the jerk."""
+    coef = np.stack(
+        [traj.positions[:-1], traj.velocities[:-1], traj.accelerations[:-1], traj.jerks], axis=-1
+    )
+    return np.concatenate([traj.knot_times, coef.ravel()])
+
+
+def _spline_casadi(s, spl, n_segments: int, n_joints: int):
+    """q(s) of the spline whose :func:`spline_parameters` are ``spl`` (s clamped to the ends)."""
+    knots = spl[: n_segments + 1]
+    coef = ca.reshape(spl[n_segments + 1 :], 4, n_joints * n_segments)
+    s = ca.fmin(ca.fmax(s, 0.0), knots[-1])
+    q = 0
+    for i in range(n_segments):
+        inside = s >= knots[i]
+        if i < n_segments - 1:
+            inside = inside * (s < knots[i + 1])
+        tau = s - knots[i]
+        c = coef[:, i * n_joints : (i + 1) * n_joints]
+        poly = c[0, :] + c[1, :] * tau + c[2, :] * tau**2 / 2 + c[3, :] * tau**3 / 6
+        q = q + inside * poly.T
+    return q
+
+
+@dataclass(frozen=True)
+class _Model:
+    """CasADi functions of the discretised dynamics for N steps; every number is an input.
+
+    par = [dt, L, 2 zeta omega, g, spline parameters]."""
+
+    step: ca.Function  # (x, u, par) -> x_next
+    linear: ca.Function  # (X (7, N), U (1, N), par) -> A (7, 7N), B (7, N)
+    rollout: ca.Function  # (x0, ubar, xbar, K, kff, alpha, par) -> X (7, N), U (1, N)
+
+
+@functools.lru_cache(maxsize=16)
+def _model(robot: Robot, n_segments: int, n_steps: int) -> _Model:
+    nj = robot.n_joints
+    x = ca.SX.sym("x", N_STATE)
+    u = ca.SX.sym("u")
+    par = ca.SX.sym("par", 4 + n_segments + 1 + 4 * nj * n_segments)
+    dt, length, damping, gravity = (par[i] for i in range(4))
+    spl = par[4:]
+    sig = ca.SX.sym("s")
+    p = robot.fk_casadi()(_spline_casadi(sig, spl, n_segments, nj))[0][:, -1]
+    p_s = ca.jacobian(p, sig)
+    pivot = ca.Function("pivot_path", [sig, par], [p_s, ca.jacobian(p_s, sig)])
+    xp, ap = ca.SX.sym("x", 4), ca.SX.sym("a", 3)
+    pendulum = ca.Function(
+        "pendulum", [xp, ap, par], [nonlinear_rhs(xp, ap, length, damping, gravity)]
+    )
+
+    def f(xs, us):
+        d1, d2 = pivot(xs[4], par)
+        return ca.vertcat(pendulum(xs[0:4], d1 * xs[6] + d2 * xs[5] ** 2, par), xs[5], xs[6], us)
+
+    k1 = f(x, u)
+    k2 = f(x + dt / 2 * k1, u)
+    k3 = f(x + dt / 2 * k2, u)
+    k4 = f(x + dt * k3, u)
+    x_next = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    step = ca.Function("dp_step", [x, u, par], [x_next])
+    lin = ca.Function("dp_linear", [x, u, par], [ca.jacobian(x_next, x), ca.jacobian(x_next, u)])
+    xbar, gain = ca.SX.sym("xbar", N_STATE), ca.SX.sym("K", N_STATE)
+    ubar, kff, alpha = ca.SX.sym("ubar"), ca.SX.sym("kff"), ca.SX.sym("alpha")
+    u_cl = ubar + alpha * kff + ca.dot(gain, x - xbar)
+    closed = ca.Function(
+        "dp_closed", [x, ubar, xbar, gain, kff, alpha, par], [step(x, u_cl, par), u_cl]
+    )
+    return _Model(step, lin.map(n_steps), closed.mapaccum("dp_rollout", n_steps))
+
+
+@dataclass(frozen=True)
+class Retiming:
+    """A re-timed path: N steps of dt [s] with constant s''' = u_k.
+
+    states: (N + 1, 7) [th, th', ph, ph' (rad, rad/s), s (s), s' (-), s'' (1/s)];
+    inputs: (N,) [1/s^2]; cost: the objective; iterations of the recursion;
+    terminal_sway: amplitude of the model's residual sway at the end [rad]."""
+
+    dt: float
+    states: np.ndarray
+    inputs: np.ndarray
+    cost: float
+    iterations: int
+    terminal_sway: float
+
+    @property
+    def duration(self) -> float:
+        return self.dt * self.inputs.size
+
+    def clock(self, times: np.ndarray) -> tuple[np.ndarray, ...]:
+        """s, s', s'', s''' at times (m,) [s], integrated exactly (s is piecewise cubic)."""
+        t = np.clip(np.asarray(times, dtype=float), 0.0, self.duration)
+        k = np.minimum((t / self.dt).astype(int), self.inputs.size - 1)
+        tau = t - k * self.dt
+        s, sd, sdd = self.states[k, 4], self.states[k, 5], self.states[k, 6]
+        u = self.inputs[k]
+        return (
+            s + sd * tau + sdd * tau**2 / 2 + u * tau**3 / 6,
+            sd + sdd * tau + u * tau**2 / 2,
+            sdd + u * tau,
+            u,
+        )
+
+
+def terminal_scale(pend: Pendulum, t0: float, tolerance: float) -> np.ndarray:
+    """(7,) what counts as one unit of terminal error: the sway tolerance [rad] on each angle
+    (its rate by omega), 1e-4 of the path on s, 1e-3 on s' and s''."""
+    w = pend.omega
+    return np.array([tolerance, w * tolerance, tolerance, w * tolerance, 1e-4 * t0, 1e-3, 1e-3])
+
+
+def _sway_amplitude(x: np.ndarray, omega: float) -> float:
+    return float(math.hypot(math.hypot(x[0], x[1] / omega), math.hypot(x[2], x[3] / omega)))
+
+
+def retime(
+    robot: Robot,
+    traj: SplineTrajectory,
+    pend: Pendulum,
+    horizon: float,
+    *,
+    velocity: np.ndarray,
+    jerk: np.ndarray,
+    tolerance: float = math.radians(defaults.RESIDUAL_TOLERANCE_DEG),
+    warm: np.ndarray | None = None,
+) -> Retiming:
+    """The minimum-energy re-timing of ``traj``'s path over ``horizon`` seconds that leaves the
+    pendulum at rest (seed 002); ``warm``: (N,) inputs to start from.
+
+    velocity, jerk: (n_joints,) joint limits, held by :func:`limit_penalty` (seed 002 needs
+    none: its crane had no joint limits)."""
+    t0 = traj.duration
+    n_steps = defaults.DP_STEP_MULTIPLE * max(
+        math.ceil(horizon / (defaults.DP_DT * defaults.DP_STEP_MULTIPLE)), 1
+    )
+    dt = horizon / n_steps
+    model = _model(robot, traj.n_segments, n_steps)
+    par = np.concatenate(
+        [
+            [dt, pend.length, 2 * pend.damping_ratio * pend.omega, pend.gravity],
+            spline_parameters(traj),
+        ]
+    )
+    rate = t0 / horizon
+    x0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, rate, 0.0])
+    x_f = np.array([0.0, 0.0, 0.0, 0.0, t0, rate, 0.0])
+    weight = defaults.DP_TERMINAL_WEIGHT / terminal_scale(pend, t0, tolerance) ** 2
+    q_n = 2.0 * np.diag(weight)
+
+    def run(ubar, xbar, gains, alpha):
+        big_x, big_u = model.rollout(x0, ubar, xbar, gains.K.T, gains.kff, alpha, par)
+        xs = np.hstack([x0[:, None], np.asarray(big_x)]).T
+        us = np.asarray(big_u).ravel()
+        if not np.all(np.isfinite(xs)):
+            return xs, us, np.inf
+        err = xs[-1] - x_f
+        penalty = limit_penalty(traj, xs, us, velocity, jerk, dt)[0]
+        return xs, us, 0.5 * dt * float(us @ us) + float(err @ (weight * err)) + penalty
+
+    zero = LQGains(np.zeros((n_steps, N_STATE)), np.zeros(n_steps), q_n, np.zeros(N_STATE))
+    u = np.zeros(n_steps) if warm is None else np.asarray(warm, dtype=float)
+    xs, u, cost = run(u, np.zeros((N_STATE, n_steps)), zero, 0.0)
+    iterations = 0
+    while iterations < defaults.DP_MAX_ITER:
+        iterations += 1
+        a_all, b_all = model.linear(xs[:-1].T, u[None, :], par)
+        A = np.asarray(a_all).reshape(N_STATE, n_steps, N_STATE).transpose(1, 0, 2)
+        B = np.asarray(b_all).T
+        pen = limit_penalty(traj, xs, u, velocity, jerk, dt, A, B)[1]
+        stage = StageCost(pen.Q, pen.R, pen.y, pen.S + dt, pen.z + dt * u)
+        gains = lq_backward(A, B, stage, q_n, q_n @ (xs[-1] - x_f))
+        for alpha in 0.5 ** np.arange(12):
+            xs_new, u_new, cost_new = run(u, xs[:-1].T, gains, alpha)
+            if np.isfinite(cost_new) and cost_new < cost:
+                break
+        else:
+            break
+        settled = cost - cost_new <= defaults.DP_RTOL * cost
+        xs, u, cost = xs_new, u_new, cost_new
+        if settled:
+            break
+    return Retiming(dt, xs, u, cost, iterations, _sway_amplitude(xs[-1], pend.omega))
+
+
+def _limit_rows(traj: SplineTrajectory, xs, us, velocity, jerk):
+    """Ratios r (N, k) of the limited quantities at states xs (N, 7) with inputs us (N,), their
+    gradients (N, k, 8) over [x, u] and the margins rho (k,)."""
+    n = us.size
+    _, q1, q2, q3 = traj.evaluate(np.clip(xs[:, 4], 0.0, traj.duration))
+    sd, sdd = xs[:, 5:6], xs[:, 6:7]
+    u = us[:, None]
+    zero = np.zeros_like(q1)
+    r_vel = q1 * sd / velocity
+    g_vel = np.stack([zero] * 4 + [q2 * sd, q1, zero, zero], axis=-1) / velocity[:, None]
+    r_jerk = (q3 * sd**3 + 3 * q2 * sd * sdd + q1 * u) / jerk
+    g_jerk = (
+        np.stack(
+            [zero] * 4
+            + [3 * q3 * sd * sdd + q2 * u, 3 * q3 * sd**2 + 3 * q2 * sdd, 3 * q2 * sd, q1],
+            axis=-1,
+        )
+        / jerk[:, None]
+    )
+    g_rate = np.zeros((n, 1, 8))
+    g_rate[:, 0, 5] = -1.0 / defaults.DP_MIN_RATE
+    r_rate = (defaults.DP_MIN_RATE - sd) / defaults.DP_MIN_RATE
+    r = np.hstack([np.abs(r_vel), np.abs(r_jerk), r_rate])
+    g = np.concatenate(
+        [np.sign(r_vel)[..., None] * g_vel, np.sign(r_jerk)[..., None] * g_jerk, g_rate], axis=1
+    )
+    nj = q1.shape[1]
+    rho = np.concatenate(
+        [np.full(nj, defaults.DP_VELOCITY_MARGIN), np.full(nj, defaults.DP_JERK_MARGIN), [0.0]]
+    )
+    return r, g, rho
+
+
+def limit_penalty(
+    traj: SplineTrajectory,
+    xs: np.ndarray,
+    us: np.ndarray,
+    velocity: np.ndarray,
+    jerk: np.ndarray,
+    dt: float,
+    A: np.ndarray | None = None,
+    B: np.ndarray | None = None,
+) -> tuple[float, StageCost | None]:
+    """Penalty dt w sum(max(|r| - rho, 0)^2) on the joint velocity and jerk ratios r at both
+    ends of every step (rho < 1 is a margin for what happens between them) and on s' below
+    ``DP_MIN_RATE`` (the path is never run backwards); with A, B (the linearised steps), also its
+    Gauss-Newton quadratic model in (x_k, u_k), the step's end through x_k+1 = A x_k + B u_k.
+
+    xs: (N + 1, 7) states, us: (N,). With q_s, q_ss, q_sss of the spline at s,
+    q' = q_s s' and q''' = q_sss s'^3 + 3 q_ss s' s'' + q_s s''' (q_ssss = 0 on a cubic).
+    """
+    r0, g0, rho = _limit_rows(traj, xs[:-1], us, velocity, jerk)
+    r1, g1, _ = _limit_rows(traj, xs[1:], us, velocity, jerk)
+    h0, h1 = np.maximum(r0 - rho, 0.0), np.maximum(r1 - rho, 0.0)
+    w = 2.0 * dt * defaults.DP_LIMIT_WEIGHT
+    cost = 0.5 * w * float(np.sum(h0**2) + np.sum(h1**2))
+    if A is None or B is None:
+        return cost, None
+    g1_x = np.einsum("nki,nij->nkj", g1[..., :7], A)
+    g1 = np.concatenate(
+        [g1_x, (np.einsum("nki,ni->nk", g1[..., :7], B) + g1[..., 7])[..., None]], 2
+    )
+    h = np.hstack([h0, h1])
+    active = (h > 0)[..., None] * np.concatenate([g0, g1], axis=1)
+    hess = w * np.einsum("nki,nkj->nij", active, active)
+    grad = w * np.einsum("nk,nki->ni", h, active)
+    stage = StageCost(hess[:, :7, :7], hess[:, :7, 7], grad[:, :7], hess[:, 7, 7], grad[:, 7])
+    return cost, stage
+
+
+def joint_samples(traj: SplineTrajectory, ret: Retiming, dt: float):
+    """q, q', q'', q''' (m, n_joints) of the re-timed path on the grid dt * arange(m), by the
+    chain rule on the spline's exact derivatives; t = 0 .. ret.duration."""
+    n = int(round(ret.duration / dt))
+    s, sd, sdd, sddd = ret.clock(dt * np.arange(n + 1))
+    s = np.clip(s, 0.0, traj.duration)
+    q, q1, q2, q3 = traj.evaluate(s)
+    sd, sdd, sddd = sd[:, None], sdd[:, None], sddd[:, None]
+    return (
+        q,
+        q1 * sd,
+        q2 * sd**2 + q1 * sdd,
+        q3 * sd**3 + 3 * q2 * sd * sdd + q1 * sddd,
+    )
