@@ -36,6 +36,7 @@ bench: $(VENV)/.installed-bench
 	$(BIN)/python bench/latency.py
 	$(BIN)/python bench/optimality.py
 	$(BIN)/python bench/rotation.py
+	$(BIN)/python bench/methods.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache

@@ -434,7 +434,9 @@ def retime_and_verify(robot, spec, lim, pend, cand: _Best, dt, deadline):
             break
         n = math.ceil((traj.duration + k * step) / spec.sample_period - 1e-9)
         horizon = n * spec.sample_period
-        ret = retime.retime(robot, traj, pend, horizon, velocity=lim.velocity, jerk=lim.jerk)
+        ret = retime.retime(
+            robot, traj, pend, horizon, velocity=lim.velocity, jerk=lim.jerk, deadline=deadline
+        )
         if ret.terminal_sway > tol:
             tried.append(
                 f"{horizon:.2f} s: model residual {math.degrees(ret.terminal_sway):.3f} deg"

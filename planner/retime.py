@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import functools
 import math
+import time
 from dataclasses import dataclass
 
 import casadi as ca
@@ -221,9 +222,11 @@ def retime(
     jerk: np.ndarray,
     tolerance: float = math.radians(defaults.RESIDUAL_TOLERANCE_DEG),
     warm: np.ndarray | None = None,
+    deadline: float = math.inf,
 ) -> Retiming:
     """The minimum-energy re-timing of ``traj``'s path over ``horizon`` seconds that leaves the
-    pendulum at rest (seed 002); ``warm``: (N,) inputs to start from.
+    pendulum at rest (seed 002); ``warm``: (N,) inputs to start from; the iteration stops at
+    ``deadline`` (a time.perf_counter() value).
 
     velocity, jerk: (n_joints,) joint limits, held by :func:`limit_penalty` (seed 002 needs
     none: its crane had no joint limits)."""
@@ -259,7 +262,7 @@ def retime(
     u = np.zeros(n_steps) if warm is None else np.asarray(warm, dtype=float)
     xs, u, cost = run(u, np.zeros((N_STATE, n_steps)), zero, 0.0)
     iterations = 0
-    while iterations < defaults.DP_MAX_ITER:
+    while iterations < defaults.DP_MAX_ITER and time.perf_counter() < deadline:
         iterations += 1
         a_all, b_all = model.linear(xs[:-1].T, u[None, :], par)
         A = np.asarray(a_all).reshape(N_STATE, n_steps, N_STATE).transpose(1, 0, 2)

@@ -1,0 +1,105 @@
+"""Every suppression method on the same cases: one table, and PNGs of the sway histories.
+
+Cases: the seed 000 reference motion (sec. 3.1-3.2, obstacle as in the NLP issue) with the seed
+pendulum (L = 0.2 m, omega 7.0 rad/s) and with the seed 000 experiment container (150 mm
+diameter, 170 mm of water). Every row is a complete, verified plan; the sway comes from the
+independent nonlinear simulator on the returned container path. The baseline of each case is
+"none" (the NLP motion as it is): times and residuals are also given as ratios to it.
+"""
+
+from __future__ import annotations
+
+import math
+import pathlib
+import time
+
+import numpy as np
+
+from planner import pipeline
+from planner.geometry import Capsule
+from planner.pendulum import Pendulum, simulate
+from planner.slosh import Container
+from planner.spec import PlanSpec, Suppression
+from robots.base import ContainerPose
+
+OUT = pathlib.Path(__file__).parent / "out"
+CASES = {
+    "seed pendulum L = 0.2 m": Pendulum(0.2),
+    "seed 000 container (R 75 mm, 170 mm water)": Container(radius=0.075, fill_height=0.17),
+}
+METHODS = (
+    ("none", Suppression("none")),
+    ("shape + ZV", Suppression("shape", shaper="zv", rotation_shaper="zv")),
+    ("shape + ZVD", Suppression("shape", shaper="zvd", rotation_shaper="zvd")),
+    ("shape + EI", Suppression("shape", shaper="ei", rotation_shaper="ei")),
+    ("dp", Suppression("dp")),
+)
+
+
+def spec(liquid, suppression: Suppression) -> PlanSpec:
+    return PlanSpec(
+        robot="pa10",
+        start=ContainerPose(np.array([0.3, -1.0, 0.2]), -math.pi / 2),
+        goal=ContainerPose(np.array([0.7, 0.5, 0.2]), 0.0),
+        obstacles=(Capsule(np.array([0.5, -0.3, 0.0]), np.array([0.5, -0.3, 1.0]), 0.05),),
+        liquid=liquid,
+        suppression=suppression,
+        deadline=120.0,
+    )
+
+
+def main() -> None:
+    OUT.mkdir(exist_ok=True)
+    histories = {}
+    for case, liquid in CASES.items():
+        pend = pipeline.pendulum_of(liquid)
+        print(f"\n{case}: omega {pend.omega:.3f} rad/s, period {pend.period:.3f} s")
+        print(
+            "| method | motion [s] | / none | residual [deg] | / none | peak sway [deg] | "
+            "min clearance [mm] | plan [s] |"
+        )
+        print("|---|---|---|---|---|---|---|---|")
+        base = None
+        for name, sup in METHODS:
+            t0 = time.perf_counter()
+            try:
+                res = pipeline.plan(spec(liquid, sup))
+            except pipeline.PlannerError as e:
+                print(f"| {name} | failed: {e.code}: {e.message} |||||||")
+                continue
+            took = time.perf_counter() - t0
+            m = res.metrics
+            base = base or m
+            sway = simulate(res.times, res.container_positions, pend)
+            histories[(case, name)] = sway
+            print(
+                f"| {name} | {m.motion_time:.3f} | {m.motion_time / base.motion_time:.2f} | "
+                f"{m.residual_sway_deg:.4f} | "
+                f"{m.residual_sway_deg / base.residual_sway_deg:.5f} | {m.max_sway_deg:.2f} | "
+                f"{m.min_clearance * 1000:.1f} | {took:.1f} |"
+            )
+    plot(histories)
+
+
+def plot(histories) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    for case in CASES:
+        fig, ax = plt.subplots(figsize=(8, 4))
+        for (c, name), sway in histories.items():
+            if c == case:
+                ax.plot(sway.times, np.degrees(sway.angles), label=name)
+        ax.set(xlabel="t [s]", ylabel="sway [deg]", title=case, yscale="log", ylim=(1e-4, 90))
+        ax.legend()
+        fig.tight_layout()
+        slug = "container" if "container" in case else "pendulum"
+        fig.savefig(OUT / f"methods_{slug}.png", dpi=120)
+        plt.close(fig)
+    print(f"\nsway histories: {OUT}/methods_pendulum.png, {OUT}/methods_container.png")
+
+
+if __name__ == "__main__":
+    main()
