@@ -161,3 +161,23 @@ def test_openapi_docs_and_examples_validate(client):
         json=schemas.SloshModesRequest.model_config["json_schema_extra"]["examples"][0],
     )
     assert r.status_code == 200
+
+
+@pytest.mark.slow
+def test_dp_method_over_http(client):
+    """Method "dp" with the seed container: verified, at rest, on the NLP's own knots."""
+    r = _plan(
+        client,
+        liquid={"container": {"radius": 0.075, "fill_height": 0.17}},
+        suppression={"method": "dp"},
+        deadline=60,
+    )
+    assert r.status_code == 200, r.text
+    body = r.json()
+    m = body["metrics"]
+    assert m["residual_sway_deg"] <= 0.1 < m["residual_sway_unshaped_deg"]
+    assert m["max_velocity_ratio"] <= 1.0 + 1e-6 and m["max_jerk_ratio"] <= 1.0 + 1e-6
+    assert m["motion_time"] > m["motion_time_unshaped"]
+    assert any(n.startswith("dp: re-timed over") for n in body["notes"])
+    for p in (body["trajectory"]["points"][0], body["trajectory"]["points"][-1]):
+        assert p["velocities"] == pytest.approx([0.0] * 6, abs=1e-5)
