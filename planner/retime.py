@@ -13,8 +13,9 @@ nonlinear spherical one of planner.pendulum (3-D pivot, vertical acceleration in
 
 Cost: sum(u_k^2 dt) / 2 + p |(x_N - x_F) / scale|^2 (seed 002 eq. 29; the energy is written as
 an integral and each terminal error in units of its tolerance). x_F is at rest at the path's
-end with s' = 1 and s'' = 0 (and x_0 has s' = 1): the motion leaves the start and reaches the
-goal as the NLP's own jerk-limited motion does, which needs no extra jerk where q_s = 0.
+end with s' = T0 / T and s'' = 0, and x_0 has the same s': the nominal is the NLP motion
+uniformly slowed to the horizon T, which holds every joint limit, and the motion leaves the
+start and reaches the goal as that motion does (no extra jerk where q_s = 0).
 
 Solved as in seed 002 sec. II-B: the backward recursion of eqs. 20-24 on the dynamics linearised
 about the current trajectory, a forward pass with the nonlinear dynamics (closed on the
@@ -43,12 +44,10 @@ N_STATE = 7
 class LQGains:
     """The optimal affine law of one backward recursion: du_k = kff_k + K_k dx_k.
 
-    K: (N, n_state); kff: (N,); W0, v0: the value function at step 0 (eq. 17)."""
+    K: (N, n_state); kff: (N,)."""
 
     K: np.ndarray
     kff: np.ndarray
-    W0: np.ndarray
-    v0: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -90,7 +89,7 @@ def lq_backward(
         v = h4 - h2 * (h5 / h3)
         W = h1 - np.outer(h2, h2) / h3
         W = 0.5 * (W + W.T)
-    return LQGains(K, kff, W, v)
+    return LQGains(K, kff)
 
 
 def spline_parameters(traj: SplineTrajectory) -> np.ndarray:
@@ -125,7 +124,6 @@ class _Model:
 
     par = [dt, L, 2 zeta omega, g, spline parameters]."""
 
-    step: ca.Function  # (x, u, par) -> x_next
     linear: ca.Function  # (X (7, N), U (1, N), par) -> A (7, 7N), B (7, N)
     rollout: ca.Function  # (x0, ubar, xbar, K, kff, alpha, par) -> X (7, N), U (1, N)
 
@@ -164,7 +162,7 @@ def _model(robot: Robot, n_segments: int, n_steps: int) -> _Model:
     closed = ca.Function(
         "dp_closed", [x, ubar, xbar, gain, kff, alpha, par], [step(x, u_cl, par), u_cl]
     )
-    return _Model(step, lin.map(n_steps), closed.mapaccum("dp_rollout", n_steps))
+    return _Model(lin.map(n_steps), closed.mapaccum("dp_rollout", n_steps))
 
 
 @dataclass(frozen=True)
@@ -221,12 +219,11 @@ def retime(
     velocity: np.ndarray,
     jerk: np.ndarray,
     tolerance: float = math.radians(defaults.RESIDUAL_TOLERANCE_DEG),
-    warm: np.ndarray | None = None,
     deadline: float = math.inf,
 ) -> Retiming:
     """The minimum-energy re-timing of ``traj``'s path over ``horizon`` seconds that leaves the
-    pendulum at rest (seed 002); ``warm``: (N,) inputs to start from; the iteration stops at
-    ``deadline`` (a time.perf_counter() value).
+    pendulum at rest (seed 002), starting from the uniform slow-down (u = 0); the iteration
+    stops at ``deadline`` (a time.perf_counter() value).
 
     velocity, jerk: (n_joints,) joint limits, held by :func:`limit_penalty` (seed 002 needs
     none: its crane had no joint limits)."""
@@ -258,9 +255,8 @@ def retime(
         penalty = limit_penalty(traj, xs, us, velocity, jerk, dt)[0]
         return xs, us, 0.5 * dt * float(us @ us) + float(err @ (weight * err)) + penalty
 
-    zero = LQGains(np.zeros((n_steps, N_STATE)), np.zeros(n_steps), q_n, np.zeros(N_STATE))
-    u = np.zeros(n_steps) if warm is None else np.asarray(warm, dtype=float)
-    xs, u, cost = run(u, np.zeros((N_STATE, n_steps)), zero, 0.0)
+    zero = LQGains(np.zeros((n_steps, N_STATE)), np.zeros(n_steps))
+    xs, u, cost = run(np.zeros(n_steps), np.zeros((N_STATE, n_steps)), zero, 0.0)
     iterations = 0
     while iterations < defaults.DP_MAX_ITER and time.perf_counter() < deadline:
         iterations += 1
@@ -283,6 +279,12 @@ def retime(
     return Retiming(dt, xs, u, cost, iterations, _sway_amplitude(xs[-1], pend.omega))
 
 
+def _chain_rule(q1, q2, q3, sd, sdd, sddd):
+    """q', q'', q''' of q(s(t)) from the path derivatives q_s, q_ss, q_sss (q_ssss = 0 on a
+    cubic) and s', s'', s''' (columns)."""
+    return q1 * sd, q2 * sd**2 + q1 * sdd, q3 * sd**3 + 3 * q2 * sd * sdd + q1 * sddd
+
+
 def _limit_rows(traj: SplineTrajectory, xs, us, velocity, jerk):
     """Ratios r (N, k) of the limited quantities at states xs (N, 7) with inputs us (N,), their
     gradients (N, k, 8) over [x, u] and the margins rho (k,)."""
@@ -291,9 +293,10 @@ def _limit_rows(traj: SplineTrajectory, xs, us, velocity, jerk):
     sd, sdd = xs[:, 5:6], xs[:, 6:7]
     u = us[:, None]
     zero = np.zeros_like(q1)
-    r_vel = q1 * sd / velocity
+    qd, _, qddd = _chain_rule(q1, q2, q3, sd, sdd, u)
+    r_vel = qd / velocity
     g_vel = np.stack([zero] * 4 + [q2 * sd, q1, zero, zero], axis=-1) / velocity[:, None]
-    r_jerk = (q3 * sd**3 + 3 * q2 * sd * sdd + q1 * u) / jerk
+    r_jerk = qddd / jerk
     g_jerk = (
         np.stack(
             [zero] * 4
@@ -360,10 +363,4 @@ def joint_samples(traj: SplineTrajectory, ret: Retiming, dt: float):
     s, sd, sdd, sddd = ret.clock(dt * np.arange(n + 1))
     s = np.clip(s, 0.0, traj.duration)
     q, q1, q2, q3 = traj.evaluate(s)
-    sd, sdd, sddd = sd[:, None], sdd[:, None], sddd[:, None]
-    return (
-        q,
-        q1 * sd,
-        q2 * sd**2 + q1 * sdd,
-        q3 * sd**3 + 3 * q2 * sd * sdd + q1 * sddd,
-    )
+    return (q, *_chain_rule(q1, q2, q3, sd[:, None], sdd[:, None], sddd[:, None]))
