@@ -49,6 +49,8 @@ def plan_spec(req: schemas.PlanRequest, default_deadline: float = defaults.DEADL
             req.suppression.shaper,
             req.suppression.rotation_shaper,
             req.suppression.decomposition,
+            req.suppression.residual_tolerance_deg,
+            req.suppression.max_sway_deg,
         ),
         segments=req.segments,
         sample_period=req.sample_period,

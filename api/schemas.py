@@ -7,6 +7,8 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
+from planner import defaults
+
 Finite = Annotated[float, Field(allow_inf_nan=False)]
 Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
 Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
@@ -62,12 +64,20 @@ class PendulumLiquid(_Strict):
 
 class SuppressionIn(_Strict):
     """method: "shape" post-shapes the NLP motion (seed 000); "dp" re-times the NLP path by
-    dynamic programming (seed 002); "none" returns the NLP motion as it is."""
+    dynamic programming (seed 002); "nlp" plans with the container's pendulum inside the NLP;
+    "none" returns the NLP motion as it is. residual_tolerance_deg: the largest simulated
+    residual sway "dp" and "nlp" accept; max_sway_deg: "nlp"'s bound on each horizontal sway
+    component during the motion (default 10 deg, lower when a container's wave would reach its
+    rim)."""
 
-    method: Literal["none", "shape", "dp"] = "shape"
+    method: Literal["none", "shape", "dp", "nlp"] = "shape"
     shaper: ShaperName = "zvd"
     rotation_shaper: RotationShaperName = "zvd"
     decomposition: Literal["container", "wrist_and_yaw"] = "container"
+    residual_tolerance_deg: Annotated[float, Field(gt=0.0, le=10.0, allow_inf_nan=False)] = (
+        defaults.RESIDUAL_TOLERANCE_DEG
+    )
+    max_sway_deg: Annotated[float, Field(gt=0.0, le=30.0, allow_inf_nan=False)] | None = None
 
 
 PLAN_EXAMPLE = {

@@ -25,6 +25,7 @@ SEGMENTS = 6
 IPOPT_MAX_ITER = 300
 IPOPT_TOL = 1e-6
 SOLVE_FEASIBILITY_TOL = 1e-6  # largest constraint violation accepted from IPOPT
+WARM_BOUND_PUSH = 1e-6  # and how far it pushes that solution off its bounds
 
 # verification on a dense grid
 VERIFY_DT = 1e-3  # [s]
@@ -48,3 +49,10 @@ DP_VELOCITY_MARGIN = 0.98  # the DP holds |q'| / limit below this at its steps
 DP_JERK_MARGIN = 0.93  # and |q'''| / limit below this (the jerk varies within a step)
 DP_MIN_RATE = 0.05  # s' never falls below this: the path is never run backwards
 DP_HORIZONS = 8  # horizons tried by "dp": the NLP duration plus 1..8 quarter periods
+SWAY_SEGMENTS = 10  # "nlp" plans at least this many segments (6 cannot shape the sway well)
+SWAY_PEAK_DEG = 10.0  # [deg] "nlp" default bound on each sway component in transit, where the
+# linear pendulum inside the NLP stays accurate
+SWAY_MODEL_FRACTION = 0.5  # the NLP's model must end within this fraction of the tolerance
+SWAY_ACCEPT_FRACTION = 0.6  # corrections stop once the simulated residual is below this fraction
+SWAY_CORRECTIONS = 3  # re-solves with the model's end state corrected by the simulator's
+SWAY_SIM_DT = 0.005  # [s] grid of the simulation that gives those corrections

@@ -33,6 +33,7 @@ import casadi as ca
 import numpy as np
 
 from planner import defaults
+from planner.defaults import GRAVITY
 from planner.geometry import Capsule, segment_distance_casadi
 from planner.spline import SplineTrajectory
 from robots.base import Robot
@@ -48,6 +49,7 @@ class Shape:
     samples_per_segment: int = defaults.SAMPLES_PER_SEGMENT
     velocity_pieces: int = defaults.VELOCITY_PIECES
     checked_capsules: tuple[str, ...] | None = None  # robot capsules kept clear; None: all
+    sway: bool = False  # method "nlp": the container's linearised pendulum inside the NLP
 
 
 @dataclass(frozen=True)
@@ -83,6 +85,26 @@ class Problem:
     limits: Limits
     accel_weight: float = defaults.ACCEL_WEIGHT
     floor: float = defaults.FLOOR_Z  # [m] no capsule may go below this plane; -inf: no floor
+    sway: SwayModel | None = None  # required by a Shape with sway
+
+
+@dataclass(frozen=True)
+class SwayModel:
+    """The container's pendulum for method "nlp" (a Shape with ``sway``).
+
+    omega [rad/s], damping_ratio [-], length [m] of the pendulum; residual: largest sway the
+    model may leave after the motion [rad]; peak: bound on each horizontal sway component at the
+    samples in transit [rad] (inf: none); offset: (4,) added to the model's end state
+    [u_x, w_x, u_y, w_y] [m, m/s] before the residual row (the simulated minus the modelled end
+    state of a previous solve: a defect correction for what the linear model leaves out).
+    """
+
+    omega: float
+    damping_ratio: float
+    length: float
+    residual: float
+    peak: float = math.inf
+    offset: np.ndarray = field(default_factory=lambda: np.zeros(4))
 
 
 class SolveStatus(Enum):
@@ -136,8 +158,9 @@ class SolveStats:
 class Solution:
     trajectory: SplineTrajectory
     stats: SolveStats
-    x: np.ndarray = field(repr=False)
+    x: np.ndarray = field(repr=False)  # the scaled decision vector
     lam_g: np.ndarray = field(repr=False)
+    lam_x: np.ndarray = field(repr=False)
 
 
 @dataclass
@@ -152,6 +175,7 @@ class _Block:
 # durations [0.5 s], knot positions [rad], velocities [rad/s], accelerations [4 rad/s^2],
 # jerks [10 rad/s^3].
 VARIABLE_SCALE = {"h": 0.5, "P": 1.0, "V": 1.0, "A": 4.0, "J": 10.0}
+SWAY_SCALE = np.array([0.02, 1.0, 0.02, 1.0])  # method "nlp": [u_x, w_x, u_y, w_y] [m, m/s]
 
 
 class BuiltNLP:
@@ -181,9 +205,20 @@ class BuiltNLP:
 
         blocks = {
             k: _Block(k)
-            for k in ("continuity", "velocity", "position", "sample", "tilt", "floor", "clearance")
+            for k in (
+                "continuity",
+                "velocity",
+                "position",
+                "sample",
+                "tilt",
+                "floor",
+                "clearance",
+                "pivot",
+                "sway",
+                "residual",
+            )
         }
-        lifted, sample_labels = [], []
+        lifted, sample_labels, pivot, lifted_vel = [], [], [], []
         names = robot.joint_names
         objective = ca.sum1(h)
         for i in range(n):
@@ -228,9 +263,17 @@ class BuiltNLP:
                 tied = p + v * tau + a * tau**2 / 2 + j * tau**3 / 6 - q
                 for jj in range(nj):
                     self._add(blocks["sample"], tied[jj], f"{label} {names[jj]}", "eq")
-                _, rot = robot.fk_casadi()(q)
+                frames, rot = robot.fk_casadi()(q)
                 self._add(blocks["tilt"], rot[2, 2], label, "tilt")
                 sample_labels.append(label)
+                if shape.sway:  # the pivot's velocity J(q) q' at the sample, lifted
+                    qd = v + a * tau + j * tau**2 / 2
+                    vel = ca.SX.sym(f"pivot velocity {label}", 3)
+                    lifted_vel.append(vel)
+                    expr = ca.jtimes(frames[:, -1], q, qd)
+                    for c in range(3):
+                        self._add(blocks["pivot"], vel[c] - expr[c], f"{label} v_{'xyz'[c]}", "eq")
+                    pivot.append(((vel, expr), hi / m, label))
         # clearance over every interval between consecutive samples (start and goal included):
         # the capsule swept between two samples lies within half the larger endpoint travel of
         # the capsule through the midpoints (exact for a linear sweep), so a thin obstacle cannot
@@ -264,10 +307,19 @@ class BuiltNLP:
                         f"{label} {robot.capsule_names[k]} vs obstacle {o}",
                         "clear",
                     )
+        sway_par = ca.SX.sym("sway", 8)
+        x_main = ca.vertcat(h_s, ca.vec(p_s), ca.vec(v_s), ca.vec(a_s), ca.vec(j_s), *lifted)
+        sway_vars, pivot_vel = [], ca.vertcat(*lifted_vel)
+        if shape.sway:
+            rest = ca.SX.zeros(3)
+            pivot.append(((rest, rest), h[n - 1] / m, "goal"))  # at rest at the goal
+            sway_vars, explicit = self._sway_rows(pivot, blocks, sway_par)
         self.blocks = [b for b in blocks.values() if b.rows]
         g = ca.vertcat(*[r for b in self.blocks for r in b.rows])
         self.n_samples = len(lifted)
-        x = ca.vertcat(h_s, ca.vec(p_s), ca.vec(v_s), ca.vec(a_s), ca.vec(j_s), *lifted)
+        self.n_sway = 4 * len(sway_vars)
+        self.n_pivot = pivot_vel.numel()
+        x = ca.vertcat(x_main, pivot_vel, *sway_vars)
         size = nj * (n - 1)
         self._scale = np.concatenate(
             [
@@ -276,10 +328,14 @@ class BuiltNLP:
                 np.full(size, sc["V"]),
                 np.full(size, sc["A"]),
                 np.full(nj * n, sc["J"]),
-                np.ones(nj * len(lifted)),
+                np.ones(nj * len(lifted) + self.n_pivot),
+                np.tile(SWAY_SCALE, len(sway_vars)),
             ]
         )
         par = ca.vertcat(q0, qf, ca.vec(obs), w_a)
+        if shape.sway:
+            self._sway_fn = ca.Function("sway_states", [x_main, par, sway_par], explicit)
+            par = ca.vertcat(par, sway_par)
         self.n_x, self.n_g, self.n_p = x.numel(), g.numel(), par.numel()
         self._g_fn = ca.Function("g", [x, par], [g])
         opts = {
@@ -292,11 +348,82 @@ class BuiltNLP:
             "ipopt.max_wall_time": defaults.DEADLINE,
             "ipopt.mu_strategy": "adaptive",
         }
-        self.solver = ca.nlpsol(
-            "trajectory", "ipopt", {"x": x, "p": par, "f": objective, "g": g}, opts
-        )
+        self._problem = {"x": x, "p": par, "f": objective, "g": g}
+        self._opts = opts
+        self.solver = ca.nlpsol("trajectory", "ipopt", self._problem, opts)
+        self._warm = None
         self._lock = threading.Lock()
         self.build_time = time.perf_counter() - t0
+
+    def _sway_rows(self, pivot, blocks, par):
+        """Method "nlp": the linearised pendulum of the container on the sample grid.
+
+        Per horizontal axis, u = L th is the bob's offset from the pivot: u'' = -w2 u - 2 zeta
+        omega u' - a, w2 = (g + a_z) / L (seed 001 eq. 6), a_z the mean vertical acceleration
+        of the step. With w = u' + v the bob's own velocity (v the pivot's), the state [u, w]
+        obeys x' = A x + B v, A = [[0, 1], [-w2, -2 zeta omega]], B = [-1, 2 zeta omega]: only
+        the pivot velocity J(q) q' drives it (lifted, the ``pivot`` block), no second derivative
+        of the FK. Between samples v is a parabola through its two end values with the curvature
+        of the neighbouring second differences, and the step integrates that exactly
+        (:func:`_polynomial_hold`), so it is accurate at any omega dt. The states are NLP
+        variables tied by the ``sway`` block (multiple shooting); the end state plus ``offset``
+        must have an amplitude within ``residual`` (the ``residual`` block). At rest w = u', so
+        the amplitude is sqrt(u^2 + (u'/omega)^2) / L per axis.
+
+        Returns the state variables and the same states as explicit expressions (for the guess).
+        """
+        omega, zeta, length, offset, residual = par[0], par[1], par[2], par[3:7], par[7]
+        step = _polynomial_hold()
+        dts = [d for _, d, _ in pivot]
+        variables = []
+
+        def recursion(vel, state_of):
+            """The states along the grid driven by ``vel``; state_of(k, x) is the state the next
+            step starts from (the variable, or the explicit expression itself)."""
+            vel = [ca.SX.zeros(3), *vel]
+            # v'' at every grid point by the 3-point formula; at the start and the goal (at
+            # rest) that of the neighbour
+            curv = [
+                2
+                * ((vel[k + 1] - vel[k]) / dts[k] - (vel[k] - vel[k - 1]) / dts[k - 1])
+                / (dts[k] + dts[k - 1])
+                for k in range(1, len(vel) - 1)
+            ]
+            curv = [curv[0], *curv, curv[-1]]
+            state, out = ca.SX.zeros(4), []
+            for k, delta in enumerate(dts):
+                v0, v1 = vel[k], vel[k + 1]
+                gain = ca.fmax(1 + (v1[2] - v0[2]) / (delta * GRAVITY), 0.1)
+                phi, g0, g1, g2 = step(delta, omega**2 * gain, zeta * omega)
+                kappa = (curv[k] + curv[k + 1]) / 2
+                nxt = ca.vertcat(
+                    *[
+                        phi @ state[2 * c : 2 * c + 2] + g0 * v0[c] + g1 * v1[c] + g2 * kappa[c]
+                        for c in range(2)
+                    ]
+                )
+                out.append(nxt)
+                state = state_of(k, nxt)
+            return out
+
+        def lifted(k, nxt):
+            label = pivot[k][2]
+            x_s = ca.SX.sym(f"sway {label}", 4)  # scaled, as IPOPT sees it
+            variables.append(x_s)
+            gap = SWAY_SCALE * x_s - nxt
+            for c, name in enumerate(("u_x", "w_x", "u_y", "w_y")):
+                self._add(blocks["sway"], gap[c], f"{label} {name}", "eq")
+            return SWAY_SCALE * x_s
+
+        recursion([v for (v, _), _, _ in pivot], lifted)
+        explicit = recursion([e for (_, e), _, _ in pivot], lambda _k, nxt: nxt)
+        state = SWAY_SCALE * variables[-1]
+        end = state + offset
+        amplitude2 = end[0] ** 2 + (end[1] / omega) ** 2 + end[2] ** 2 + (end[3] / omega) ** 2
+        ratio2 = amplitude2 / (length * residual) ** 2
+        self._add(blocks["residual"], ratio2, "end of the motion", "residual")
+        expr = [e for (_, e), _, _ in pivot[:-1]]
+        return variables, [ca.vertcat(*expr), ca.horzcat(*explicit)]
 
     @staticmethod
     def _add(block: _Block, expr, label: str, kind) -> None:
@@ -319,7 +446,13 @@ class BuiltNLP:
             ]
         )
         ubx = -lbx
-        ubx[self.n_x - nj * self.n_samples :] = np.tile(lim.position_upper, self.n_samples)
+        ubx[lbx.size - nj * self.n_samples :] = np.tile(lim.position_upper, self.n_samples)
+        if self.shape.sway:
+            model = self._sway(prob)
+            peak = model.length * model.peak  # on the bob's offset u = L th
+            free = np.full(self.n_pivot, np.inf)
+            sway = np.tile([peak, np.inf, peak, np.inf], self.n_sway // 4)
+            lbx, ubx = np.concatenate([lbx, -free, -sway]), np.concatenate([ubx, free, sway])
         ubx[:n] = 60.0
         ubx[n : n + nj * (n - 1)] = np.tile(lim.position_upper, n - 1)
         table = {
@@ -327,6 +460,7 @@ class BuiltNLP:
             "tilt": (math.cos(defaults.TILT_NLP_FRACTION * lim.tilt_tolerance), np.inf),
             "clear": (lim.clearance_margin, np.inf),
             "floor": (prob.floor + lim.clearance_margin, np.inf),
+            "residual": (-np.inf, 1.0),
         }
         lbg, ubg = [], []
         for b in self.blocks:
@@ -348,14 +482,29 @@ class BuiltNLP:
         obs = np.zeros((7, self.shape.n_obstacles))
         for o, c in enumerate(prob.obstacles):
             obs[:, o] = np.concatenate([c.a, c.b, [c.radius]])
-        return np.concatenate(
-            [prob.q_start, prob.q_goal, obs.ravel(order="F"), [prob.accel_weight]]
-        )
+        par = np.concatenate([prob.q_start, prob.q_goal, obs.ravel(order="F"), [prob.accel_weight]])
+        return np.concatenate([par, self._sway_parameters(prob)]) if self.shape.sway else par
 
-    def pack(self, traj: SplineTrajectory) -> np.ndarray:
-        """Decision vector (scaled) of a trajectory with this shape's number of segments."""
+    def _sway(self, prob: Problem) -> SwayModel:
+        if prob.sway is None:
+            raise ValueError("this NLP shape has the pendulum inside: the problem needs its sway")
+        return prob.sway
+
+    def _sway_parameters(self, prob: Problem) -> np.ndarray:
+        m = self._sway(prob)
+        return np.concatenate([[m.omega, m.damping_ratio, m.length], m.offset, [m.residual]])
+
+    def sway_states(self, x: np.ndarray) -> np.ndarray:
+        """(n_grid, 4) the model's [u_x, w_x, u_y, w_y] at the samples after the start (the
+        goal last) of a (scaled) solution vector [m, m/s]."""
+        tail = (x * self._scale)[self.n_x - self.n_sway :]
+        return tail.reshape(-1, 4)
+
+    def pack(self, traj: SplineTrajectory, prob: Problem | None = None) -> np.ndarray:
+        """Decision vector (scaled) of a trajectory with this shape's number of segments; with
+        the pendulum inside, its states are the model's along ``traj`` (needs ``prob``)."""
         inner = slice(1, self.n)
-        return (
+        main = (
             np.concatenate(
                 [
                     traj.durations,
@@ -366,8 +515,13 @@ class BuiltNLP:
                     self._sample_configs(traj).ravel(),
                 ]
             )
-            / self._scale
+            / self._scale[: self.n_x - self.n_sway - self.n_pivot]
         )
+        if not self.shape.sway:
+            return main
+        par = self.parameters(prob)
+        vel, states = (np.asarray(e).T.ravel() for e in self._sway_fn(main, par[:-8], par[-8:]))
+        return np.concatenate([main, vel, states / self._scale[self.n_x - self.n_sway :]])
 
     def _sample_configs(self, traj: SplineTrajectory) -> np.ndarray:
         """(n_samples, n_joints) the trajectory at this shape's sample instants."""
@@ -409,16 +563,43 @@ class BuiltNLP:
             row -= len(b.rows)
         raise AssertionError("row outside every block")
 
-    def solve(self, prob: Problem, guess: SplineTrajectory, cache_hit: bool = True) -> Solution:
-        """Solve from ``guess`` (a trajectory with this shape's segments)."""
+    def _warm_solver(self):
+        """The same NLP with IPOPT started from a previous primal-dual solution (built on first
+        use): a re-solve after a small change of the parameters takes a few iterations."""
+        if self._warm is None:
+            opts = dict(self._opts)
+            opts.update(
+                {
+                    "ipopt.warm_start_init_point": "yes",
+                    "ipopt.warm_start_bound_push": defaults.WARM_BOUND_PUSH,
+                    "ipopt.warm_start_mult_bound_push": defaults.WARM_BOUND_PUSH,
+                    "ipopt.warm_start_slack_bound_push": defaults.WARM_BOUND_PUSH,
+                }
+            )
+            self._warm = ca.nlpsol("trajectory_warm", "ipopt", self._problem, opts)
+        return self._warm
+
+    def solve(
+        self,
+        prob: Problem,
+        guess: SplineTrajectory,
+        cache_hit: bool = True,
+        warm: Solution | None = None,
+    ) -> Solution:
+        """Solve from ``guess`` (a trajectory with this shape's segments), or from the primal and
+        dual solution ``warm`` of a previous solve of this NLP (``guess`` is then ignored)."""
         lbx, ubx, lbg, ubg = self.bounds(prob)
-        x0 = np.clip(self.pack(guess), lbx, ubx)
         par = self.parameters(prob)
         with self._lock:
+            if warm is None:
+                solver, start = self.solver, {"x0": np.clip(self.pack(guess, prob), lbx, ubx)}
+            else:
+                solver = self._warm_solver()
+                start = {"x0": warm.x, "lam_x0": warm.lam_x, "lam_g0": warm.lam_g}
             t0 = time.perf_counter()
-            res = self.solver(x0=x0, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            res = solver(p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **start)
             elapsed = time.perf_counter() - t0
-            st = self.solver.stats()
+            st = solver.stats()
         x = np.asarray(res["x"]).ravel()
         worst = self.worst_violation(x, prob)
         ret = st.get("return_status", "unknown")
@@ -432,7 +613,39 @@ class BuiltNLP:
             max_violation=0.0 if worst is None else worst.amount,
             worst=worst,
         )
-        return Solution(self.unpack(x, prob), stats, x, np.asarray(res["lam_g"]).ravel())
+        lam_g, lam_x = (np.asarray(res[k]).ravel() for k in ("lam_g", "lam_x"))
+        return Solution(self.unpack(x, prob), stats, x, lam_g, lam_x)
+
+
+def _polynomial_hold() -> ca.Function:
+    """(delta, w2, sigma) -> (Phi, Gamma0, Gamma1, Gamma2) of x' = A x + B v, A = [[0, 1],
+    [-w2, -2 sigma]], B = [-1, 2 sigma], over one step with v(t) = v0 (1 - t/delta) +
+    v1 t/delta + (kappa / 2) t (t - delta): x(delta) = Phi x(0) + Gamma0 v0 + Gamma1 v1 +
+    Gamma2 kappa (see BuiltNLP._sway_rows; w2 = (g + a_z) / L, sigma = zeta omega).
+
+    Phi = e^(A delta) in closed form (underdamped). With s = delta - t and M_k the integral of
+    s^k e^(A s) over [0, delta] (M1 = A^-1 (Phi - I), M2 = A^-1 (delta Phi - M1), M3 = A^-1
+    (delta^2 Phi - 2 M2)): Gamma0 = M2 B / delta, Gamma1 = (M1 - M2 / delta) B, Gamma2 =
+    (M3 - delta M2) B / 2.
+    """
+    delta, w2, sigma = (ca.SX.sym(k) for k in ("delta", "w2", "sigma"))
+    wd = ca.sqrt(w2 - sigma**2)
+    c, s = ca.cos(wd * delta), ca.sin(wd * delta)
+    decay = ca.exp(-sigma * delta)
+    phi = decay * ca.vertcat(
+        ca.horzcat(c + sigma / wd * s, s / wd),
+        ca.horzcat(-w2 / wd * s, c - sigma / wd * s),
+    )
+    a_inv = ca.vertcat(ca.horzcat(-2 * sigma, -1), ca.horzcat(w2, 0)) / w2
+    b = ca.vertcat(-1, 2 * sigma)
+    m1 = a_inv @ (phi - ca.SX.eye(2))
+    m2 = a_inv @ (delta * phi - m1)
+    m3 = a_inv @ (delta**2 * phi - 2 * m2)
+    return ca.Function(
+        "polynomial_hold",
+        [delta, w2, sigma],
+        [phi, m2 @ b / delta, (m1 - m2 / delta) @ b, (m3 - delta * m2) @ b / 2],
+    )
 
 
 _CACHE: dict[tuple, BuiltNLP] = {}

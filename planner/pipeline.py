@@ -426,7 +426,7 @@ def retime_and_verify(robot, spec, lim, pend, cand: _Best, dt, deadline):
     motion passes the dense check and whose simulated residual is within the tolerance wins."""
     traj = cand.solution.trajectory
     original = verify.Samples.of_spline(traj.on_grid(spec.sample_period), dt)
-    tol = math.radians(defaults.RESIDUAL_TOLERANCE_DEG)
+    tol = math.radians(spec.suppression.residual_tolerance_deg)
     step = max(pend.period / 4, spec.sample_period)
     tried = []
     for k in range(1, defaults.DP_HORIZONS + 1):
@@ -458,6 +458,99 @@ def retime_and_verify(robot, spec, lim, pend, cand: _Best, dt, deadline):
         "dp: no re-timing of the NLP path met the limits and the residual tolerance "
         f"({'; '.join(tried) or 'deadline reached'})"
     )
+
+
+def sway_bound(spec: PlanSpec, pend: Pendulum) -> float:
+    """The "nlp" bound on each sway component in transit [rad]: the request's, else the default
+    lowered, for a container, to the angle whose wave reaches the rim (seed 003 eq. 4)."""
+    if spec.suppression.max_sway_deg is not None:
+        return math.radians(spec.suppression.max_sway_deg)
+    bound = math.radians(defaults.SWAY_PEAK_DEG)
+    if isinstance(spec.liquid, slosh.Container):
+        mode = slosh.modes(spec.liquid)[0]
+        wall = float(slosh.wave_height([[pend.length]], spec.liquid, [mode.xi])[0])
+        bound = min(bound, math.asin(min(spec.liquid.freeboard / wall, 1.0)))
+    return bound
+
+
+def _sway_end_state(robot: Robot, traj: spline.SplineTrajectory, pend: Pendulum) -> np.ndarray:
+    """[u_x, w_x, u_y, w_y] [m, m/s] of the simulated nonlinear pendulum at the end of ``traj``
+    (u = L n_xy the bob's offset, w its velocity; the pivot rests there)."""
+    n = max(math.ceil(traj.duration / defaults.SWAY_SIM_DT), 2)
+    t = np.linspace(0.0, traj.duration, n + 1)
+    h = t[1] - t[0]
+    pos = robot.fk(traj.evaluate(t)[0]).container_position
+    d = simulate(t, pos, pend, residual_window=2 * h).directions
+    rate = (d[n + 1] - d[n - 1]) / (2 * h)
+    return pend.length * np.array([d[n, 0], rate[0], d[n, 1], rate[1]])
+
+
+def _at_rest_on_grid(traj: spline.SplineTrajectory, dt: float, k: int) -> verify.Samples:
+    """``traj`` on the grid dt, at rest after its end up to a multiple of k samples (not
+    stretched: a slower clock would move the pendulum's residual)."""
+    n = math.ceil(traj.duration / (k * dt) - 1e-9) * k
+    t = dt * np.arange(n + 1)
+    return verify.Samples(t, *traj.evaluate(t))
+
+
+def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
+    """Method "nlp": the trajectory NLP with the container's pendulum inside, warm-started from
+    the plain NLP solution (refined to ``SWAY_SEGMENTS`` and solved plain first). The pendulum
+    model is linear; the simulated nonlinear one corrects its end state (the simulated minus the
+    modelled) and the NLP is solved again from its own primal-dual solution, until the simulated
+    residual is below ``SWAY_ACCEPT_FRACTION`` of the tolerance. Returned: the last solution
+    that passed the dense check with a simulated residual within the tolerance."""
+    k = int(round(spec.sample_period / dt))
+    n = max(spec.segments, defaults.SWAY_SEGMENTS)
+    near = reachable(robot, spec.obstacles, lim.clearance_margin)
+    prob = nlp.Problem(q0, qf, near, lim, floor=spec.floor)
+    warm = cand.solution.trajectory
+    notes = [f"nlp: pendulum inside the NLP, {n} segments"]
+    if warm.n_segments < n:
+        plain, hit = nlp.get(robot, nlp.Shape(robot.name, n, len(near)))
+        sol = plain.solve(prob, warm.refined(n), cache_hit=hit)
+        warm = sol.trajectory if sol.stats.success else warm.refined(n)
+    built, hit = nlp.get(robot, nlp.Shape(robot.name, n, len(near), sway=True))
+    tol = math.radians(spec.suppression.residual_tolerance_deg)
+    model = nlp.SwayModel(
+        pend.omega,
+        pend.damping_ratio,
+        pend.length,
+        defaults.SWAY_MODEL_FRACTION * tol,
+        sway_bound(spec, pend),
+    )
+    original = verify.Samples.of_spline(cand.solution.trajectory.on_grid(spec.sample_period), dt)
+    sol, passed, tried = None, None, []
+    for attempt in range(defaults.SWAY_CORRECTIONS + 1):
+        if time.perf_counter() > deadline:
+            tried.append("deadline reached")
+            break
+        sol = built.solve(replace(prob, sway=model), warm, cache_hit=hit, warm=sol)
+        hit = True
+        if not sol.stats.success:
+            worst = sol.stats.worst
+            where = f" ({worst.block} at {worst.label})" if worst else ""
+            tried.append(f"solve {attempt + 1}: {sol.stats.return_status}{where}")
+            break
+        final = _at_rest_on_grid(sol.trajectory, dt, k)
+        report = verify.check(robot, final, spec.obstacles, lim, floor=spec.floor)
+        residual = _sway(robot, final.q, dt, pend).residual
+        tried.append(
+            f"solve {attempt + 1}: {sol.trajectory.duration:.3f} s, simulated residual "
+            f"{math.degrees(residual):.3f} deg"
+            + (f", {report.failures[0]}" if report.failures else "")
+        )
+        if not report.failures and residual <= tol:
+            passed = (_Best(sol, cand.name), final, original, report)
+            if residual <= defaults.SWAY_ACCEPT_FRACTION * tol:
+                break
+        offset = _sway_end_state(robot, sol.trajectory, pend) - built.sway_states(sol.x)[-1]
+        model = replace(model, offset=offset)
+    if passed is None:
+        raise VerificationFailed(
+            "nlp: no solution with the pendulum inside passed the checks (" + "; ".join(tried) + ")"
+        )
+    return (*passed, notes + tried)
 
 
 def _sway(robot: Robot, q: np.ndarray, dt: float, pend: Pendulum):
@@ -508,6 +601,8 @@ def plan(spec: PlanSpec) -> PlanResult:
         try:
             if spec.suppression.method == "dp":
                 result = retime_and_verify(robot, spec, lim, pend, cand, dt, deadline)
+            elif spec.suppression.method == "nlp":
+                result = sway_and_verify(robot, q0, qf, spec, lim, pend, cand, dt, deadline)
             else:
                 result = suppress_and_verify(robot, q0, qf, spec, lim, pend, cand, dt, deadline)
         except (VerificationFailed, SolverFailed) as e:
@@ -542,7 +637,11 @@ def plan(spec: PlanSpec) -> PlanResult:
         qdd=final.qdd[::k],
         container_positions=kin.container_position[::k],
         container_yaw=np.unwrap(kin.yaw)[::k],
-        knot_times=best.solution.trajectory.on_grid(spec.sample_period).knot_times,
+        knot_times=(
+            best.solution.trajectory
+            if spec.suppression.method == "nlp"
+            else best.solution.trajectory.on_grid(spec.sample_period)
+        ).knot_times,
         knot_positions=best.solution.trajectory.positions,
         slosh_model=SloshModel(pend.omega, pend.damping_ratio, pend.length, w_lo, w_hi),
         metrics=metrics,

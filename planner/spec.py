@@ -28,7 +28,7 @@ class JointTarget:
 Endpoint = ContainerPose | JointTarget
 Liquid = Container | Pendulum
 
-METHODS = ("none", "shape", "dp")
+METHODS = ("none", "shape", "dp", "nlp")
 
 
 DECOMPOSITIONS = ("container", "wrist_and_yaw")
@@ -37,16 +37,22 @@ DECOMPOSITIONS = ("container", "wrist_and_yaw")
 @dataclass(frozen=True)
 class Suppression:
     """method: "none"; "shape" (task-space post-shaping, seed 000 sec. 3); "dp" (re-timing of
-    the NLP path by dynamic programming, seed 002, planner/retime.py);
+    the NLP path by dynamic programming, seed 002, planner/retime.py); "nlp" (the container's
+    pendulum inside the trajectory NLP, planner/nlp.py);
     shaper: translation shaper; rotation_shaper: yaw shaper (names of planner.shaping);
     decomposition: "container" shapes the container pivot's path and its yaw; "wrist_and_yaw"
     (seed 000 sec. 3.2) shapes the wrist's path and gives the yaw a rectangular rate profile
-    over the unshaped time (eq. 21), shaped with the rotation shaper."""
+    over the unshaped time (eq. 21), shaped with the rotation shaper;
+    residual_tolerance_deg: largest simulated residual sway "dp" and "nlp" return [deg];
+    max_sway_deg: "nlp" holds each horizontal sway component below this in transit [deg] (None:
+    the default, lowered for a container to what keeps the wave below the rim)."""
 
     method: str = "shape"
     shaper: str = "zvd"
     rotation_shaper: str = "zvd"
     decomposition: str = "container"
+    residual_tolerance_deg: float = defaults.RESIDUAL_TOLERANCE_DEG
+    max_sway_deg: float | None = None
 
 
 @dataclass(frozen=True)

@@ -83,6 +83,31 @@ class SplineTrajectory:
             jerks=self.jerks / factor**3,
         )
 
+    def refined(self, n_segments: int) -> SplineTrajectory:
+        """The same motion on ``n_segments`` >= n segments: the longest segment is halved until
+        there are enough (a cubic split in two is two cubics with the same jerk: exact)."""
+        h, p, v, a, j = (
+            list(self.durations),
+            list(self.positions),
+            list(self.velocities),
+            list(self.accelerations),
+            list(self.jerks),
+        )
+        while len(h) < n_segments:
+            i = int(np.argmax(h))
+            half = h[i] / 2
+            q, qd, qdd = (
+                p[i] + v[i] * half + a[i] * half**2 / 2 + j[i] * half**3 / 6,
+                v[i] + a[i] * half + j[i] * half**2 / 2,
+                a[i] + j[i] * half,
+            )
+            h[i : i + 1] = [half, half]
+            p.insert(i + 1, q)
+            v.insert(i + 1, qd)
+            a.insert(i + 1, qdd)
+            j.insert(i + 1, j[i])
+        return SplineTrajectory(*(np.array(x) for x in (h, p, v, a, j)))
+
     def on_grid(self, dt: float) -> SplineTrajectory:
         """Stretched (never sped up) so that the motion ends exactly on a multiple of dt."""
         n = max(int(math.ceil(self.duration / dt - 1e-9)), 1)
