@@ -536,8 +536,9 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
         report = verify.check(robot, final, spec.obstacles, lim, floor=spec.floor)
         residual = _sway(robot, final.q, dt, pend).residual
         tried.append(
-            f"solve {attempt + 1}: {sol.trajectory.duration:.3f} s, simulated residual "
-            f"{math.degrees(residual):.3f} deg"
+            f"solve {attempt + 1} ({sol.stats.iterations} iterations, "
+            f"{sol.stats.solve_time:.2f} s): motion {sol.trajectory.duration:.3f} s, simulated "
+            f"residual {math.degrees(residual):.3f} deg"
             + (f", {report.failures[0]}" if report.failures else "")
         )
         if not report.failures and residual <= tol:

@@ -78,6 +78,8 @@ def _plan(client, **overrides):
         ({"obstacles": [{"a": [0, 0, 0], "b": [0, 0, 1], "radius": -0.1}]}, "obstacles.0.radius"),
         ({"liquid": {"pendulum": {"length": 0.0}}}, "liquid"),
         ({"suppression": {"method": "teleport"}}, "suppression.method"),
+        ({"suppression": {"method": "nlp", "residual_tolerance_deg": 0}}, "residual_tolerance"),
+        ({"suppression": {"method": "nlp", "max_sway_deg": 45}}, "suppression.max_sway_deg"),
         ({"unknown_field": 1}, "unknown_field"),
     ],
 )
@@ -181,3 +183,21 @@ def test_dp_method_over_http(client):
     assert any(n.startswith("dp: re-timed over") for n in body["notes"])
     for p in (body["trajectory"]["points"][0], body["trajectory"]["points"][-1]):
         assert p["velocities"] == pytest.approx([0.0] * 6, abs=1e-5)
+
+
+@pytest.mark.slow
+def test_nlp_method_over_http(client):
+    """Method "nlp" with the seed container and a tighter residual than the default."""
+    r = _plan(
+        client,
+        liquid={"container": {"radius": 0.075, "fill_height": 0.17}},
+        suppression={"method": "nlp", "residual_tolerance_deg": 0.08},
+        deadline=60,
+    )
+    assert r.status_code == 200, r.text
+    body = r.json()
+    m = body["metrics"]
+    assert m["residual_sway_deg"] <= 0.08 < m["residual_sway_unshaped_deg"]
+    assert m["max_velocity_ratio"] <= 1.0 + 1e-6 and m["max_jerk_ratio"] <= 1.0 + 1e-6
+    assert body["notes"][0].startswith("nlp: pendulum inside the NLP")
+    assert len(body["knots"]["times"]) == 11

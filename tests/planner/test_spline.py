@@ -49,3 +49,14 @@ def test_rest_outside_and_grid():
     assert g.duration == pytest.approx(round(g.duration / 0.01) * 0.01, abs=1e-12)
     assert tr.duration <= g.duration < tr.duration + 0.01
     assert np.all(np.abs(g.velocities) <= np.abs(tr.velocities) + 1e-15)  # slowed, never sped up
+
+
+def test_refined_is_the_same_motion_on_more_segments():
+    tr = _spline(np.random.default_rng(4))
+    fine = tr.refined(9)
+    assert fine.n_segments == 9 and fine.knot_continuity_error() < 1e-12
+    assert fine.durations.max() <= tr.durations.max()
+    t = np.linspace(0.0, tr.duration, 777)
+    for a, b in zip(tr.evaluate(t), fine.evaluate(t), strict=True):
+        np.testing.assert_allclose(a, b, atol=1e-12)
+    np.testing.assert_array_equal(tr.refined(tr.n_segments).durations, tr.durations)
