@@ -11,11 +11,13 @@ from __future__ import annotations
 
 import math
 import pathlib
+import statistics
 import time
+from dataclasses import replace
 
 import numpy as np
 
-from planner import pipeline
+from planner import defaults, guess, nlp, pipeline
 from planner.geometry import Capsule
 from planner.pendulum import Pendulum, simulate
 from planner.slosh import Container
@@ -33,7 +35,9 @@ METHODS = (
     ("shape + ZVD", Suppression("shape", shaper="zvd", rotation_shaper="zvd")),
     ("shape + EI", Suppression("shape", shaper="ei", rotation_shaper="ei")),
     ("dp", Suppression("dp")),
+    ("nlp", Suppression("nlp")),
 )
+N_WARM = 5
 
 
 def spec(liquid, suppression: Suppression) -> PlanSpec:
@@ -79,6 +83,54 @@ def main() -> None:
                 f"{m.min_clearance * 1000:.1f} | {took:.1f} |"
             )
     plot(histories)
+    warm_solves()
+
+
+def warm_solves() -> None:
+    """The NLP with the pendulum inside, solved from the plain NLP's solution on the same 10
+    segments (what method "nlp" does first), against the plain NLP's own solve from its
+    structured guess, as a ratio in the same run (target for the warm-started solve: 2 s)."""
+    n = defaults.SWAY_SEGMENTS
+    base = spec(Pendulum(0.2), Suppression("nlp"))
+    robot = pipeline.robot_of("pa10")
+    lim = pipeline.limits_of(robot, base)
+    q0 = pipeline.resolve(robot, base.start, None, "start", lim)
+    qf = pipeline.resolve(robot, base.goal, q0, "goal", lim)
+    plain_built, _ = nlp.get(robot, nlp.Shape("pa10", n, 1))
+    prob = nlp.Problem(q0, qf, base.obstacles, lim)
+    name, g = guess.candidates(robot, q0, qf, n, lim.velocity, lim.jerk, base.obstacles)[0]
+    plain = [plain_built.solve(prob, g) for _ in range(N_WARM)]
+    t_plain = statistics.median(p.stats.solve_time for p in plain)
+    t0 = time.perf_counter()
+    built = nlp.BuiltNLP(robot, nlp.Shape("pa10", n, 1, sway=True))
+    build = time.perf_counter() - t0
+    print(
+        f"\nthe NLP with the pendulum inside ({n} segments, {built.n_x} variables, "
+        f"{built.n_g} constraints; build {build:.1f} s), warm-started from the plain solution "
+        f"({plain[0].trajectory.duration:.3f} s); plain NLP from its guess '{name}': "
+        f"{t_plain:.2f} s, {plain[0].stats.iterations} iterations"
+    )
+    print(
+        f"| case | warm-started solve, median of {N_WARM} [s] | / plain solve | iterations | "
+        "motion [s] |"
+    )
+    print("|---|---|---|---|---|")
+    for case, liquid in CASES.items():
+        pend = pipeline.pendulum_of(liquid)
+        model = nlp.SwayModel(
+            pend.omega,
+            pend.damping_ratio,
+            pend.length,
+            defaults.SWAY_MODEL_FRACTION * math.radians(defaults.RESIDUAL_TOLERANCE_DEG),
+            pipeline.sway_bound(spec(liquid, Suppression("nlp")), pend),
+        )
+        sway = replace(prob, sway=model)
+        sols = [built.solve(sway, plain[0].trajectory) for _ in range(N_WARM)]
+        med = statistics.median(x.stats.solve_time for x in sols)
+        print(
+            f"| {case} | {med:.2f} | {med / t_plain:.2f} | {sols[0].stats.iterations} | "
+            f"{sols[0].trajectory.duration:.3f} |"
+        )
 
 
 def plot(histories) -> None:

@@ -175,7 +175,8 @@ class _Block:
 # durations [0.5 s], knot positions [rad], velocities [rad/s], accelerations [4 rad/s^2],
 # jerks [10 rad/s^3].
 VARIABLE_SCALE = {"h": 0.5, "P": 1.0, "V": 1.0, "A": 4.0, "J": 10.0}
-SWAY_SCALE = np.array([0.02, 1.0, 0.02, 1.0])  # method "nlp": [u_x, w_x, u_y, w_y] [m, m/s]
+# method "nlp": the pendulum states [u_x, w_x, u_y, w_y] in units of [0.1 L m, 1 m/s, ...]
+SWAY_SCALE = np.array([0.1, 1.0, 0.1, 1.0])
 
 
 class BuiltNLP:
@@ -329,7 +330,7 @@ class BuiltNLP:
                 np.full(size, sc["A"]),
                 np.full(nj * n, sc["J"]),
                 np.ones(nj * len(lifted) + self.n_pivot),
-                np.tile(SWAY_SCALE, len(sway_vars)),
+                np.ones(4 * len(sway_vars)),  # scaled by the pendulum length, see sway_scale
             ]
         )
         par = ca.vertcat(q0, qf, ca.vec(obs), w_a)
@@ -374,6 +375,7 @@ class BuiltNLP:
         """
         omega, zeta, length, offset, residual = par[0], par[1], par[2], par[3:7], par[7]
         step = _polynomial_hold()
+        scale = ca.DM(SWAY_SCALE) * ca.vertcat(length, 1, length, 1)
         dts = [d for _, d, _ in pivot]
         variables = []
 
@@ -410,14 +412,14 @@ class BuiltNLP:
             label = pivot[k][2]
             x_s = ca.SX.sym(f"sway {label}", 4)  # scaled, as IPOPT sees it
             variables.append(x_s)
-            gap = SWAY_SCALE * x_s - nxt
+            gap = scale * x_s - nxt
             for c, name in enumerate(("u_x", "w_x", "u_y", "w_y")):
                 self._add(blocks["sway"], gap[c], f"{label} {name}", "eq")
-            return SWAY_SCALE * x_s
+            return scale * x_s
 
         recursion([v for (v, _), _, _ in pivot], lifted)
         explicit = recursion([e for (_, e), _, _ in pivot], lambda _k, nxt: nxt)
-        state = SWAY_SCALE * variables[-1]
+        state = scale * variables[-1]
         end = state + offset
         amplitude2 = end[0] ** 2 + (end[1] / omega) ** 2 + end[2] ** 2 + (end[3] / omega) ** 2
         ratio2 = amplitude2 / (length * residual) ** 2
@@ -448,8 +450,7 @@ class BuiltNLP:
         ubx = -lbx
         ubx[lbx.size - nj * self.n_samples :] = np.tile(lim.position_upper, self.n_samples)
         if self.shape.sway:
-            model = self._sway(prob)
-            peak = model.length * model.peak  # on the bob's offset u = L th
+            peak = self._sway(prob).peak / SWAY_SCALE[0]  # |u| <= L peak, in units of 0.1 L
             free = np.full(self.n_pivot, np.inf)
             sway = np.tile([peak, np.inf, peak, np.inf], self.n_sway // 4)
             lbx, ubx = np.concatenate([lbx, -free, -sway]), np.concatenate([ubx, free, sway])
@@ -494,11 +495,14 @@ class BuiltNLP:
         m = self._sway(prob)
         return np.concatenate([[m.omega, m.damping_ratio, m.length], m.offset, [m.residual]])
 
-    def sway_states(self, x: np.ndarray) -> np.ndarray:
+    @staticmethod
+    def _sway_scale(model: SwayModel) -> np.ndarray:
+        return SWAY_SCALE * np.array([model.length, 1.0, model.length, 1.0])
+
+    def sway_states(self, x: np.ndarray, model: SwayModel) -> np.ndarray:
         """(n_grid, 4) the model's [u_x, w_x, u_y, w_y] at the samples after the start (the
         goal last) of a (scaled) solution vector [m, m/s]."""
-        tail = (x * self._scale)[self.n_x - self.n_sway :]
-        return tail.reshape(-1, 4)
+        return x[self.n_x - self.n_sway :].reshape(-1, 4) * self._sway_scale(model)
 
     def pack(self, traj: SplineTrajectory, prob: Problem | None = None) -> np.ndarray:
         """Decision vector (scaled) of a trajectory with this shape's number of segments; with
@@ -521,7 +525,8 @@ class BuiltNLP:
             return main
         par = self.parameters(prob)
         vel, states = (np.asarray(e).T.ravel() for e in self._sway_fn(main, par[:-8], par[-8:]))
-        return np.concatenate([main, vel, states / self._scale[self.n_x - self.n_sway :]])
+        scaled = states.reshape(-1, 4) / self._sway_scale(self._sway(prob))
+        return np.concatenate([main, vel, scaled.ravel()])
 
     def _sample_configs(self, traj: SplineTrajectory) -> np.ndarray:
         """(n_samples, n_joints) the trajectory at this shape's sample instants."""

@@ -545,7 +545,7 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
             passed = (_Best(sol, cand.name), final, original, report)
             if residual <= defaults.SWAY_ACCEPT_FRACTION * tol:
                 break
-        offset = _sway_end_state(robot, sol.trajectory, pend) - built.sway_states(sol.x)[-1]
+        offset = _sway_end_state(robot, sol.trajectory, pend) - built.sway_states(sol.x, model)[-1]
         model = replace(model, offset=offset)
     if passed is None:
         raise VerificationFailed(

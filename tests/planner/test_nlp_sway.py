@@ -82,7 +82,7 @@ def test_in_nlp_model_equals_the_exact_linear_pendulum(plain_ten, slower):
 
     exact = solve_ivp(rhs, (0, traj.duration), [0.0] * 4, rtol=1e-11, atol=1e-13, max_step=1e-3)
     exact_end = exact.y[:, -1]  # [u, u'] per axis; at rest w = u'
-    model_end = built.sway_states(built.pack(traj, prob))[-1]
+    model_end = built.sway_states(built.pack(traj, prob), prob.sway)[-1]
     assert _amplitude(exact_end, pend) > math.radians(10)  # a motion that sways a lot
     assert _amplitude(model_end - exact_end, pend) <= 0.005 * _amplitude(exact_end, pend)
 
@@ -95,7 +95,7 @@ def test_in_nlp_pendulum_agrees_with_the_simulator(plain_ten):
     pend = SEED_PENDULUM
     sol = built.solve(prob, traj)
     assert sol.stats.success
-    states = built.sway_states(sol.x)
+    states = built.sway_states(sol.x, prob.sway)
     tr = sol.trajectory
     m = built.shape.samples_per_segment
     knots = tr.knot_times
