@@ -287,11 +287,21 @@ class BuiltNLP:
             if shape.checked_capsules is None or name in shape.checked_capsules
         ]
         for s, label in enumerate(sample_labels):
+            # one row per distinct capsule end that moves (links share their joint ends), with
+            # the largest radius at that end
+            ends: list[list] = []
             for k in checked:
                 a_, b_, cr = caps[s + 1][k]
                 for end, z in (("a", a_[2]), ("b", b_[2])):
-                    name = f"{label} {robot.capsule_names[k]} end {end}"
-                    self._add(blocks["floor"], z - cr, name, "floor")
+                    if not ca.depends_on(z, lifted[s]):
+                        continue
+                    same = next((e for e in ends if ca.is_equal(e[0], z)), None)
+                    if same is None:
+                        ends.append([z, cr, f"{label} {robot.capsule_names[k]} end {end}"])
+                    elif cr > same[1]:
+                        same[1:] = [cr, f"{label} {robot.capsule_names[k]} end {end}"]
+            for z, cr, name in ends:
+                self._add(blocks["floor"], z - cr, name, "floor")
         for s in range(len(configs) - 1):
             label = f"interval {s} ({'start' if s == 0 else sample_labels[s - 1]} -> "
             label += f"{'goal' if s == len(configs) - 2 else sample_labels[s]})"
@@ -421,9 +431,11 @@ class BuiltNLP:
         explicit = recursion([e for (_, e), _, _ in pivot], lambda _k, nxt: nxt)
         state = scale * variables[-1]
         end = state + offset
-        amplitude2 = end[0] ** 2 + (end[1] / omega) ** 2 + end[2] ** 2 + (end[3] / omega) ** 2
-        ratio2 = amplitude2 / (length * residual) ** 2
-        self._add(blocks["residual"], ratio2, "end of the motion", "residual")
+        # each of u_x, u'_x / omega, u_y, u'_y / omega within L residual / 2: linear rows, and
+        # the amplitude sqrt of their sum of squares / L is within the residual
+        for c, name in enumerate(("u_x", "u'_x / omega", "u_y", "u'_y / omega")):
+            value = end[c] / (omega if c % 2 else 1)
+            self._add(blocks["residual"], value / (length * residual), f"end {name}", "residual")
         expr = [e for (_, e), _, _ in pivot[:-1]]
         return variables, [ca.vertcat(*expr), ca.horzcat(*explicit)]
 
@@ -461,7 +473,7 @@ class BuiltNLP:
             "tilt": (math.cos(defaults.TILT_NLP_FRACTION * lim.tilt_tolerance), np.inf),
             "clear": (lim.clearance_margin, np.inf),
             "floor": (prob.floor + lim.clearance_margin, np.inf),
-            "residual": (-np.inf, 1.0),
+            "residual": (-0.5, 0.5),
         }
         lbg, ubg = [], []
         for b in self.blocks:
