@@ -17,7 +17,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from planner import defaults, guess, nlp, pipeline
+from planner import defaults, nlp, pipeline
 from planner.geometry import Capsule
 from planner.pendulum import Pendulum, simulate
 from planner.slosh import Container
@@ -87,28 +87,29 @@ def main() -> None:
 
 
 def warm_solves() -> None:
-    """The NLP with the pendulum inside, solved from the plain NLP's solution on the same 10
-    segments (what method "nlp" does first), against the plain NLP's own solve from its
-    structured guess, as a ratio in the same run (target for the warm-started solve: 2 s)."""
+    """The NLP with the pendulum inside, warm-started as method "nlp" does it: the fastest plain
+    solution on the request's 6 segments, refined to 10 and solved plain again. Its solve is
+    compared, as a ratio in the same run, with that plain solve on 6 segments from its guess
+    (target for the warm-started solve: 2 s on a 2-core machine)."""
     n = defaults.SWAY_SEGMENTS
     base = spec(Pendulum(0.2), Suppression("nlp"))
     robot = pipeline.robot_of("pa10")
     lim = pipeline.limits_of(robot, base)
     q0 = pipeline.resolve(robot, base.start, None, "start", lim)
     qf = pipeline.resolve(robot, base.goal, q0, "goal", lim)
-    plain_built, _ = nlp.get(robot, nlp.Shape("pa10", n, 1))
     prob = nlp.Problem(q0, qf, base.obstacles, lim)
-    name, g = guess.candidates(robot, q0, qf, n, lim.velocity, lim.jerk, base.obstacles)[0]
-    plain = [plain_built.solve(prob, g) for _ in range(N_WARM)]
-    t_plain = statistics.median(p.stats.solve_time for p in plain)
+    six = pipeline.solve_nlp(robot, q0, qf, base, lim, deadline=math.inf)[0].solution
+    plain, _ = nlp.get(robot, nlp.Shape("pa10", n, 1))
+    warm = plain.solve(prob, six.trajectory.refined(n))
     t0 = time.perf_counter()
     built = nlp.BuiltNLP(robot, nlp.Shape("pa10", n, 1, sway=True))
     build = time.perf_counter() - t0
     print(
         f"\nthe NLP with the pendulum inside ({n} segments, {built.n_x} variables, "
-        f"{built.n_g} constraints; build {build:.1f} s), warm-started from the plain solution "
-        f"({plain[0].trajectory.duration:.3f} s); plain NLP from its guess '{name}': "
-        f"{t_plain:.2f} s, {plain[0].stats.iterations} iterations"
+        f"{built.n_g} constraints, build {build:.1f} s), warm-started from the plain solution "
+        f"({warm.trajectory.duration:.3f} s; its own solve from the 6-segment one took "
+        f"{warm.stats.solve_time:.2f} s); baseline: the plain 6-segment solve from its guess, "
+        f"{six.stats.solve_time:.2f} s, {six.stats.iterations} iterations"
     )
     print(
         f"| case | warm-started solve, median of {N_WARM} [s] | / plain solve | iterations | "
@@ -125,11 +126,11 @@ def warm_solves() -> None:
             pipeline.sway_bound(spec(liquid, Suppression("nlp")), pend),
         )
         sway = replace(prob, sway=model)
-        sols = [built.solve(sway, plain[0].trajectory) for _ in range(N_WARM)]
+        sols = [built.solve(sway, warm.trajectory) for _ in range(N_WARM)]
         med = statistics.median(x.stats.solve_time for x in sols)
         print(
-            f"| {case} | {med:.2f} | {med / t_plain:.2f} | {sols[0].stats.iterations} | "
-            f"{sols[0].trajectory.duration:.3f} |"
+            f"| {case} | {med:.2f} | {med / six.stats.solve_time:.2f} | "
+            f"{sols[0].stats.iterations} | {sols[0].trajectory.duration:.3f} |"
         )
 
 
