@@ -165,39 +165,37 @@ def test_openapi_docs_and_examples_validate(client):
     assert r.status_code == 200
 
 
-@pytest.mark.slow
-def test_dp_method_over_http(client):
-    """Method "dp" with the seed container: verified, at rest, on the NLP's own knots."""
+def _verified_container_plan(client, suppression: dict, residual: float) -> dict:
+    """A slosh-aware plan of the reference case with the seed container, over HTTP: 200, the
+    simulated residual within ``residual`` (and below the unshaped one), every limit held, at
+    rest at both ends."""
     r = _plan(
         client,
         liquid={"container": {"radius": 0.075, "fill_height": 0.17}},
-        suppression={"method": "dp"},
+        suppression=suppression,
         deadline=60,
     )
     assert r.status_code == 200, r.text
     body = r.json()
     m = body["metrics"]
-    assert m["residual_sway_deg"] <= 0.1 < m["residual_sway_unshaped_deg"]
+    assert m["residual_sway_deg"] <= residual < m["residual_sway_unshaped_deg"]
     assert m["max_velocity_ratio"] <= 1.0 + 1e-6 and m["max_jerk_ratio"] <= 1.0 + 1e-6
-    assert m["motion_time"] > m["motion_time_unshaped"]
-    assert any(n.startswith("dp: re-timed over") for n in body["notes"])
     for p in (body["trajectory"]["points"][0], body["trajectory"]["points"][-1]):
         assert p["velocities"] == pytest.approx([0.0] * 6, abs=1e-5)
+    return body
+
+
+@pytest.mark.slow
+def test_dp_method_over_http(client):
+    """Method "dp": verified, at rest, slower than the NLP motion it re-times."""
+    body = _verified_container_plan(client, {"method": "dp"}, 0.1)
+    assert body["metrics"]["motion_time"] > body["metrics"]["motion_time_unshaped"]
+    assert any(n.startswith("dp: re-timed over") for n in body["notes"])
 
 
 @pytest.mark.slow
 def test_nlp_method_over_http(client):
-    """Method "nlp" with the seed container and a tighter residual than the default."""
-    r = _plan(
-        client,
-        liquid={"container": {"radius": 0.075, "fill_height": 0.17}},
-        suppression={"method": "nlp", "residual_tolerance_deg": 0.08},
-        deadline=60,
-    )
-    assert r.status_code == 200, r.text
-    body = r.json()
-    m = body["metrics"]
-    assert m["residual_sway_deg"] <= 0.08 < m["residual_sway_unshaped_deg"]
-    assert m["max_velocity_ratio"] <= 1.0 + 1e-6 and m["max_jerk_ratio"] <= 1.0 + 1e-6
+    """Method "nlp" with a tighter residual than the default, on its 10 segments."""
+    body = _verified_container_plan(client, {"method": "nlp", "residual_tolerance_deg": 0.08}, 0.08)
     assert body["notes"][0].startswith("nlp: pendulum inside the NLP")
     assert len(body["knots"]["times"]) == 11
