@@ -55,4 +55,5 @@ SWAY_PEAK_DEG = 10.0  # [deg] "nlp" default bound on each sway component in tran
 SWAY_MODEL_FRACTION = 0.5  # the NLP's model must end within this fraction of the tolerance
 SWAY_ACCEPT_FRACTION = 0.6  # corrections stop once the simulated residual is below this fraction
 SWAY_CORRECTIONS = 3  # re-solves with the model's end state corrected by the simulator's
+SWAY_RETRY_SLOWDOWN = 1.3  # "nlp" solves again from the plain motion this much slower if it fails
 SWAY_SIM_DT = 0.005  # [s] grid of the simulation that gives those corrections

@@ -494,22 +494,28 @@ def _at_rest_on_grid(traj: spline.SplineTrajectory, dt: float, k: int) -> verify
 
 
 def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
-    """Method "nlp": the trajectory NLP with the container's pendulum inside, warm-started from
-    the plain NLP solution (refined to ``SWAY_SEGMENTS`` and solved plain first). The pendulum
+    """Method "nlp": the trajectory NLP with the container's pendulum inside, on
+    ``SWAY_SEGMENTS`` segments whatever the request's, warm-started from the plain NLP solution
+    (brought to those segments and solved plain first). The pendulum
     model is linear; the simulated nonlinear one corrects its end state (the simulated minus the
     modelled) and the NLP is solved again from its own primal-dual solution, until the simulated
     residual is below ``SWAY_ACCEPT_FRACTION`` of the tolerance. Returned: the last solution
     that passed the dense check with a simulated residual within the tolerance."""
     k = int(round(spec.sample_period / dt))
-    n = max(spec.segments, defaults.SWAY_SEGMENTS)
+    n = defaults.SWAY_SEGMENTS
     near = reachable(robot, spec.obstacles, lim.clearance_margin)
     prob = nlp.Problem(q0, qf, near, lim, floor=spec.floor)
     warm = cand.solution.trajectory
     notes = [f"nlp: pendulum inside the NLP, {n} segments"]
-    if warm.n_segments < n:
+    if warm.n_segments != n:
+        if warm.n_segments < n:
+            start = warm.refined(n)  # exact
+        else:  # the same motion's states at n + 1 evenly spaced knots (a guess)
+            t = np.linspace(0.0, warm.duration, n + 1)
+            start = spline.from_samples(t, *warm.evaluate(t)[:3])
         plain, hit = nlp.get(robot, nlp.Shape(robot.name, n, len(near)))
-        sol = plain.solve(prob, warm.refined(n), cache_hit=hit)
-        warm = sol.trajectory if sol.stats.success else warm.refined(n)
+        sol = plain.solve(prob, start, cache_hit=hit)
+        warm = sol.trajectory if sol.stats.success else start
     built, hit = nlp.get(robot, nlp.Shape(robot.name, n, len(near), sway=True))
     tol = math.radians(spec.suppression.residual_tolerance_deg)
     model = nlp.SwayModel(
@@ -525,13 +531,20 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
         if time.perf_counter() > deadline:
             tried.append("deadline reached")
             break
-        sol = built.solve(replace(prob, sway=model), warm, cache_hit=hit, warm=sol)
-        hit = True
-        if not sol.stats.success:
-            worst = sol.stats.worst
+        # the first solve from the plain motion, else from it slowed down (IPOPT can stall
+        # from one and not the other); corrections from the previous primal-dual solution
+        starts = (warm, warm.time_scaled(defaults.SWAY_RETRY_SLOWDOWN)) if sol is None else (warm,)
+        for start in starts:
+            sol_k = built.solve(replace(prob, sway=model), start, cache_hit=hit, warm=sol)
+            hit = True
+            if sol_k.stats.success:
+                break
+            worst = sol_k.stats.worst
             where = f" ({worst.block} at {worst.label})" if worst else ""
-            tried.append(f"solve {attempt + 1}: {sol.stats.return_status}{where}")
+            tried.append(f"solve {attempt + 1}: {sol_k.stats.return_status}{where}")
+        if not sol_k.stats.success:
             break
+        sol = sol_k
         final = _at_rest_on_grid(sol.trajectory, dt, k)
         report = verify.check(robot, final, spec.obstacles, lim, floor=spec.floor)
         residual = _sway(robot, final.q, dt, pend).residual
