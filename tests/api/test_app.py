@@ -1,9 +1,13 @@
 import json
 import math
+import pathlib
 
 import pytest
 
+from api import schemas
 from tests.factories import seed_reference_request
+
+EXAMPLES = pathlib.Path(__file__).parents[2] / "examples"
 
 
 def test_healthz_and_robots(client):
@@ -148,8 +152,6 @@ def test_zv2lin_shaper_endpoint(client):
 
 
 def test_openapi_docs_and_examples_validate(client):
-    from api import schemas
-
     assert client.get("/docs").status_code == 200
     spec = client.get("/openapi.json").json()
     assert {"/healthz", "/v1/robots", "/v1/slosh/modes", "/v1/shapers", "/v1/plans"} <= set(
@@ -199,3 +201,10 @@ def test_nlp_method_over_http(client):
     body = _verified_container_plan(client, {"method": "nlp", "residual_tolerance_deg": 0.08}, 0.08)
     assert body["notes"][0].startswith("nlp: pendulum inside the NLP")
     assert len(body["knots"]["times"]) == 11
+
+
+@pytest.mark.parametrize("path", sorted(EXAMPLES.glob("*.json")), ids=lambda p: p.name)
+def test_example_requests_are_valid(path):
+    """The request files the README uses are accepted by the schema as they are."""
+    req = schemas.PlanRequest.model_validate(json.loads(path.read_text()))
+    assert req.robot == "pa10"
