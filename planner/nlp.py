@@ -359,6 +359,10 @@ class BuiltNLP:
             "ipopt.max_wall_time": defaults.DEADLINE,
             "ipopt.mu_strategy": "adaptive",
         }
+        if shape.sway:
+            # measured: 60-70 iterations from the plain solution instead of 70-130 on the
+            # reference cases (the plain NLP lands on poorer local optima with it)
+            opts["ipopt.alpha_for_y"] = "safer-min-dual-infeas"
         self._problem = {"x": x, "p": par, "f": objective, "g": g}
         self._opts = opts
         self.solver = ca.nlpsol("trajectory", "ipopt", self._problem, opts)
