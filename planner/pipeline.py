@@ -461,15 +461,17 @@ def retime_and_verify(robot, spec, lim, pend, cand: _Best, dt, deadline):
 
 
 def sway_bound(spec: PlanSpec, pend: Pendulum) -> float:
-    """The "nlp" bound on each sway component in transit [rad]: the request's, else the default
-    lowered, for a container, to the angle whose wave reaches the rim (seed 003 eq. 4)."""
+    """The "nlp" bound on each horizontal sway component in transit [rad]: the request's, else
+    the default lowered, for a container, so that the sway angle of both components together
+    (up to sqrt 2 times the bound) stays below the one whose wave reaches the rim (seed 003
+    eq. 4)."""
     if spec.suppression.max_sway_deg is not None:
         return math.radians(spec.suppression.max_sway_deg)
     bound = math.radians(defaults.SWAY_PEAK_DEG)
     if isinstance(spec.liquid, slosh.Container):
         mode = slosh.modes(spec.liquid)[0]
         wall = float(slosh.wave_height([[pend.length]], spec.liquid, [mode.xi])[0])
-        bound = min(bound, math.asin(min(spec.liquid.freeboard / wall, 1.0)))
+        bound = min(bound, math.asin(min(spec.liquid.freeboard / wall, 1.0)) / math.sqrt(2))
     return bound
 
 

@@ -134,7 +134,8 @@ def test_sway_bound_keeps_a_container_wave_below_its_rim():
     pend = pipeline.pendulum_of(brim)
     bound = pipeline.sway_bound(seed_reference_spec(liquid=brim), pend)
     xi = slosh.modes(brim)[0].xi
-    wave = slosh.wave_height([[pend.length * math.sin(bound)]], brim, [xi])[0]
+    both = math.sqrt(2) * bound  # the sway angle when both components are at the bound
+    wave = slosh.wave_height([[pend.length * math.sin(both)]], brim, [xi])[0]
     assert wave == pytest.approx(brim.freeboard, rel=1e-9)
     assert bound < math.radians(defaults.SWAY_PEAK_DEG)
     roomy = pipeline.sway_bound(seed_reference_spec(liquid=SEED_CONTAINER), pend)
