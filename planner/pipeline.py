@@ -563,9 +563,10 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
         offset = _sway_end_state(robot, sol.trajectory, pend) - built.sway_states(sol.x, model)[-1]
         model = replace(model, offset=offset)
     if passed is None:
-        raise VerificationFailed(
-            "nlp: no solution with the pendulum inside passed the checks (" + "; ".join(tried) + ")"
-        )
+        why = "nlp: no solution with the pendulum inside passed the checks (" + "; ".join(tried)
+        if tried[-1] == "deadline reached":
+            raise DeadlineExceeded(f"{why}) within the {spec.deadline:.1f} s deadline")
+        raise VerificationFailed(why + ")")
     return (*passed, notes + tried)
 
 

@@ -10,6 +10,7 @@ from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 
 from planner import defaults, nlp, pipeline, slosh
+from planner.errors import DeadlineExceeded
 from planner.nlp import _polynomial_hold
 from planner.pendulum import simulate
 from planner.slosh import Container
@@ -142,3 +143,10 @@ def test_sway_bound_keeps_a_container_wave_below_its_rim():
     assert roomy == pytest.approx(math.radians(defaults.SWAY_PEAK_DEG))
     asked = seed_reference_spec(suppression=Suppression("nlp", max_sway_deg=4.0))
     assert pipeline.sway_bound(asked, SEED_PENDULUM) == pytest.approx(math.radians(4.0))
+
+
+@pytest.mark.slow
+def test_nlp_out_of_time_is_a_deadline_error_not_an_unverified_plan():
+    """Out of time inside the plain NLP or inside the pendulum NLP: a 504, never a 422 or a plan."""
+    with pytest.raises(DeadlineExceeded):
+        pipeline.plan(seed_reference_spec(suppression=Suppression("nlp"), deadline=3.0))
