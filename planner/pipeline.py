@@ -431,7 +431,10 @@ def retime_and_verify(robot, spec, lim, pend, cand: _Best, dt, deadline):
     tried = []
     for k in range(1, defaults.DP_HORIZONS + 1):
         if time.perf_counter() > deadline:
-            break
+            raise DeadlineExceeded(
+                f"dp: no re-timing passed within the {spec.deadline:.1f} s deadline "
+                f"({'; '.join(tried) or 'none tried'})"
+            )
         n = math.ceil((traj.duration + k * step) / spec.sample_period - 1e-9)
         horizon = n * spec.sample_period
         ret = retime.retime(
@@ -456,7 +459,7 @@ def retime_and_verify(robot, spec, lim, pend, cand: _Best, dt, deadline):
         return cand, final, original, report, notes
     raise VerificationFailed(
         "dp: no re-timing of the NLP path met the limits and the residual tolerance "
-        f"({'; '.join(tried) or 'deadline reached'})"
+        f"({'; '.join(tried)})"
     )
 
 

@@ -146,7 +146,8 @@ def test_sway_bound_keeps_a_container_wave_below_its_rim():
 
 
 @pytest.mark.slow
-def test_nlp_out_of_time_is_a_deadline_error_not_an_unverified_plan():
-    """Out of time inside the plain NLP or inside the pendulum NLP: a 504, never a 422 or a plan."""
+@pytest.mark.parametrize("method", ["nlp", "dp"])
+def test_out_of_time_is_a_deadline_error_not_an_unverified_plan(method):
+    """Out of time in the plain NLP or in the slosh-aware step: a 504, never a 422 or a plan."""
     with pytest.raises(DeadlineExceeded):
-        pipeline.plan(seed_reference_spec(suppression=Suppression("nlp"), deadline=3.0))
+        pipeline.plan(seed_reference_spec(suppression=Suppression(method), deadline=3.0))
