@@ -415,6 +415,7 @@ class BuiltNLP:
             state, out = ca.SX.zeros(4), []
             for k, delta in enumerate(dts):
                 v0, v1 = vel[k], vel[k + 1]
+                # (g + a_z) / g; the floor only guards IPOPT's trial steps from a falling pivot
                 gain = ca.fmax(1 + (v1[2] - v0[2]) / (delta * GRAVITY), 0.1)
                 phi, g0, g1, g2 = step(delta, omega**2 * gain, zeta * omega)
                 kappa = (curv[k] + curv[k + 1]) / 2
