@@ -64,7 +64,8 @@ class PendulumLiquid(_Strict):
 
 class SuppressionIn(_Strict):
     """method: "shape" post-shapes the NLP motion (seed 000); "dp" re-times the NLP path by
-    dynamic programming (seed 002); "nlp" plans with the container's pendulum inside the NLP;
+    dynamic programming (seed 002); "nlp" plans with the container's pendulum inside the NLP
+    (on 10 segments, whatever ``segments`` says: that field sizes the plain NLP it starts from);
     "none" returns the NLP motion as it is. residual_tolerance_deg: the largest simulated
     residual sway "dp" and "nlp" accept; max_sway_deg: "nlp"'s bound on each horizontal sway
     component during the motion (default 10 deg, lower when a container's wave would reach its
