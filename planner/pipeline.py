@@ -501,11 +501,11 @@ def _at_rest_on_grid(traj: spline.SplineTrajectory, dt: float, k: int) -> verify
 def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
     """Method "nlp": the trajectory NLP with the container's pendulum inside, on
     ``SWAY_SEGMENTS`` segments whatever the request's, warm-started from the plain NLP solution
-    (brought to those segments and solved plain first). The pendulum
-    model is linear; the simulated nonlinear one corrects its end state (the simulated minus the
-    modelled) and the NLP is solved again from its own primal-dual solution, until the simulated
-    residual is below ``SWAY_ACCEPT_FRACTION`` of the tolerance. Returned: the last solution
-    that passed the dense check with a simulated residual within the tolerance."""
+    (brought to those segments and solved plain first). The pendulum model is linear; the
+    simulated nonlinear one corrects its end state (the simulated minus the modelled) and the NLP
+    is solved again from its own primal-dual solution, until the simulated residual is below
+    ``SWAY_ACCEPT_FRACTION`` of the tolerance. Returned: the last solution that passed the dense
+    check with a simulated residual within the tolerance."""
     k = int(round(spec.sample_period / dt))
     n = defaults.SWAY_SEGMENTS
     near = reachable(robot, spec.obstacles, lim.clearance_margin)
