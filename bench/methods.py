@@ -99,16 +99,17 @@ def warm_solves() -> None:
     qf = pipeline.resolve(robot, base.goal, q0, "goal", lim)
     prob = nlp.Problem(q0, qf, base.obstacles, lim)
     six = pipeline.solve_nlp(robot, q0, qf, base, lim, deadline=math.inf)[0].solution
-    plain, _ = nlp.get(robot, nlp.Shape("pa10", n, 1))
-    warm = plain.solve(prob, six.trajectory.refined(n))
+    t0 = time.perf_counter()
+    warm = pipeline.sway_warm_start(robot, prob, six.trajectory, n)
+    t_warm = time.perf_counter() - t0
     t0 = time.perf_counter()
     built = nlp.BuiltNLP(robot, nlp.Shape("pa10", n, 1, sway=True))
     build = time.perf_counter() - t0
     print(
         f"\nthe NLP with the pendulum inside ({n} segments, {built.n_x} variables, "
         f"{built.n_g} constraints, build {build:.1f} s), warm-started from the plain solution "
-        f"({warm.trajectory.duration:.3f} s; its own solve from the 6-segment one took "
-        f"{warm.stats.solve_time:.2f} s); baseline: the plain 6-segment solve from its guess, "
+        f"({warm.duration:.3f} s; bringing the 6-segment one there took {t_warm:.2f} s); "
+        f"baseline: the plain 6-segment solve from its guess, "
         f"{six.stats.solve_time:.2f} s, {six.stats.iterations} iterations"
     )
     print(
@@ -118,15 +119,9 @@ def warm_solves() -> None:
     print("|---|---|---|---|---|")
     for case, liquid in CASES.items():
         pend = pipeline.pendulum_of(liquid)
-        model = nlp.SwayModel(
-            pend.omega,
-            pend.damping_ratio,
-            pend.length,
-            defaults.SWAY_MODEL_FRACTION * math.radians(defaults.RESIDUAL_TOLERANCE_DEG),
-            pipeline.sway_bound(spec(liquid, Suppression("nlp")), pend),
-        )
+        model = pipeline.sway_model(spec(liquid, Suppression("nlp")), pend)
         sway = replace(prob, sway=model)
-        sols = [built.solve(sway, warm.trajectory) for _ in range(N_WARM)]
+        sols = [built.solve(sway, warm) for _ in range(N_WARM)]
         med = statistics.median(x.stats.solve_time for x in sols)
         print(
             f"| {case} | {med:.2f} | {med / six.stats.solve_time:.2f} | "

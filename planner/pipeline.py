@@ -34,7 +34,7 @@ from planner.errors import (
     UnreachableStart,
     VerificationFailed,
 )
-from planner.geometry import capsule_clearance
+from planner.geometry import capsule_clearance, segment_distance
 from planner.pendulum import Pendulum, simulate
 from planner.spec import (
     DECOMPOSITIONS,
@@ -173,8 +173,6 @@ class _Best:
 def reachable(robot: Robot, obstacles, margin: float) -> tuple:
     """The obstacles that some configuration could come within ``margin`` of; the others cannot
     constrain the NLP (the dense check still tests every obstacle)."""
-    from planner.geometry import segment_distance
-
     c = robot.reach_centre
     return tuple(
         o
@@ -373,7 +371,7 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
         except VerificationFailed as e:
             report, failures = None, (str(e),)
         if not failures:
-            return cand, final, original, report, notes
+            return cand, final, original, report, notes, None
         if attempt == REPAIR_ATTEMPTS or time.perf_counter() > deadline:
             break
         limits_only = report is not None and not any(
@@ -451,12 +449,14 @@ def retime_and_verify(robot, spec, lim, pend, cand: _Best, dt, deadline):
         if report.failures:
             tried.append(f"{horizon:.2f} s: {report.failures[0]}")
             continue
-        residual = _sway(robot, q, dt, pend).residual
-        if residual > tol:
-            tried.append(f"{horizon:.2f} s: simulated residual {math.degrees(residual):.3f} deg")
+        sway = _sway(robot, q, dt, pend)
+        if sway.residual > tol:
+            tried.append(
+                f"{horizon:.2f} s: simulated residual {math.degrees(sway.residual):.3f} deg"
+            )
             continue
         notes = [f"dp: re-timed over {horizon:.2f} s in {ret.iterations} iterations"]
-        return cand, final, original, report, notes
+        return cand, final, original, report, notes, sway
     raise VerificationFailed(
         "dp: no re-timing of the NLP path met the limits and the residual tolerance "
         f"({'; '.join(tried)})"
@@ -498,6 +498,35 @@ def _at_rest_on_grid(traj: spline.SplineTrajectory, dt: float, k: int) -> verify
     return verify.Samples(t, *traj.evaluate(t))
 
 
+def sway_model(spec: PlanSpec, pend: Pendulum) -> nlp.SwayModel:
+    """The pendulum of method "nlp" for a request, before any correction by the simulator."""
+    tol = math.radians(spec.suppression.residual_tolerance_deg)
+    return nlp.SwayModel(
+        pend.omega,
+        pend.damping_ratio,
+        pend.length,
+        defaults.SWAY_MODEL_FRACTION * tol,
+        sway_bound(spec, pend),
+    )
+
+
+def sway_warm_start(
+    robot: Robot, prob: nlp.Problem, traj: spline.SplineTrajectory, n: int
+) -> spline.SplineTrajectory:
+    """The plain NLP solution ``traj`` on ``n`` segments, solved plain again there: refined
+    exactly when it has fewer, its states at n + 1 evenly spaced knots (a guess) when more."""
+    if traj.n_segments == n:
+        return traj
+    if traj.n_segments < n:
+        start = traj.refined(n)
+    else:
+        t = np.linspace(0.0, traj.duration, n + 1)
+        start = spline.from_samples(t, *traj.evaluate(t)[:3])
+    plain, hit = nlp.get(robot, nlp.Shape(robot.name, n, len(prob.obstacles)))
+    sol = plain.solve(prob, start, cache_hit=hit)
+    return sol.trajectory if sol.stats.success else start
+
+
 def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
     """Method "nlp": the trajectory NLP with the container's pendulum inside, on
     ``SWAY_SEGMENTS`` segments whatever the request's, warm-started from the plain NLP solution
@@ -510,26 +539,11 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
     n = defaults.SWAY_SEGMENTS
     near = reachable(robot, spec.obstacles, lim.clearance_margin)
     prob = nlp.Problem(q0, qf, near, lim, floor=spec.floor)
-    warm = cand.solution.trajectory
+    warm = sway_warm_start(robot, prob, cand.solution.trajectory, n)
     notes = [f"nlp: pendulum inside the NLP, {n} segments"]
-    if warm.n_segments != n:
-        if warm.n_segments < n:
-            start = warm.refined(n)  # exact
-        else:  # the same motion's states at n + 1 evenly spaced knots (a guess)
-            t = np.linspace(0.0, warm.duration, n + 1)
-            start = spline.from_samples(t, *warm.evaluate(t)[:3])
-        plain, hit = nlp.get(robot, nlp.Shape(robot.name, n, len(near)))
-        sol = plain.solve(prob, start, cache_hit=hit)
-        warm = sol.trajectory if sol.stats.success else start
     built, hit = nlp.get(robot, nlp.Shape(robot.name, n, len(near), sway=True))
     tol = math.radians(spec.suppression.residual_tolerance_deg)
-    model = nlp.SwayModel(
-        pend.omega,
-        pend.damping_ratio,
-        pend.length,
-        defaults.SWAY_MODEL_FRACTION * tol,
-        sway_bound(spec, pend),
-    )
+    model = sway_model(spec, pend)
     original = verify.Samples.of_spline(cand.solution.trajectory.on_grid(spec.sample_period), dt)
     sol, passed, tried = None, None, []
     for attempt in range(defaults.SWAY_CORRECTIONS + 1):
@@ -552,7 +566,8 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
         sol = sol_k
         final = _at_rest_on_grid(sol.trajectory, dt, k)
         report = verify.check(robot, final, spec.obstacles, lim, floor=spec.floor)
-        residual = _sway(robot, final.q, dt, pend).residual
+        sway = _sway(robot, final.q, dt, pend)
+        residual = sway.residual
         tried.append(
             f"solve {attempt + 1} ({sol.stats.iterations} iterations, "
             f"{sol.stats.solve_time:.2f} s): motion {sol.trajectory.duration:.3f} s, simulated "
@@ -560,7 +575,7 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
             + (f", {report.failures[0]}" if report.failures else "")
         )
         if not report.failures and residual <= tol:
-            passed = (_Best(sol, cand.name), final, original, report)
+            passed = (_Best(sol, cand.name), final, original, report, sway)
             if residual <= defaults.SWAY_ACCEPT_FRACTION * tol:
                 break
         offset = _sway_end_state(robot, sol.trajectory, pend) - built.sway_states(sol.x, model)[-1]
@@ -570,7 +585,8 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
         if tried[-1] == "deadline reached":
             raise DeadlineExceeded(f"{why}) within the {spec.deadline:.1f} s deadline")
         raise VerificationFailed(why + ")")
-    return (*passed, notes + tried)
+    best, final, original, report, sway = passed
+    return best, final, original, report, notes + tried, sway
 
 
 def _sway(robot: Robot, q: np.ndarray, dt: float, pend: Pendulum):
@@ -612,6 +628,8 @@ def plan(spec: PlanSpec) -> PlanResult:
         )
     dt, k = _fine_dt(spec.sample_period)
     candidates = solve_nlp(robot, q0, qf, spec, lim, deadline)
+    # each method gives (NLP solution, final motion, unshaped motion, dense report, notes, the
+    # final motion's simulated sway or None)
     outcome, errors = None, []
     for cand in candidates[
         : defaults.SHAPED_CANDIDATES if spec.suppression.method == "shape" else 1
@@ -632,8 +650,9 @@ def plan(spec: PlanSpec) -> PlanResult:
             outcome = result
     if outcome is None:
         raise VerificationFailed("; ".join(errors))
-    best, final, unshaped, report, notes = outcome
-    sway = _sway(robot, final.q, dt, pend)
+    best, final, unshaped, report, notes, sway = outcome
+    if sway is None:  # "nlp" and "dp" simulated their final motion already
+        sway = _sway(robot, final.q, dt, pend)
     sway_unshaped = _sway(robot, unshaped.q, dt, pend)
     kin = robot.fk(final.q)  # once, on the dense grid; the response takes every k-th sample
     z_acc = np.gradient(np.gradient(kin.container_position[:, 2], dt), dt)
