@@ -57,3 +57,13 @@ SWAY_ACCEPT_FRACTION = 0.6  # corrections stop once the simulated residual is be
 SWAY_CORRECTIONS = 3  # re-solves with the model's end state corrected by the simulator's
 SWAY_RETRY_SLOWDOWN = 1.3  # "nlp" solves again from the plain motion this much slower if it fails
 SWAY_SIM_DT = 0.005  # [s] grid of the simulation that gives those corrections
+
+# re-timing of the unshaped motion when its shaping exceeds a limit (pipeline.retime_for_shaping)
+SHAPE_RETIME_ITERATIONS = 25  # fixed-point iterations, at most
+SHAPE_RETIME_TARGET = 0.98  # unshaped samples whose shaped window stays below this speed up
+SHAPE_RETIME_GAIN = 0.5  # fraction of that log headroom taken in one iteration
+SHAPE_RETIME_MIN = 0.8  # the unshaped motion runs at most 1 / this faster than the NLP's
+SHAPE_RETIME_MARGIN = 0.002  # excess aimed below the limits
+SHAPE_RETIME_FINISH = 0.03  # an iterate this close to the limits is finished uniformly
+SHAPE_RETIME_SMOOTHING = 0.1  # [s] box filter of the step and of the stretch
+MAX_UNIFORM_STRETCH = 2.0  # a shaped motion that needs a larger uniform slow-down is refused

@@ -327,43 +327,107 @@ def post_shape(
     return _derivatives(q, dt)
 
 
-def _slowdown_needed(report: verify.Report, final: verify.Samples, lim, window: int) -> np.ndarray:
-    """Per final sample, the slow-down that would bring every joint within its velocity and jerk
-    limits, spread back over the shaper's window (a shaped sample mixes the last ``window``
-    samples of the unshaped motion)."""
-    ratio = np.maximum(
+def _limit_ratio(final: verify.Samples, lim) -> np.ndarray:
+    """Per sample, the largest of |q'| / limit and (|jerk| / limit)^(1/3) over the joints: the
+    factor by which time must stretch there (a stretch c divides q' by c and the jerk by c^3)."""
+    return np.maximum(
         np.max(np.abs(final.qd) / lim.velocity, axis=1),
         np.max(np.abs(final.qddd) / lim.jerk, axis=1) ** (1 / 3),
     )
-    need = np.maximum(ratio * 1.02, 1.0)
-    padded = np.concatenate([need, np.ones(window)])
-    return np.lib.stride_tricks.sliding_window_view(padded, window + 1).max(axis=1)
+
+
+def _box(x: np.ndarray, width: int) -> np.ndarray:
+    return np.convolve(x, np.ones(width + 1) / (width + 1), mode="same")
+
+
+def retime_for_shaping(robot, traj, spec, lim, dt, trans, rot, window: int, deadline: float):
+    """Repair of a shaped motion that exceeds a velocity or jerk limit: re-time the unshaped NLP
+    motion by a smooth stretch sigma(u) = dt'/dt, then shape again (the shaping still cancels the
+    sway: it acts on whatever motion it is given).
+
+    Only the shaped motion is executed, so the unshaped one may run faster than its own limits
+    where every shaped sample it feeds has headroom. A fixed-point iteration: a shaped sample at
+    t over its limit slows the unshaped samples at t - t_i that feed it, each by the shaper's
+    weight A_i (the shaper's adjoint, normalised by the weight that has arrived by t); an
+    unshaped sample whose whole window of shaped samples is below SHAPE_RETIME_TARGET is sped up
+    towards it, down to sigma = SHAPE_RETIME_MIN. Step and stretch are filtered by a box, so
+    sigma stays smooth and the re-timed jerk bounded. An iterate within SHAPE_RETIME_FINISH of
+    the limits is finished by a uniform stretch to them and verified on the dense grid.
+
+    Returns (final, report, unshaped, iterations) of the fastest verified motion, or None (also
+    when the shaped path loses clearance: that repair is a re-solve).
+    """
+    n = int(round(traj.duration / dt)) + 1
+    sigma = np.ones(n)
+    width = max(int(round(defaults.SHAPE_RETIME_SMOOTHING / dt)), 1)
+    margin = 1.0 + defaults.SHAPE_RETIME_MARGIN
+    best = None
+
+    def shaped(stretch):
+        u = _derivatives(spline.warped(traj, stretch, dt, spec.sample_period), dt)
+        return post_shape(robot, u, spec, dt, trans, rot), u
+
+    for it in range(1, defaults.SHAPE_RETIME_ITERATIONS + 1):
+        if time.perf_counter() > deadline:
+            break
+        try:
+            final, unshaped = shaped(sigma)
+            ratio = _limit_ratio(final, lim)
+            peak = float(ratio.max())
+            if peak < 1.0 + defaults.SHAPE_RETIME_FINISH:
+                trial = (final, unshaped) if peak <= 1.0 else shaped(sigma * peak * margin)
+                report = verify.check(robot, trial[0], spec.obstacles, lim, floor=spec.floor)
+                if report.ok and (best is None or trial[0].times[-1] < best[0].times[-1]):
+                    best = (trial[0], report, trial[1], it)
+                elif any(w in f for f in report.failures for w in ("clearance", "floor", "tilt")):
+                    break
+        except VerificationFailed:  # the shaped path left the workspace
+            break
+        t = dt * np.arange(ratio.size)
+        impulses = list(zip(trans.amplitudes, trans.times, strict=True))
+        arrived = sum(a * (t >= ti - 1e-12) for a, ti in impulses)
+        excess = np.maximum(ratio * margin - 1.0, 0.0) / arrived
+        feed = np.zeros(ratio.size)
+        for a, ti in impulses:
+            k = int(round(ti / dt))
+            feed[: ratio.size - k] += a * excess[k:]
+        seen = np.lib.stride_tricks.sliding_window_view(
+            np.concatenate([ratio, np.zeros(window)]), window + 1
+        ).max(axis=1)
+        target = defaults.SHAPE_RETIME_TARGET
+        step = np.where(
+            seen < target,
+            defaults.SHAPE_RETIME_GAIN * np.log(np.maximum(seen, 0.3) / target),
+            np.log1p(feed),
+        )
+        step = np.interp(spline.warp_clock(sigma, dt), t, _box(_box(step, width), width))
+        sigma = np.maximum(sigma * np.exp(step), defaults.SHAPE_RETIME_MIN)
+        sigma = _box(np.pad(sigma, width, mode="edge"), width)[width:-width]
+    return best
 
 
 def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
     """Suppression of one NLP solution, verified; repaired when it fails. A joint too fast after
-    shaping slows the unshaped motion down locally, where the shaped motion exceeds a limit
-    (shaping after any re-timing still cancels the sway); lost clearance re-solves the NLP
-    with a larger margin."""
+    shaping re-times the unshaped motion (retime_for_shaping; a uniform slow-down if that finds
+    nothing); lost clearance re-solves the NLP with a larger margin."""
     notes = [] if cand.name == "straight" else [f"initial guess: {cand.name}"]
     original = verify.Samples.of_spline(cand.solution.trajectory.on_grid(spec.sample_period), dt)
     traj, margin = cand.solution.trajectory, spec.clearance_margin
-    slowdown = np.ones(int(round(traj.duration / dt)) + 1)
+    stretch = 1.0
     shaping_on = spec.suppression.method == "shape"
     if shaping_on:  # designed once, for the NLP's own timing
         trans, rot = shapers_for(robot, spec, pend, original)
         wrist = spec.suppression.decomposition == "wrist_and_yaw"
         extra = 2 * yaw_smoothing(robot, original, rot) if wrist else 0.0
         window = int(math.ceil((max(trans.duration, rot.duration) + extra) / dt))
-    else:
-        window = 0
     for attempt in range(REPAIR_ATTEMPTS + 1):
-        if traj is cand.solution.trajectory and np.all(slowdown == 1.0):
+        if traj is cand.solution.trajectory and stretch == 1.0:
             unshaped = original  # the NLP solution as solved: already sampled above
-        elif np.all(slowdown == 1.0):
+        elif stretch == 1.0:
             unshaped = verify.Samples.of_spline(traj.on_grid(spec.sample_period), dt)
         else:
-            unshaped = _derivatives(spline.warped(traj, slowdown, dt, spec.sample_period), dt)
+            slow = np.full(int(round(traj.duration / dt)) + 1, stretch)
+            unshaped = _derivatives(spline.warped(traj, slow, dt, spec.sample_period), dt)
         try:
             final = post_shape(robot, unshaped, spec, dt, trans, rot) if shaping_on else unshaped
             report = verify.check(robot, final, spec.obstacles, lim, floor=spec.floor)
@@ -377,44 +441,45 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
         limits_only = report is not None and not any(
             w in f for f in failures for w in ("clearance", "floor", "tilt")
         )
-        if limits_only:
-            if attempt < REPAIR_ATTEMPTS - 1:
-                # the excess over 1, filtered twice by a box: the time stretch is then C2, so
-                # the re-timed motion's jerk stays bounded (a kink in it is a jerk impulse);
-                # it is found on the re-timed clock and mapped back to the NLP's own clock
-                excess = _slowdown_needed(report, final, lim, window) - 1.0
-                box = np.ones(window + 1) / (window + 1)
-                smooth = np.convolve(np.convolve(excess, box, mode="same"), box, mode="same")
-                clock = spline.warp_clock(slowdown, dt)
-                extra = np.interp(clock, dt * np.arange(smooth.size), np.maximum(smooth, 0.0))
-                slowdown = slowdown * (1.0 + extra)
-                how = "locally, where the shaped motion was too fast"
-            else:
-                slowdown = (
-                    slowdown
-                    * 1.01
-                    * max(
-                        float(report.velocity_ratio.max()),
-                        float(report.jerk_ratio.max()) ** (1 / 3),
-                    )
-                )
-                how = "uniformly"
-            added = float(np.sum(slowdown - 1.0) * dt)
+        retimed = None
+        if limits_only and shaping_on and stretch == 1.0:
+            retimed = retime_for_shaping(robot, traj, spec, lim, dt, trans, rot, window, deadline)
+        if retimed is not None:
+            final, report, unshaped, iterations = retimed
             notes.append(
-                f"repair {attempt + 1}: slowed the NLP motion {how}, +{added:.3f} s "
+                f"repair {attempt + 1}: re-timed the NLP motion before shaping ({iterations} "
+                f"iterations; slowed where the shaped motion was too fast, sped up where it had "
+                f"headroom), {final.times[-1] - original.times[-1]:+.3f} s with the shaper "
+                f"({'; '.join(failures)})"
+            )
+            return cand, final, original, report, notes, None
+        if limits_only:
+            need = 1.01 * max(
+                float(report.velocity_ratio.max()), float(report.jerk_ratio.max()) ** (1 / 3)
+            )
+            if stretch * need > defaults.MAX_UNIFORM_STRETCH:
+                failures = (
+                    f"only a {stretch * need:.1f} x slow-down would hold the limits (at most "
+                    f"{defaults.MAX_UNIFORM_STRETCH:.1f} x is tried)",
+                    *failures,
+                )
+                break
+            stretch *= need
+            notes.append(
+                f"repair {attempt + 1}: slowed the NLP motion uniformly by {stretch:.3f} "
                 f"({'; '.join(failures)})"
             )
         else:
             margin += defaults.CLEARANCE_MARGIN
             lim = replace(lim, clearance_margin=margin)
             traj = resolve_with(robot, q0, qf, spec, lim, traj, deadline)
-            slowdown = np.ones(int(round(traj.duration / dt)) + 1)
+            stretch = 1.0
             notes.append(
                 f"repair {attempt + 1}: re-solved with clearance margin {margin * 1000:.0f} mm "
                 f"({'; '.join(failures)})"
             )
     raise VerificationFailed(
-        f"no verified trajectory after {REPAIR_ATTEMPTS} repairs: " + "; ".join(failures)
+        f"no verified trajectory after {attempt} repairs: " + "; ".join(failures)
     )
 
 

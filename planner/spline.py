@@ -141,8 +141,9 @@ def warp_clock(slowdown: np.ndarray, dt: float) -> np.ndarray:
 def warped(traj: SplineTrajectory, slowdown: np.ndarray, dt: float, period: float) -> np.ndarray:
     """Positions of ``traj`` re-timed by a local slow-down, sampled every dt.
 
-    slowdown: (m,) factor >= 1 on the grid dt * arange(m) of the original time (dt'/dt, the
-    local stretch of time); the warped motion is padded at rest to a multiple of ``period``.
+    slowdown: (m,) factor > 0 on the grid dt * arange(m) of the original time (dt'/dt, the
+    local stretch of time; below 1 the motion runs faster); the warped motion is padded at rest
+    to a multiple of ``period``.
     Returns (n, n_joints) positions on the new uniform grid.
     """
     from scipy.interpolate import CubicSpline

@@ -38,18 +38,22 @@ def test_every_limit_and_clearance_hold(reference_shaped):
 
 @pytest.mark.slow
 def test_added_time(reference_shaped):
-    """Target: at most one pendulum period. Measured: about 1.65 periods, because the shaped
-    Cartesian path cuts the corner round the obstacle and S1 would exceed its 1 rad/s (x1.37):
-    the unshaped motion is slowed locally there (see the notes). This bound guards against
-    regressions; closing the gap is open work (pendulum inside the NLP, issue 6)."""
+    """Target: at most one pendulum period. Measured: 1.10 periods. The shaped Cartesian path
+    cuts the corner round the obstacle, where S1 would exceed its 1 rad/s (x1.37), so the
+    unshaped motion is re-timed before shaping (slower where the shaped motion is too fast,
+    faster where it has headroom; see the notes). This bound guards against regressions (it was
+    1.65 periods with a slow-down only); the pendulum inside the NLP (method "nlp") needs none."""
     m = reference_shaped["metrics"]
     added = m["motion_time"] - m["motion_time_unshaped"]
-    assert PERIOD_PENDULUM * 0.99 <= added <= 1.8 * PERIOD_PENDULUM
+    assert 0.0 < added <= 1.15 * PERIOD_PENDULUM
+    assert any("re-timed the NLP motion before shaping" in n for n in reference_shaped["notes"])
 
 
 @pytest.mark.slow
 def test_seed_container_adds_about_one_slosh_period(client):
-    """Seed 000 experiment container (150 mm diameter, 170 mm water): the seed measured +0.406 s."""
+    """Seed 000 experiment container (150 mm diameter, 170 mm water): the seed measured +0.406 s.
+    Measured here: +0.33 s, less than a period: the unshaped motion is re-timed to run faster
+    than its own jerk limits where its shaping (which averages it) stays within them."""
     r = client.post(
         "/v1/plans",
         json=seed_reference_request(
@@ -64,4 +68,5 @@ def test_seed_container_adds_about_one_slosh_period(client):
     period = 2 * math.pi / body["slosh_model"]["omega"]
     assert period == pytest.approx(0.406, abs=0.01)
     added = body["metrics"]["motion_time"] - body["metrics"]["motion_time_unshaped"]
-    assert period * 0.99 <= added <= 1.15 * period
+    assert 0.0 < added <= 1.15 * period
+    assert body["metrics"]["max_jerk_ratio"] <= 1.0 + 1e-6

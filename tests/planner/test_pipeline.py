@@ -96,3 +96,40 @@ def test_obstacles_out_of_reach_do_not_enter_the_nlp():
     far = Capsule(np.array([5.0, 0.0, 0.0]), np.array([5.0, 0.0, 1.0]), 0.1)
     near = Capsule(np.array([0.5, -0.3, 0.0]), np.array([0.5, -0.3, 1.0]), 0.05)
     assert pipeline.reachable(robot, (far, near), 0.01) == (near,)
+
+
+@pytest.mark.slow
+def test_retiming_for_shaping_holds_the_limits_and_still_cancels_the_sway():
+    """The reference case with ZVD: shaped as solved, S1 exceeds its limit (x1.37); the re-timed
+    and shaped motion holds every limit on the dense grid, is the shaping of the unshaped motion
+    it returns, and still cancels the sway (the shaper acts on any motion)."""
+    from planner import verify
+
+    spec = seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd"))
+    robot, pend = pipeline.robot_of("pa10"), pipeline.pendulum_of(spec.liquid)
+    lim = pipeline.limits_of(robot, spec)
+    q0 = pipeline.resolve(robot, spec.start, None, "start", lim)
+    qf = pipeline.resolve(robot, spec.goal, q0, "goal", lim)
+    cand = pipeline.solve_nlp(robot, q0, qf, spec, lim, math.inf)[0]
+    dt, _ = pipeline._fine_dt(spec.sample_period)
+    traj = cand.solution.trajectory
+    original = verify.Samples.of_spline(traj.on_grid(spec.sample_period), dt)
+    trans, rot = pipeline.shapers_for(robot, spec, pend, original)
+    as_solved = pipeline.post_shape(robot, original, spec, dt, trans, rot)
+    assert verify.check(robot, as_solved, spec.obstacles, lim).velocity_ratio.max() > 1.3
+
+    window = int(math.ceil(trans.duration / dt))
+    found = pipeline.retime_for_shaping(robot, traj, spec, lim, dt, trans, rot, window, math.inf)
+    assert found is not None
+    final, report, unshaped, _ = found
+    again = verify.check(robot, final, spec.obstacles, lim, floor=spec.floor)
+    assert again.ok and report.ok
+    assert again.velocity_ratio.max() <= 1.0 + 1e-6 and again.jerk_ratio.max() <= 1.0 + 1e-6
+    np.testing.assert_allclose(
+        pipeline.post_shape(robot, unshaped, spec, dt, trans, rot).q, final.q, atol=1e-12
+    )
+    period = 2 * math.pi / pend.omega
+    assert final.times[-1] - original.times[-1] <= 1.15 * period
+    sway = pipeline._sway(robot, final.q, dt, pend)
+    unshaped_sway = pipeline._sway(robot, original.q, dt, pend)
+    assert sway.residual <= 0.01 * unshaped_sway.residual

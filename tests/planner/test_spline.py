@@ -60,3 +60,19 @@ def test_refined_is_the_same_motion_on_more_segments():
     for a, b in zip(tr.evaluate(t), fine.evaluate(t), strict=True):
         np.testing.assert_allclose(a, b, atol=1e-12)
     np.testing.assert_array_equal(tr.refined(tr.n_segments).durations, tr.durations)
+
+
+@pytest.mark.parametrize("c", [0.6, 1.0, 1.7])
+def test_uniform_warp_is_the_motion_on_a_scaled_clock(c):
+    """A constant stretch c (below 1: faster) gives q(t / c), padded at rest to the period."""
+    from planner.spline import warped
+
+    traj = _spline(np.random.default_rng(3))
+    dt, period = 1e-3, 0.01
+    m = int(round(traj.duration / dt)) + 1
+    q = warped(traj, np.full(m, c), dt, period)
+    t = dt * np.arange(q.shape[0])
+    end = (m - 1) * dt  # the original grid's last sample (this spline does not end at rest)
+    assert t[-1] == pytest.approx(np.ceil(c * end / period - 1e-9) * period, abs=1e-9)
+    expect = traj.evaluate(np.minimum(t / c, end))[0]
+    np.testing.assert_allclose(q, expect, atol=1e-9)
