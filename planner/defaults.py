@@ -60,10 +60,11 @@ SWAY_SIM_DT = 0.005  # [s] grid of the simulation that gives those corrections
 
 # re-timing of the unshaped motion when its shaping exceeds a limit (pipeline.retime_for_shaping)
 SHAPE_RETIME_ITERATIONS = 25  # fixed-point iterations, at most
-SHAPE_RETIME_TARGET = 0.98  # unshaped samples whose shaped window stays below this speed up
-SHAPE_RETIME_GAIN = 0.5  # fraction of that log headroom taken in one iteration
+SHAPE_RETIME_GAIN = 0.5  # fraction of the log headroom (or excess) of its shaped window that an
+# unshaped sample takes in one iteration, once a verified motion is found
 SHAPE_RETIME_MIN = 0.8  # the unshaped motion runs at most 1 / this faster than the NLP's
 SHAPE_RETIME_MARGIN = 0.002  # excess aimed below the limits
 SHAPE_RETIME_FINISH = 0.03  # an iterate this close to the limits is finished uniformly
 SHAPE_RETIME_SMOOTHING = 0.1  # [s] box filter of the step and of the stretch
+SHAPE_RETIME_RESIDUAL_GROWTH = 1.25  # a faster re-timing may leave this much more residual sway
 MAX_UNIFORM_STRETCH = 2.0  # a shaped motion that needs a larger uniform slow-down is refused

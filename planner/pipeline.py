@@ -340,28 +340,34 @@ def _box(x: np.ndarray, width: int) -> np.ndarray:
     return np.convolve(x, np.ones(width + 1) / (width + 1), mode="same")
 
 
-def retime_for_shaping(robot, traj, spec, lim, dt, trans, rot, window: int, deadline: float):
+def retime_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, window: int, deadline: float):
     """Repair of a shaped motion that exceeds a velocity or jerk limit: re-time the unshaped NLP
     motion by a smooth stretch sigma(u) = dt'/dt, then shape again (the shaping still cancels the
     sway: it acts on whatever motion it is given).
 
     Only the shaped motion is executed, so the unshaped one may run faster than its own limits
-    where every shaped sample it feeds has headroom. A fixed-point iteration: a shaped sample at
-    t over its limit slows the unshaped samples at t - t_i that feed it, each by the shaper's
-    weight A_i (the shaper's adjoint, normalised by the weight that has arrived by t); an
-    unshaped sample whose whole window of shaped samples is below SHAPE_RETIME_TARGET is sped up
-    towards it, down to sigma = SHAPE_RETIME_MIN. Step and stretch are filtered by a box, so
-    sigma stays smooth and the re-timed jerk bounded. An iterate within SHAPE_RETIME_FINISH of
-    the limits is finished by a uniform stretch to them and verified on the dense grid.
+    where every shaped sample it feeds has headroom. A fixed-point iteration in two phases:
+    first a shaped sample at t over its limit slows the unshaped samples at t - t_i that feed
+    it, each by the shaper's weight A_i (the shaper's adjoint, normalised by the weight that has
+    arrived by t), until a motion passes; then every unshaped sample also moves a fraction
+    SHAPE_RETIME_GAIN of the way (in log) towards the largest ratio of the shaped samples it
+    feeds being 1: faster where all of them have headroom (down to sigma = SHAPE_RETIME_MIN),
+    slower where one is over. At a fixed point every unshaped sample feeds a shaped sample at a
+    limit. Step and stretch are filtered by a box, so sigma stays smooth and the re-timed jerk
+    bounded. An iterate within SHAPE_RETIME_FINISH of the limits is finished by a uniform
+    stretch to them and verified on the dense grid. A faster motion shakes the liquid more, and
+    a shaper that leaves a residual by design (EI: V of the unshaped one) leaves more: the
+    fastest verified motion whose simulated residual is at most SHAPE_RETIME_RESIDUAL_GROWTH
+    times that of the first verified one (slowed only) is kept.
 
-    Returns (final, report, unshaped, iterations) of the fastest verified motion, or None (also
-    when the shaped path loses clearance: that repair is a re-solve).
+    Returns (final, report, unshaped, iterations, sway) of that motion, or None (also when the
+    shaped path loses clearance: that repair is a re-solve).
     """
     n = int(round(traj.duration / dt)) + 1
     sigma = np.ones(n)
     width = max(int(round(defaults.SHAPE_RETIME_SMOOTHING / dt)), 1)
     margin = 1.0 + defaults.SHAPE_RETIME_MARGIN
-    best = None
+    best, found = None, []
 
     def shaped(stretch):
         u = _derivatives(spline.warped(traj, stretch, dt, spec.sample_period), dt)
@@ -379,6 +385,7 @@ def retime_for_shaping(robot, traj, spec, lim, dt, trans, rot, window: int, dead
                 report = verify.check(robot, trial[0], spec.obstacles, lim, floor=spec.floor)
                 if report.ok and (best is None or trial[0].times[-1] < best[0].times[-1]):
                     best = (trial[0], report, trial[1], it)
+                    found.append(best)
                 elif any(w in f for f in report.failures for w in ("clearance", "floor", "tilt")):
                     break
         except VerificationFailed:  # the shaped path left the workspace
@@ -394,16 +401,22 @@ def retime_for_shaping(robot, traj, spec, lim, dt, trans, rot, window: int, dead
         seen = np.lib.stride_tricks.sliding_window_view(
             np.concatenate([ratio, np.zeros(window)]), window + 1
         ).max(axis=1)
-        target = defaults.SHAPE_RETIME_TARGET
-        step = np.where(
-            seen < target,
-            defaults.SHAPE_RETIME_GAIN * np.log(np.maximum(seen, 0.3) / target),
-            np.log1p(feed),
-        )
+        step = np.log1p(feed)
+        if best is not None:  # two-sided once a verified motion is in hand
+            toward = defaults.SHAPE_RETIME_GAIN * np.log(np.maximum(seen, 0.3))
+            step = np.where(seen < 1.0, toward, np.maximum(toward, step))
         step = np.interp(spline.warp_clock(sigma, dt), t, _box(_box(step, width), width))
         sigma = np.maximum(sigma * np.exp(step), defaults.SHAPE_RETIME_MIN)
         sigma = _box(np.pad(sigma, width, mode="edge"), width)[width:-width]
-    return best
+    if not found:
+        return None
+    first = _sway(robot, found[0][0].q, dt, pend)
+    allowed = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * first.residual
+    for cand in reversed(found[1:]):  # fastest first
+        sway = _sway(robot, cand[0].q, dt, pend)
+        if sway.residual <= allowed:
+            return (*cand, sway)
+    return (*found[0], first)
 
 
 def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
@@ -443,16 +456,18 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
         )
         retimed = None
         if limits_only and shaping_on and stretch == 1.0:
-            retimed = retime_for_shaping(robot, traj, spec, lim, dt, trans, rot, window, deadline)
+            retimed = retime_for_shaping(
+                robot, traj, spec, lim, pend, dt, trans, rot, window, deadline
+            )
         if retimed is not None:
-            final, report, unshaped, iterations = retimed
+            final, report, unshaped, iterations, sway = retimed
             notes.append(
                 f"repair {attempt + 1}: re-timed the NLP motion before shaping ({iterations} "
                 f"iterations; slowed where the shaped motion was too fast, sped up where it had "
                 f"headroom), {final.times[-1] - original.times[-1]:+.3f} s with the shaper "
                 f"({'; '.join(failures)})"
             )
-            return cand, final, original, report, notes, None
+            return cand, final, original, report, notes, sway
         if limits_only:
             need = 1.01 * max(
                 float(report.velocity_ratio.max()), float(report.jerk_ratio.max()) ** (1 / 3)

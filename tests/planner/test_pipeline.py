@@ -119,9 +119,11 @@ def test_retiming_for_shaping_holds_the_limits_and_still_cancels_the_sway():
     assert verify.check(robot, as_solved, spec.obstacles, lim).velocity_ratio.max() > 1.3
 
     window = int(math.ceil(trans.duration / dt))
-    found = pipeline.retime_for_shaping(robot, traj, spec, lim, dt, trans, rot, window, math.inf)
+    found = pipeline.retime_for_shaping(
+        robot, traj, spec, lim, pend, dt, trans, rot, window, math.inf
+    )
     assert found is not None
-    final, report, unshaped, _ = found
+    final, report, unshaped, _, sway = found
     again = verify.check(robot, final, spec.obstacles, lim, floor=spec.floor)
     assert again.ok and report.ok
     assert again.velocity_ratio.max() <= 1.0 + 1e-6 and again.jerk_ratio.max() <= 1.0 + 1e-6
@@ -130,6 +132,5 @@ def test_retiming_for_shaping_holds_the_limits_and_still_cancels_the_sway():
     )
     period = 2 * math.pi / pend.omega
     assert final.times[-1] - original.times[-1] <= 1.15 * period
-    sway = pipeline._sway(robot, final.q, dt, pend)
-    unshaped_sway = pipeline._sway(robot, original.q, dt, pend)
-    assert sway.residual <= 0.01 * unshaped_sway.residual
+    assert sway.residual == pipeline._sway(robot, final.q, dt, pend).residual
+    assert sway.residual <= 0.01 * pipeline._sway(robot, original.q, dt, pend).residual
