@@ -332,10 +332,7 @@ class BuiltNLP:
             pivot.append(((rest, rest), h[n - 1] / m, "goal"))  # at rest at the goal
             sway_vars, explicit = self._sway_rows(pivot, blocks, sway_par)
         self.blocks = [b for b in blocks.values() if b.rows]
-        # merged common subexpressions: a sample's FK is built again for its tilt, floor and
-        # clearance rows (measured on the reference: Hessian 654k -> 594k instructions, 160 ->
-        # 142 iterations, a cached solve 1.31 -> 1.10 s)
-        g = ca.cse(ca.vertcat(*[r for b in self.blocks for r in b.rows]))
+        g = ca.vertcat(*[r for b in self.blocks for r in b.rows])
         self.n_samples = len(lifted)
         self.n_sway = 4 * len(sway_vars)
         self.n_pivot = pivot_vel.numel()

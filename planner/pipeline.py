@@ -494,8 +494,7 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
                 f"({'; '.join(failures)})"
             )
     raise VerificationFailed(
-        f"no verified trajectory after {attempt} repair{'' if attempt == 1 else 's'}: "
-        + "; ".join(failures)
+        f"no verified trajectory after {attempt} repairs: " + "; ".join(failures)
     )
 
 
