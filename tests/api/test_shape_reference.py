@@ -38,7 +38,7 @@ def test_every_limit_and_clearance_hold(reference_shaped):
 
 @pytest.mark.slow
 def test_added_time(reference_shaped):
-    """Target: at most one pendulum period. Measured: 1.10 periods. The shaped Cartesian path
+    """Target: at most one pendulum period. Measured: 1.11 periods. The shaped Cartesian path
     cuts the corner round the obstacle, where S1 would exceed its 1 rad/s (x1.37), so the
     unshaped motion is re-timed before shaping (slower where the shaped motion is too fast,
     faster where it has headroom; see the notes). This bound guards against regressions (it was
@@ -52,7 +52,7 @@ def test_added_time(reference_shaped):
 @pytest.mark.slow
 def test_seed_container_adds_about_one_slosh_period(client):
     """Seed 000 experiment container (150 mm diameter, 170 mm water): the seed measured +0.406 s.
-    Measured here: +0.33 s, less than a period: the unshaped motion is re-timed to run faster
+    Measured here: +0.35 s, less than a period: the unshaped motion is re-timed to run faster
     than its own jerk limits where its shaping (which averages it) stays within them."""
     r = client.post(
         "/v1/plans",
