@@ -367,7 +367,8 @@ def retime_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, window: int
     sigma = np.ones(n)
     width = max(int(round(defaults.SHAPE_RETIME_SMOOTHING / dt)), 1)
     margin = 1.0 + defaults.SHAPE_RETIME_MARGIN
-    best, found = None, []
+    impulses = list(zip(trans.amplitudes, trans.times, strict=True))
+    found = []  # verified motions, each faster than the one before
 
     def shaped(stretch):
         u = _derivatives(spline.warped(traj, stretch, dt, spec.sample_period), dt)
@@ -383,15 +384,13 @@ def retime_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, window: int
             if peak < 1.0 + defaults.SHAPE_RETIME_FINISH:
                 trial = (final, unshaped) if peak <= 1.0 else shaped(sigma * peak * margin)
                 report = verify.check(robot, trial[0], spec.obstacles, lim, floor=spec.floor)
-                if report.ok and (best is None or trial[0].times[-1] < best[0].times[-1]):
-                    best = (trial[0], report, trial[1], it)
-                    found.append(best)
+                if report.ok and (not found or trial[0].times[-1] < found[-1][0].times[-1]):
+                    found.append((trial[0], report, trial[1], it))
                 elif any(w in f for f in report.failures for w in ("clearance", "floor", "tilt")):
                     break
         except VerificationFailed:  # the shaped path left the workspace
             break
         t = dt * np.arange(ratio.size)
-        impulses = list(zip(trans.amplitudes, trans.times, strict=True))
         arrived = sum(a * (t >= ti - 1e-12) for a, ti in impulses)
         excess = np.maximum(ratio * margin - 1.0, 0.0) / arrived
         feed = np.zeros(ratio.size)
@@ -402,7 +401,7 @@ def retime_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, window: int
             np.concatenate([ratio, np.zeros(window)]), window + 1
         ).max(axis=1)
         step = np.log1p(feed)
-        if best is not None:  # two-sided once a verified motion is in hand
+        if found:  # two-sided once a verified motion is in hand
             toward = defaults.SHAPE_RETIME_GAIN * np.log(np.maximum(seen, 0.3))
             step = np.where(seen < 1.0, toward, np.maximum(toward, step))
         step = np.interp(spline.warp_clock(sigma, dt), t, _box(_box(step, width), width))
@@ -494,7 +493,8 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
                 f"({'; '.join(failures)})"
             )
     raise VerificationFailed(
-        f"no verified trajectory after {attempt} repairs: " + "; ".join(failures)
+        f"no verified trajectory after {attempt} repair{'' if attempt == 1 else 's'}: "
+        + "; ".join(failures)
     )
 
 
