@@ -44,7 +44,9 @@ class _State:
 def _warm_up() -> None:
     robot = robots.get("pa10")
     for n, n_obs in WARMUP_SHAPES:
-        nlp.get(robot, nlp.Shape(robot.name, n, n_obs))
+        shape = nlp.Shape(robot.name, n, n_obs)
+        nlp.get(robot, shape)
+        nlp.get(robot, nlp.coarse(shape))
 
 
 @asynccontextmanager

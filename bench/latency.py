@@ -1,10 +1,11 @@
 """Latency of the trajectory NLP on the seed 000 reference case (6 segments, one obstacle).
 
-Prints: cold time (NLP build + first solve), median and 95th percentile of cached solves from
-the same initial guess (target: 100 ms median on a 2-core machine), the motion time with every
-capsule and with the arm links only (the seed's 2.7 s checked only the arm links), and the same
-NLP solved by scipy's SLSQP with the same exact CasADi derivatives (the seed's SQP baseline),
-as a speed ratio in the same run.
+Prints: cold time (NLP builds + first solve), median and 95th percentile of cached solves from
+the same initial guess as the planner solves (staged: the coarse NLP, then the full one; target:
+100 ms median on a 2-core machine), the full NLP alone from the guess as a ratio in the same run,
+the motion time with every capsule and with the arm links only (the seed's 2.7 s checked only
+the arm links), and the same NLP solved by scipy's SLSQP with the same exact CasADi derivatives
+(the seed's SQP baseline), as a speed ratio in the same run.
 """
 
 from __future__ import annotations
@@ -35,12 +36,11 @@ def reference():
 
 
 def best_time(robot, lim, q0, qf, obs, capsules=None, floor=0.0):
-    shape = nlp.Shape(robot.name, 6, 1, checked_capsules=capsules)
-    built, _ = nlp.get(robot, shape)
+    shape = nlp.Shape(robot.name, 6, len(obs), checked_capsules=capsules)
     prob = nlp.Problem(q0, qf, obs, lim, floor=floor)
     best = math.inf
     for _name, g in guess.candidates(robot, q0, qf, 6, lim.velocity, lim.jerk, obs):
-        sol = built.solve(prob, g)
+        sol = nlp.solve_staged(robot, shape, prob, g)
         if sol.stats.success:
             best = min(best, sol.trajectory.duration)
     return best
@@ -91,27 +91,35 @@ def main() -> None:
     prob = nlp.Problem(q0, qf, obs, lim)
     cands = guess.candidates(robot, q0, qf, 6, lim.velocity, lim.jerk, obs)
     name, g = cands[0]
+    shape = nlp.Shape(robot.name, 6, 1)
     t0 = time.perf_counter()
-    built = nlp.BuiltNLP(robot, nlp.Shape(robot.name, 6, 1))
+    built, _ = nlp.get(robot, shape)
+    nlp.get(robot, nlp.coarse(shape))
     build = time.perf_counter() - t0
-    first = built.solve(prob, g)
+    first = nlp.solve_staged(robot, shape, prob, g)
     cold = time.perf_counter() - t0
-    times = []
+    staged, direct = [], []
     for _ in range(N_CACHED):
-        sol = built.solve(prob, g)
-        times.append(sol.stats.solve_time)
-    med = statistics.median(times)
-    p95 = float(np.percentile(times, 95))
+        staged.append(nlp.solve_staged(robot, shape, prob, g).stats.solve_time)
+        one = built.solve(prob, g)
+        direct.append(one.stats.solve_time)
+    med = statistics.median(staged)
+    p95 = float(np.percentile(staged, 95))
     print(
-        f"reference case, 6 segments, guess '{name}': {first.stats.iterations} IPOPT iterations, "
-        f"motion time {first.trajectory.duration:.3f} s"
+        f"reference case, 6 segments, guess '{name}': staged solve (coarse NLP, then the full "
+        f"one) {first.stats.iterations} IPOPT iterations in all, motion time "
+        f"{first.trajectory.duration:.3f} s; the full NLP alone from the guess: "
+        f"{one.stats.iterations} iterations, motion time {one.trajectory.duration:.3f} s"
     )
     print("| measure | value |")
     print("|---|---|")
-    print(f"| NLP build | {build:.3f} s |")
-    print(f"| cold (build + first solve) | {cold:.3f} s |")
+    print(f"| NLP builds (coarse and full) | {build:.3f} s |")
+    print(f"| cold (builds + first solve) | {cold:.3f} s |")
     print(f"| cached solve, median of {N_CACHED} | {med * 1000:.0f} ms (target 100 ms) |")
     print(f"| cached solve, 95th percentile | {p95 * 1000:.0f} ms |")
+    d_med = statistics.median(direct)
+    print(f"| the full NLP alone from the guess, median | {d_med * 1000:.0f} ms |")
+    print(f"| speed ratio full alone / staged (median) | {d_med / med:.2f} |")
     sq_time, sq_ok, sq_T, sq_it = slsqp(built, prob, g)
     print(
         f"| SLSQP, same NLP and derivatives | {sq_time:.3f} s, {sq_it} iterations, "

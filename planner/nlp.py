@@ -32,7 +32,7 @@ from __future__ import annotations
 import math
 import threading
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from enum import Enum
 
 import casadi as ca
@@ -678,6 +678,32 @@ def _polynomial_hold() -> ca.Function:
 
 _CACHE: dict[tuple, BuiltNLP] = {}
 _CACHE_LOCK = threading.Lock()
+
+
+def coarse(shape: Shape) -> Shape:
+    """The same NLP with COARSE_SAMPLES_PER_SEGMENT collision and tilt samples a segment: solved
+    first from a structured guess, its solution starts the full NLP (see solve_staged)."""
+    return replace(shape, samples_per_segment=defaults.COARSE_SAMPLES_PER_SEGMENT)
+
+
+def solve_staged(robot: Robot, shape: Shape, prob: Problem, guess: SplineTrajectory) -> Solution:
+    """Solve ``shape`` from a rough guess in two stages: its coarse NLP from the guess, then the
+    full NLP from that solution (from the guess if the coarse one fails). The coarse NLP has a
+    third of the FK rows and finds the homotopy class cheaply; the full one then only polishes.
+    Measured on the seed reference case: 39 + 26 iterations (0.35 s) instead of 160 (1.42 s),
+    the same optimum; over 8 problems 2-3 x less time and as good or better optima, except
+    +0.3-0.6 % on 8 and 10 segments. The stats add up both stages (iterations, time)."""
+    rough, hit_c = get(robot, coarse(shape))
+    full, hit = get(robot, shape)
+    pre = rough.solve(prob, guess, cache_hit=hit_c)
+    sol = full.solve(prob, pre.trajectory if pre.stats.success else guess, cache_hit=hit)
+    stats = replace(
+        sol.stats,
+        iterations=pre.stats.iterations + sol.stats.iterations,
+        solve_time=pre.stats.solve_time + sol.stats.solve_time,
+        cache_hit=hit and hit_c,
+    )
+    return replace(sol, stats=stats)
 
 
 def get(robot: Robot, shape: Shape) -> tuple[BuiltNLP, bool]:

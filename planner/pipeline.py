@@ -188,15 +188,13 @@ def solve_nlp(
     first (distinct local optima: post-shaping may favour a slower one)."""
     near = reachable(robot, spec.obstacles, lim.clearance_margin)
     shape = nlp.Shape(robot.name, spec.segments, len(near))
-    built, hit = nlp.get(robot, shape)
     prob = nlp.Problem(q0, qf, near, lim, floor=spec.floor)
     cands = guess.candidates(robot, q0, qf, spec.segments, lim.velocity, lim.jerk, near)
     found, last, statuses = [], None, []
     for name, g in cands:
         if time.perf_counter() > deadline:
             break
-        sol = built.solve(prob, g, cache_hit=hit)
-        hit = True
+        sol = nlp.solve_staged(robot, shape, prob, g)
         last = sol
         statuses.append(sol.stats.status)
         if not sol.stats.success:
