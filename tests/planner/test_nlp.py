@@ -136,3 +136,28 @@ def test_solution_states_are_consistent_with_the_dense_check(reference):
     )
     assert rep.ok, rep.failures
     assert rep.min_clearance >= 0.0 and rep.velocity_ratio.max() <= 1 + 1e-6
+
+
+def test_staged_solve_reaches_the_direct_optimum(monkeypatch):
+    """The coarse NLP first, then the full one from its solution: on the reference case from
+    the 'inward' guess it lands on the optimum the full NLP finds alone; its stats add up both
+    stages; a second staged solve builds nothing."""
+    spec = seed_reference_spec()
+    q0, qf, lim = _endpoints(spec)
+    prob = nlp.Problem(q0, qf, spec.obstacles, lim)
+    shape = nlp.Shape("pa10", 6, 1)
+    name, g = guess.candidates(ROBOT, q0, qf, 6, lim.velocity, lim.jerk, spec.obstacles)[0]
+    assert name == "inward"
+    direct, _ = nlp.get(ROBOT, shape)
+    alone = direct.solve(prob, g)
+    coarse, _ = nlp.get(ROBOT, nlp.coarse(shape))
+    pre = coarse.solve(prob, g)
+    polish = direct.solve(prob, pre.trajectory)
+    monkeypatch.setattr(ca, "nlpsol", lambda *_a, **_k: pytest.fail("nlpsol on a cache hit"))
+    staged = nlp.solve_staged(ROBOT, shape, prob, g)
+    assert alone.stats.success and staged.stats.success
+    assert staged.trajectory.duration == pytest.approx(alone.trajectory.duration, abs=1e-4)
+    assert staged.stats.iterations == pre.stats.iterations + polish.stats.iterations
+    assert polish.stats.iterations < alone.stats.iterations
+    assert staged.stats.cache_hit
+    _independent_dense_check(staged.trajectory, spec.obstacles, lim)
