@@ -53,9 +53,8 @@ def main() -> None:
         except UnreachableError as e:
             print(f"| {name} | unreachable: {e} | | | |")
             continue
-        built, _ = nlp.get(robot, nlp.Shape(robot.name, 6, 0))
         g = guess.candidates(robot, q0, qf, 6, lim.velocity, lim.jerk)[0][1]
-        sol = built.solve(nlp.Problem(q0, qf, (), lim), g)
+        sol = nlp.solve_staged(robot, nlp.Shape(robot.name, 6, 0), nlp.Problem(q0, qf, (), lim), g)
         t_ruckig = ruckig_time(q0, qf, lim.velocity, lim.jerk)
         t_nlp = sol.trajectory.duration if sol.stats.success else float("nan")
         print(
