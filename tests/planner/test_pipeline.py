@@ -138,10 +138,10 @@ def test_retiming_for_shaping_holds_the_limits_and_still_cancels_the_sway():
 
 @pytest.mark.slow
 def test_a_shaped_motion_that_needs_a_large_slow_down_is_refused():
-    """The seed's wrist_and_yaw decomposition with the post: from 'inward-deep' the shaped
-    wrist path passes a wrist singularity (E2/W2 jerk about 128 x their limits), which only a
-    5 x uniform slow-down would fix. The planner refuses that (it once returned a 782 s motion)
-    and says why, instead of returning a verified but useless trajectory."""
+    """The seed's wrist_and_yaw decomposition with the post: from the 'retracted' optimum the
+    shaped wrist path passes a wrist singularity (E2/W2 jerk about 256 x their limits), which
+    only a 6.4 x uniform slow-down would fix. The planner refuses that (it once returned a 782 s
+    motion) and says why, instead of returning a verified but useless trajectory."""
     spec = seed_reference_spec(
         suppression=Suppression("shape", "zvd", "zv2lin", "wrist_and_yaw"), deadline=120.0
     )
