@@ -16,11 +16,10 @@ Constraints, each a named block so that a failure can say which block and knot:
 - ``tilt``: the container axis within the tilt tolerance at the collision samples;
 - ``clearance``: capsule-capsule distance >= margin at ``SAMPLES_PER_SEGMENT`` samples per segment
   for every robot capsule and every obstacle;
+- ``floor``: every distinct moving capsule end above the floor plane at the samples;
 - with ``Shape.sway`` (method "nlp"): ``pivot`` (the lifted pivot velocity J(q) q' at each sample),
   ``sway`` (the container's linearised pendulum, one exact step per sample interval) and
   ``residual`` (its end state within the tolerance); see :meth:`BuiltNLP._sway_rows`.
-
-- ``floor``: every distinct moving capsule end above the floor plane at the samples.
 
 The NLP is built once per :class:`Shape` with every number as a parameter or a bound, and cached;
 a cache hit never calls ``casadi.nlpsol`` (the primal-dual warm-start solver that method "nlp"

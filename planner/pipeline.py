@@ -334,6 +334,12 @@ def _limit_ratio(final: verify.Samples, lim) -> np.ndarray:
     )
 
 
+def _geometric(failures) -> bool:
+    """Whether a dense check failed on the path itself (clearance, floor, tilt), which no
+    re-timing mends, rather than on a velocity or jerk limit only."""
+    return any(w in f for f in failures for w in ("clearance", "floor", "tilt"))
+
+
 def _box(x: np.ndarray, width: int) -> np.ndarray:
     return np.convolve(x, np.ones(width + 1) / (width + 1), mode="same")
 
@@ -384,7 +390,7 @@ def retime_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, window: int
                 report = verify.check(robot, trial[0], spec.obstacles, lim, floor=spec.floor)
                 if report.ok and (not found or trial[0].times[-1] < found[-1][0].times[-1]):
                     found.append((trial[0], report, trial[1], it))
-                elif any(w in f for f in report.failures for w in ("clearance", "floor", "tilt")):
+                elif _geometric(report.failures):
                     break
         except VerificationFailed:  # the shaped path left the workspace
             break
@@ -448,9 +454,7 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
             return cand, final, original, report, notes, None
         if attempt == REPAIR_ATTEMPTS or time.perf_counter() > deadline:
             break
-        limits_only = report is not None and not any(
-            w in f for f in failures for w in ("clearance", "floor", "tilt")
-        )
+        limits_only = report is not None and not _geometric(failures)
         retimed = None
         if limits_only and shaping_on and stretch == 1.0:
             retimed = retime_for_shaping(
