@@ -3,6 +3,7 @@
 Prints: cold time (NLP builds + first solve), median and 95th percentile of cached solves from
 the same initial guess as the planner solves (staged: the coarse NLP, then the full one; target:
 100 ms median on a 2-core machine), the full NLP alone from the guess as a ratio in the same run,
+where a staged solve spends its time (function evaluations against IPOPT's own, per stage),
 the motion time with every capsule and with the arm links only (the seed's 2.7 s checked only
 the arm links), and the same NLP solved by scipy's SLSQP with the same exact CasADi derivatives
 (the seed's SQP baseline), as a speed ratio in the same run.
@@ -126,6 +127,7 @@ def main() -> None:
         f"{'converged' if sq_ok else 'not converged'}, motion {sq_T:.3f} s |"
     )
     print(f"| speed ratio SLSQP / IPOPT (median) | {sq_time / med:.1f} |")
+    breakdown(robot, shape, prob, g)
     all_caps = best_time(robot, lim, q0, qf, obs)
     arm_only = best_time(robot, lim, q0, qf, obs, capsules=("upper_arm", "forearm"))
     arm_no_floor = best_time(
@@ -143,6 +145,32 @@ def main() -> None:
         f"| no obstacle at all (jerk-limited lower bound {spec_lb:.3f} s) | "
         f"{best_time(robot, lim, q0, qf, ()):.3f} s |"
     )
+
+
+def breakdown(robot, shape, prob, g, runs: int = 10) -> None:
+    """Where a cached staged solve spends its time, stage by stage (medians of ``runs``):
+    CasADi's function evaluations against IPOPT's own work (linear algebra, line search)."""
+    rough, _ = nlp.get(robot, nlp.coarse(shape))
+    full, _ = nlp.get(robot, shape)
+    rows = {"coarse": [], "full": []}
+    for _ in range(runs):
+        pre = rough.solve(prob, g)
+        rows["coarse"].append(pre.stats)
+        rows["full"].append(full.solve(prob, pre.trajectory).stats)
+    print()
+    print(
+        "| stage (median of 10) | iterations | solve [ms] | function evaluations [ms] | "
+        "IPOPT's own [ms] | per iteration [ms] |"
+    )
+    print("|---|---|---|---|---|---|")
+    for name, stats in rows.items():
+        total = statistics.median(s.solve_time for s in stats) * 1000
+        evals = statistics.median(s.eval_time for s in stats) * 1000
+        its = stats[0].iterations
+        print(
+            f"| {name} | {its} | {total:.0f} | {evals:.0f} | {total - evals:.0f} | "
+            f"{total / max(its, 1):.1f} |"
+        )
 
 
 def bound(d, v, j):

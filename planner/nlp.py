@@ -150,6 +150,8 @@ class SolveStats:
     objective: float
     max_violation: float
     worst: Violation | None
+    eval_time: float = 0.0  # [s] of solve_time in CasADi's functions (f, g, their derivatives,
+    # the Hessian); the rest is IPOPT's own (linear algebra, line search)
 
     @property
     def success(self) -> bool:
@@ -639,6 +641,7 @@ class BuiltNLP:
             objective=float(res["f"]),
             max_violation=0.0 if worst is None else worst.amount,
             worst=worst,
+            eval_time=sum(v for k, v in st.items() if k.startswith("t_wall_nlp_")),
         )
         lam_g, lam_x = (np.asarray(res[k]).ravel() for k in ("lam_g", "lam_x"))
         return Solution(self.unpack(x, prob), stats, x, lam_g, lam_x)
@@ -700,6 +703,7 @@ def solve_staged(robot: Robot, shape: Shape, prob: Problem, guess: SplineTraject
         sol.stats,
         iterations=pre.stats.iterations + sol.stats.iterations,
         solve_time=pre.stats.solve_time + sol.stats.solve_time,
+        eval_time=pre.stats.eval_time + sol.stats.eval_time,
         cache_hit=hit and hit_c,
     )
     return replace(sol, stats=stats)

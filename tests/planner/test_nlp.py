@@ -141,7 +141,8 @@ def test_solution_states_are_consistent_with_the_dense_check(reference):
 def test_staged_solve_reaches_the_direct_optimum(monkeypatch):
     """The coarse NLP first, then the full one from its solution: on the reference case from
     the 'inward' guess it lands on the optimum the full NLP finds alone; its stats add up both
-    stages; a second staged solve builds nothing."""
+    stages (the function-evaluation time is part of each call's time); a second staged solve
+    builds nothing."""
     spec = seed_reference_spec()
     q0, qf, lim = _endpoints(spec)
     prob = nlp.Problem(q0, qf, spec.obstacles, lim)
@@ -158,6 +159,8 @@ def test_staged_solve_reaches_the_direct_optimum(monkeypatch):
     assert alone.stats.success and staged.stats.success
     assert staged.trajectory.duration == pytest.approx(alone.trajectory.duration, abs=1e-4)
     assert staged.stats.iterations == pre.stats.iterations + polish.stats.iterations
+    for st in (pre.stats, polish.stats, staged.stats):  # CasADi's share of each IPOPT call
+        assert 0.0 < st.eval_time < st.solve_time
     assert polish.stats.iterations < alone.stats.iterations
     assert staged.stats.cache_hit
     _independent_dense_check(staged.trajectory, spec.obstacles, lim)
