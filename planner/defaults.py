@@ -34,6 +34,9 @@ LIMIT_TOL = 1e-6  # relative slack for velocity and jerk limits in verification
 POSITION_TOL = 1e-6  # [rad]
 TILT_VERIFY_SLACK_DEG = 1e-3  # [deg] numerical slack on the tilt tolerance in verification
 
+NLP_TIGHTEN_ATTEMPTS = 2  # re-solves of an NLP solution whose path fails between its samples
+TIGHTEN_TILT = 0.98  # ... with the tilt held so that the dense tilt lands at this fraction of
+# the tolerance (scaled by its overshoot)
 SHAPED_CANDIDATES = 3  # NLP local optima that are post-shaped; the fastest final motion wins
 SAMPLE_PERIOD = 0.01  # [s] of a returned trajectory
 DEADLINE = 10.0  # [s] per request

@@ -166,8 +166,14 @@ def check_clear(robot: Robot, q: np.ndarray, spec: PlanSpec, which: str) -> None
 
 @dataclass(frozen=True)
 class _Best:
+    """An NLP solution that passed the dense check; ``limits``: the ones its NLP was solved with
+    (the request's, or tightened where the path between the NLP's samples failed); ``notes``
+    say how."""
+
     solution: nlp.Solution
     name: str
+    limits: nlp.Limits
+    notes: tuple[str, ...] = ()
 
 
 def reachable(robot: Robot, obstacles, margin: float) -> tuple:
@@ -199,13 +205,11 @@ def solve_nlp(
         statuses.append(sol.stats.status)
         if not sol.stats.success:
             continue
-        rep = verify.check(
-            robot, verify.Samples.of_spline(sol.trajectory), spec.obstacles, lim, floor=spec.floor
-        )
+        sol, used, rep, notes = _verified(robot, shape, prob, sol, spec, lim, deadline)
         if rep.ok and not any(
             abs(b.solution.trajectory.duration - sol.trajectory.duration) < 1e-4 for b in found
         ):
-            found.append(_Best(sol, name))
+            found.append(_Best(sol, name, used, notes))
     if found:
         return sorted(found, key=lambda b: b.solution.trajectory.duration)
     if last is None or time.perf_counter() > deadline:
@@ -220,6 +224,51 @@ def solve_nlp(
         f"IPOPT found no verified solution from {len(statuses)} initial guesses "
         f"(last: {last.stats.return_status}){where}"
     )
+
+
+def _tightened(used: nlp.Limits, lim: nlp.Limits, report: verify.Report) -> nlp.Limits | None:
+    """The NLP's limits ``used`` tightened after its solution failed the dense check between the
+    NLP's samples: the tilt tolerance scaled by the overshoot of the dense tilt over the request's
+    (to TIGHTEN_TILT of it), the clearance margin raised by CLEARANCE_MARGIN (clearance or
+    floor). None when a joint limit failed: the NLP bounds those soundly, no tightening mends it."""
+    if not report.failures or not all(_geometric((f,)) for f in report.failures):
+        return None
+    out = used
+    if any("tilt" in f for f in report.failures):
+        scale = defaults.TIGHTEN_TILT * lim.tilt_tolerance / report.max_tilt
+        out = replace(out, tilt_tolerance=out.tilt_tolerance * scale)
+    if any("clearance" in f or "floor" in f for f in report.failures):
+        out = replace(out, clearance_margin=out.clearance_margin + defaults.CLEARANCE_MARGIN)
+    return out
+
+
+def _verified(robot: Robot, shape: nlp.Shape, prob: nlp.Problem, sol, spec, lim, deadline):
+    """The dense check of an NLP solution; one whose path fails between the NLP's samples (a
+    tilt or a clearance the samples do not see) is solved again from itself with that bound
+    tightened, at most NLP_TIGHTEN_ATTEMPTS times. Returns (solution, its NLP's limits, the
+    report against the request's limits ``lim``, notes)."""
+    used, notes = prob.limits, []
+
+    def check(s):
+        samples = verify.Samples.of_spline(s.trajectory)
+        return verify.check(robot, samples, spec.obstacles, lim, floor=spec.floor)
+
+    rep = check(sol)
+    for _ in range(defaults.NLP_TIGHTEN_ATTEMPTS):
+        tight = None if rep.ok or time.perf_counter() > deadline else _tightened(used, lim, rep)
+        if tight is None:
+            break
+        built, hit = nlp.get(robot, shape)
+        again = built.solve(replace(prob, limits=tight), sol.trajectory, cache_hit=hit)
+        if not again.stats.success:
+            break
+        notes.append(
+            f"NLP solved again with tilt tolerance {math.degrees(tight.tilt_tolerance):.3f} deg "
+            f"and clearance margin {tight.clearance_margin * 1000:.0f} mm "
+            f"({'; '.join(rep.failures)} between its samples)"
+        )
+        sol, used, rep = again, tight, check(again)
+    return sol, used, rep, tuple(notes)
 
 
 def resolve_with(robot: Robot, q0, qf, spec: PlanSpec, lim: nlp.Limits, warm, deadline: float):
@@ -427,8 +476,9 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
     shaping re-times the unshaped motion (retime_for_shaping; a uniform slow-down if that finds
     nothing); lost clearance re-solves the NLP with a larger margin."""
     notes = [] if cand.name == "straight" else [f"initial guess: {cand.name}"]
+    notes += cand.notes
     original = verify.Samples.of_spline(cand.solution.trajectory.on_grid(spec.sample_period), dt)
-    traj, margin = cand.solution.trajectory, spec.clearance_margin
+    traj, margin = cand.solution.trajectory, cand.limits.clearance_margin
     stretch = 1.0
     shaping_on = spec.suppression.method == "shape"
     if shaping_on:  # designed once, for the NLP's own timing
@@ -487,8 +537,8 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
             )
         else:
             margin += defaults.CLEARANCE_MARGIN
-            lim = replace(lim, clearance_margin=margin)
-            traj = resolve_with(robot, q0, qf, spec, lim, traj, deadline)
+            tight = replace(cand.limits, clearance_margin=margin)
+            traj = resolve_with(robot, q0, qf, spec, tight, traj, deadline)
             stretch = 1.0
             notes.append(
                 f"repair {attempt + 1}: re-solved with clearance margin {margin * 1000:.0f} mm "
@@ -537,7 +587,7 @@ def retime_and_verify(robot, spec, lim, pend, cand: _Best, dt, deadline):
                 f"{horizon:.2f} s: simulated residual {math.degrees(sway.residual):.3f} deg"
             )
             continue
-        notes = [f"dp: re-timed over {horizon:.2f} s in {ret.iterations} iterations"]
+        notes = [*cand.notes, f"dp: re-timed over {horizon:.2f} s in {ret.iterations} iterations"]
         return cand, final, original, report, notes, sway
     raise VerificationFailed(
         "dp: no re-timing of the NLP path met the limits and the residual tolerance "
@@ -620,9 +670,9 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
     k = int(round(spec.sample_period / dt))
     n = defaults.SWAY_SEGMENTS
     near = reachable(robot, spec.obstacles, lim.clearance_margin)
-    prob = nlp.Problem(q0, qf, near, lim, floor=spec.floor)
+    prob = nlp.Problem(q0, qf, near, cand.limits, floor=spec.floor)
     warm = sway_warm_start(robot, prob, cand.solution.trajectory, n)
-    notes = [f"nlp: pendulum inside the NLP, {n} segments"]
+    notes = [*cand.notes, f"nlp: pendulum inside the NLP, {n} segments"]
     built, hit = nlp.get(robot, nlp.Shape(robot.name, n, len(near), sway=True))
     tol = math.radians(spec.suppression.residual_tolerance_deg)
     model = sway_model(spec, pend)
@@ -657,7 +707,7 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
             + (f", {report.failures[0]}" if report.failures else "")
         )
         if not report.failures and residual <= tol:
-            passed = (_Best(sol, cand.name), final, original, report, sway)
+            passed = (_Best(sol, cand.name, cand.limits), final, original, report, sway)
             if residual <= defaults.SWAY_ACCEPT_FRACTION * tol:
                 break
         offset = _sway_end_state(robot, sol.trajectory, pend) - built.sway_states(sol.x, model)[-1]

@@ -63,3 +63,13 @@ def jerk_limited_time(distance: float, v_max: float, j_max: float) -> float:
     if d >= 2 * v_max**1.5 / j_max**0.5:
         return d / v_max + 2 * math.sqrt(v_max / j_max)
     return 4 * (d / (2 * j_max)) ** (1 / 3)
+
+
+def post_near_start_spec(**overrides):
+    """The reference case with its post moved next to the start, at (0.45, -0.75): the NLP's
+    optimum holds the tilt at its samples, but its container tilts 1.026 deg between two of
+    them (the tolerance is 1 deg)."""
+    from planner.geometry import Capsule
+
+    post = Capsule(np.array([0.45, -0.75, 0.0]), np.array([0.45, -0.75, 1.0]), 0.05)
+    return seed_reference_spec(obstacles=(post,), **overrides)

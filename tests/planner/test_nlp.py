@@ -8,7 +8,7 @@ import robots
 from planner import guess, nlp, pipeline, verify
 from planner.geometry import Capsule, capsule_clearance
 from robots.base import ContainerPose
-from tests.factories import jerk_limited_time, seed_reference_spec
+from tests.factories import jerk_limited_time, post_near_start_spec, seed_reference_spec
 
 ROBOT = robots.get("pa10")
 
@@ -164,3 +164,45 @@ def test_staged_solve_reaches_the_direct_optimum(monkeypatch):
     assert polish.stats.iterations < alone.stats.iterations
     assert staged.stats.cache_hit
     _independent_dense_check(staged.trajectory, spec.obstacles, lim)
+
+
+def test_a_tilt_between_the_samples_is_solved_again_tighter():
+    """The NLP holds the tilt at its samples only. With the post next to the start, its optimum
+    tilts the container 1.026 deg between two samples (tolerance 1 deg); the planner solves it
+    again from that solution with the tilt tolerance scaled down by the overshoot, and keeps
+    the request's tolerance for the dense check."""
+    spec = post_near_start_spec()
+    q0, qf, lim = _endpoints(spec)
+    prob = nlp.Problem(q0, qf, spec.obstacles, lim)
+    shape = nlp.Shape("pa10", 6, 1)
+    _, g = guess.candidates(ROBOT, q0, qf, 6, lim.velocity, lim.jerk, spec.obstacles)[0]
+    plain = nlp.solve_staged(ROBOT, shape, prob, g)
+    assert plain.stats.success
+    _, (q, *_) = plain.trajectory.sample(1e-3)
+    assert np.degrees(ROBOT.fk(q).tilt.max()) > 1.0  # what this test is about
+    best, _ = _solve(spec)
+    assert best.limits.tilt_tolerance < lim.tilt_tolerance
+    assert best.limits.clearance_margin == lim.clearance_margin
+    assert any("between its samples" in n for n in best.notes)
+    _independent_dense_check(best.solution.trajectory, spec.obstacles, lim)
+    assert best.solution.trajectory.duration < plain.trajectory.duration + 0.05
+
+
+def test_tightening_mends_only_what_lies_between_the_samples():
+    """A joint limit failure is not tightened (the NLP bounds joints soundly); a clearance or
+    floor failure raises the margin; a tilt scales the tolerance by its overshoot."""
+    lim = nlp.Limits.of(ROBOT)
+
+    def report(failures, tilt=0.0):
+        n = len(ROBOT.joint_names)
+        return verify.Report(np.zeros(n), np.zeros(n), 0.0, 0.1, "", tilt, tuple(failures))
+
+    assert pipeline._tightened(lim, lim, report(["joint S1 velocity reaches 1.1 x"])) is None
+    assert pipeline._tightened(lim, lim, report([])) is None
+    both = ["container tilts 1.100 deg at t = 1 s", "clearance -1.0 mm: hand vs obstacle 0"]
+    out = pipeline._tightened(lim, lim, report(both, tilt=1.1 * lim.tilt_tolerance))
+    assert out.tilt_tolerance == pytest.approx(lim.tilt_tolerance * 0.98 / 1.1)
+    assert out.clearance_margin == pytest.approx(lim.clearance_margin + 0.01)
+    floor = pipeline._tightened(lim, lim, report(["forearm reaches -0.01 m, below the floor"]))
+    assert floor.tilt_tolerance == lim.tilt_tolerance
+    assert floor.clearance_margin == pytest.approx(lim.clearance_margin + 0.01)

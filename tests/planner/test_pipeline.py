@@ -9,7 +9,7 @@ from planner.geometry import Capsule
 from planner.slosh import Container
 from planner.spec import JointTarget, Suppression
 from robots.base import ContainerPose
-from tests.factories import SEED_PENDULUM, seed_reference_spec
+from tests.factories import SEED_PENDULUM, post_near_start_spec, seed_reference_spec
 
 
 def test_unreachable_goal_names_the_problem():
@@ -148,3 +148,15 @@ def test_a_shaped_motion_that_needs_a_large_slow_down_is_refused():
     limit = r"only a [\d.]+ x slow-down would hold the limits \(at most 2.0 x is tried\)"
     with pytest.raises(errors.VerificationFailed, match=limit):
         pipeline.plan(spec)
+
+
+def test_a_plan_whose_nlp_tilts_between_samples_is_returned_verified():
+    """Before the re-solve this request was a 422 (every guess's optimum tilted 1.026 deg
+    between samples); now it plans, within the request's tilt tolerance, and says how."""
+    result = pipeline.plan(post_near_start_spec(suppression=Suppression("shape")))
+    assert result.metrics.max_tilt_deg <= 1.0
+    assert result.metrics.min_clearance >= 0.0
+    assert result.metrics.max_velocity_ratio <= 1.0 + 1e-6
+    assert result.metrics.max_jerk_ratio <= 1.0 + 1e-6
+    assert result.metrics.residual_sway_deg <= 0.05 * result.metrics.residual_sway_unshaped_deg
+    assert any("between its samples" in n for n in result.notes)
