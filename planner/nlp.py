@@ -122,6 +122,7 @@ class SolveStatus(Enum):
 
 
 _IPOPT_STATUS = {
+    "User_Requested_Stop": SolveStatus.TIME_LIMIT,  # _Deadline: the request's deadline passed
     "Solve_Succeeded": SolveStatus.SOLVED,
     "Solved_To_Acceptable_Level": SolveStatus.ACCEPTABLE,
     "Infeasible_Problem_Detected": SolveStatus.INFEASIBLE,
@@ -129,6 +130,36 @@ _IPOPT_STATUS = {
     "Maximum_WallTime_Exceeded": SolveStatus.TIME_LIMIT,
     "Maximum_CpuTime_Exceeded": SolveStatus.TIME_LIMIT,
 }
+
+
+class _Deadline(ca.Callback):
+    """IPOPT's iteration callback: asks it to stop at its next iteration once ``deadline``
+    (time.perf_counter) has passed, so a request's deadline also bounds the solve under way
+    when it passes. Set by BuiltNLP.solve under the NLP's lock."""
+
+    def __init__(self, n_x: int, n_g: int, n_p: int):
+        ca.Callback.__init__(self)
+        self._sizes = {"x": n_x, "lam_x": n_x, "g": n_g, "lam_g": n_g, "lam_p": n_p, "f": 1}
+        self.deadline = math.inf
+        self.construct("deadline", {})
+
+    def get_n_in(self):
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self):
+        return 1
+
+    def get_name_in(self, i):
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i):
+        return "stop"
+
+    def get_sparsity_in(self, i):
+        return ca.Sparsity.dense(self._sizes[ca.nlpsol_out(i)], 1)
+
+    def eval(self, arg):
+        return [1 if time.perf_counter() > self.deadline else 0]
 
 
 @dataclass(frozen=True)
@@ -371,6 +402,8 @@ class BuiltNLP:
             # reference cases (the plain NLP lands on poorer local optima with it)
             opts["ipopt.alpha_for_y"] = "safer-min-dual-infeas"
         self._problem = {"x": x, "p": par, "f": objective, "g": g}
+        self._stop = _Deadline(self.n_x, self.n_g, self.n_p)
+        opts["iteration_callback"] = self._stop
         self._opts = opts
         self.solver = ca.nlpsol("trajectory", "ipopt", self._problem, opts)
         self._warm = None
@@ -614,9 +647,12 @@ class BuiltNLP:
         guess: SplineTrajectory,
         cache_hit: bool = True,
         warm: Solution | None = None,
+        deadline: float = math.inf,
     ) -> Solution:
         """Solve from ``guess`` (a trajectory with this shape's segments), or from the primal and
-        dual solution ``warm`` of a previous solve of this NLP (``guess`` is then ignored)."""
+        dual solution ``warm`` of a previous solve of this NLP (``guess`` is then ignored).
+        IPOPT stops at its first iteration after ``deadline`` (time.perf_counter), status
+        TIME_LIMIT."""
         lbx, ubx, lbg, ubg = self.bounds(prob)
         par = self.parameters(prob)
         with self._lock:
@@ -625,6 +661,7 @@ class BuiltNLP:
             else:
                 solver = self._warm_solver()
                 start = {"x0": warm.x, "lam_x0": warm.lam_x, "lam_g0": warm.lam_g}
+            self._stop.deadline = deadline
             t0 = time.perf_counter()
             res = solver(p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **start)
             elapsed = time.perf_counter() - t0
@@ -688,7 +725,9 @@ def coarse(shape: Shape) -> Shape:
     return replace(shape, samples_per_segment=defaults.COARSE_SAMPLES_PER_SEGMENT)
 
 
-def solve_staged(robot: Robot, shape: Shape, prob: Problem, guess: SplineTrajectory) -> Solution:
+def solve_staged(
+    robot: Robot, shape: Shape, prob: Problem, guess: SplineTrajectory, deadline: float = math.inf
+) -> Solution:
     """Solve ``shape`` from a rough guess in two stages: its coarse NLP from the guess, then the
     full NLP from that solution (from the guess if the coarse one fails). The coarse NLP has a
     third of the FK rows and finds the homotopy class cheaply; the full one then only polishes.
@@ -697,8 +736,9 @@ def solve_staged(robot: Robot, shape: Shape, prob: Problem, guess: SplineTraject
     +0.3-0.6 % on 8 and 10 segments. The stats add up both stages (iterations, time)."""
     rough, hit_c = get(robot, coarse(shape))
     full, hit = get(robot, shape)
-    pre = rough.solve(prob, guess, cache_hit=hit_c)
-    sol = full.solve(prob, pre.trajectory if pre.stats.success else guess, cache_hit=hit)
+    pre = rough.solve(prob, guess, cache_hit=hit_c, deadline=deadline)
+    start = pre.trajectory if pre.stats.success else guess
+    sol = full.solve(prob, start, cache_hit=hit, deadline=deadline)
     stats = replace(
         sol.stats,
         iterations=pre.stats.iterations + sol.stats.iterations,

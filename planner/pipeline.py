@@ -200,7 +200,7 @@ def solve_nlp(
     for name, g in cands:
         if time.perf_counter() > deadline:
             break
-        sol = nlp.solve_staged(robot, shape, prob, g)
+        sol = nlp.solve_staged(robot, shape, prob, g, deadline)
         last = sol
         statuses.append(sol.stats.status)
         if not sol.stats.success:
@@ -218,11 +218,21 @@ def solve_nlp(
     where = (
         f"; worst violation: {worst.block} at {worst.label} ({worst.amount:.2e})" if worst else ""
     )
+    few = spec.segments < defaults.SEGMENTS and bool(near)
+    hint = (
+        f"; {spec.segments} cubic segments may not keep the container upright round the "
+        f"obstacles (on the seed reference case 3 and 4 find none): try {defaults.SEGMENTS} "
+        "or more"
+        if few
+        else ""
+    )
+    field = "segments" if few else None
     if all(s is nlp.SolveStatus.INFEASIBLE for s in statuses):
-        raise Infeasible(f"no trajectory satisfies every constraint{where}")
+        raise Infeasible(f"no trajectory satisfies every constraint{where}{hint}", field=field)
     raise SolverFailed(
         f"IPOPT found no verified solution from {len(statuses)} initial guesses "
-        f"(last: {last.stats.return_status}){where}"
+        f"(last: {last.stats.return_status}){where}{hint}",
+        field=field,
     )
 
 
@@ -259,7 +269,7 @@ def _verified(robot: Robot, shape: nlp.Shape, prob: nlp.Problem, sol, spec, lim,
         if tight is None:
             break
         built, hit = nlp.get(robot, shape)
-        again = built.solve(replace(prob, limits=tight), sol.trajectory, cache_hit=hit)
+        again = built.solve(replace(prob, limits=tight), sol.trajectory, hit, deadline=deadline)
         if not again.stats.success:
             break
         notes.append(
@@ -276,7 +286,9 @@ def resolve_with(robot: Robot, q0, qf, spec: PlanSpec, lim: nlp.Limits, warm, de
     near = reachable(robot, spec.obstacles, lim.clearance_margin)
     built, hit = nlp.get(robot, nlp.Shape(robot.name, spec.segments, len(near)))
     prob = nlp.Problem(q0, qf, near, lim, floor=spec.floor)
-    sol = built.solve(prob, warm, cache_hit=hit)
+    sol = built.solve(prob, warm, cache_hit=hit, deadline=deadline)
+    if sol.stats.status is nlp.SolveStatus.TIME_LIMIT:
+        raise DeadlineExceeded(f"repair solve stopped at the {spec.deadline:.1f} s deadline")
     if not sol.stats.success:
         raise SolverFailed(f"repair solve failed: {sol.stats.return_status}")
     return sol.trajectory
@@ -643,7 +655,7 @@ def sway_model(spec: PlanSpec, pend: Pendulum) -> nlp.SwayModel:
 
 
 def sway_warm_start(
-    robot: Robot, prob: nlp.Problem, traj: spline.SplineTrajectory, n: int
+    robot: Robot, prob: nlp.Problem, traj: spline.SplineTrajectory, n: int, deadline=math.inf
 ) -> spline.SplineTrajectory:
     """The plain NLP solution ``traj`` on ``n`` segments, solved plain again there: refined
     exactly when it has fewer, its states at n + 1 evenly spaced knots (a guess) when more."""
@@ -655,7 +667,7 @@ def sway_warm_start(
         t = np.linspace(0.0, traj.duration, n + 1)
         start = spline.from_samples(t, *traj.evaluate(t)[:3])
     plain, hit = nlp.get(robot, nlp.Shape(robot.name, n, len(prob.obstacles)))
-    sol = plain.solve(prob, start, cache_hit=hit)
+    sol = plain.solve(prob, start, cache_hit=hit, deadline=deadline)
     return sol.trajectory if sol.stats.success else start
 
 
@@ -671,7 +683,7 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
     n = defaults.SWAY_SEGMENTS
     near = reachable(robot, spec.obstacles, lim.clearance_margin)
     prob = nlp.Problem(q0, qf, near, cand.limits, floor=spec.floor)
-    warm = sway_warm_start(robot, prob, cand.solution.trajectory, n)
+    warm = sway_warm_start(robot, prob, cand.solution.trajectory, n, deadline)
     notes = [*cand.notes, f"nlp: pendulum inside the NLP, {n} segments"]
     built, hit = nlp.get(robot, nlp.Shape(robot.name, n, len(near), sway=True))
     tol = math.radians(spec.suppression.residual_tolerance_deg)
@@ -686,7 +698,9 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
         # from one and not the other); corrections from the previous primal-dual solution
         starts = (warm, warm.time_scaled(defaults.SWAY_RETRY_SLOWDOWN)) if sol is None else (warm,)
         for start in starts:
-            sol_k = built.solve(replace(prob, sway=model), start, cache_hit=hit, warm=sol)
+            sol_k = built.solve(
+                replace(prob, sway=model), start, cache_hit=hit, warm=sol, deadline=deadline
+            )
             hit = True
             if sol_k.stats.success:
                 break
@@ -714,7 +728,7 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
         model = replace(model, offset=offset)
     if passed is None:
         why = "nlp: no solution with the pendulum inside passed the checks (" + "; ".join(tried)
-        if tried[-1] == "deadline reached":
+        if tried[-1] == "deadline reached" or time.perf_counter() > deadline:
             raise DeadlineExceeded(f"{why}) within the {spec.deadline:.1f} s deadline")
         raise VerificationFailed(why + ")")
     best, final, original, report, sway = passed
@@ -778,9 +792,17 @@ def plan(spec: PlanSpec) -> PlanResult:
         except (VerificationFailed, SolverFailed) as e:
             errors.append(f"{cand.name}: {e}")
             continue
+        except DeadlineExceeded as e:  # a verified motion of an earlier candidate still counts
+            errors.append(f"{cand.name}: {e}")
+            break
         if outcome is None or result[1].times[-1] < outcome[1].times[-1]:
             outcome = result
     if outcome is None:
+        if time.perf_counter() > deadline:  # a solve stopped there: out of time, not infeasible
+            raise DeadlineExceeded(
+                f"no verified trajectory within the {spec.deadline:.1f} s deadline "
+                f"({'; '.join(errors)})"
+            )
         raise VerificationFailed("; ".join(errors))
     best, final, unshaped, report, notes, sway = outcome
     if sway is None:  # "nlp" and "dp" simulated their final motion already

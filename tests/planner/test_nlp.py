@@ -1,4 +1,5 @@
 import math
+import time
 
 import casadi as ca
 import numpy as np
@@ -206,3 +207,18 @@ def test_tightening_mends_only_what_lies_between_the_samples():
     floor = pipeline._tightened(lim, lim, report(["forearm reaches -0.01 m, below the floor"]))
     assert floor.tilt_tolerance == lim.tilt_tolerance
     assert floor.clearance_margin == pytest.approx(lim.clearance_margin + 0.01)
+
+
+def test_a_solve_stops_at_its_deadline():
+    """IPOPT's iteration callback stops a solve whose deadline has passed: status TIME_LIMIT at
+    its first iteration, not a success; without a deadline the same solve succeeds."""
+    spec = seed_reference_spec()
+    q0, qf, lim = _endpoints(spec)
+    prob = nlp.Problem(q0, qf, spec.obstacles, lim)
+    built, _ = nlp.get(ROBOT, nlp.coarse(nlp.Shape("pa10", 6, 1)))
+    _, g = guess.candidates(ROBOT, q0, qf, 6, lim.velocity, lim.jerk, spec.obstacles)[0]
+    late = built.solve(prob, g, deadline=time.perf_counter())
+    assert late.stats.status is nlp.SolveStatus.TIME_LIMIT
+    assert late.stats.return_status == "User_Requested_Stop"
+    assert late.stats.iterations <= 1 and not late.stats.success
+    assert built.solve(prob, g).stats.success

@@ -160,3 +160,34 @@ def test_a_plan_whose_nlp_tilts_between_samples_is_returned_verified():
     assert result.metrics.max_jerk_ratio <= 1.0 + 1e-6
     assert result.metrics.residual_sway_deg <= 0.05 * result.metrics.residual_sway_unshaped_deg
     assert any("between its samples" in n for n in result.notes)
+
+
+@pytest.mark.slow
+def test_a_request_no_guess_solves_ends_at_its_deadline():
+    """Two posts where every structured guess runs to IPOPT's iteration limit (a known gap):
+    the plan ends as a deadline error soon after its deadline, because the solve under way
+    is stopped too (before, it ran on, up to IPOPT's own 10 s limit)."""
+    import time
+
+    import robots
+    from planner import nlp
+
+    second = Capsule(np.array([0.6, 0.2, 0.0]), np.array([0.6, 0.2, 1.0]), 0.05)
+    spec = seed_reference_spec(deadline=2.0)
+    spec = dataclasses.replace(spec, obstacles=(*spec.obstacles, second))
+    shape = nlp.Shape("pa10", spec.segments, 2)
+    for s in (shape, nlp.coarse(shape)):  # built beforehand: a build cannot be stopped
+        nlp.get(robots.get("pa10"), s)
+    t0 = time.perf_counter()
+    with pytest.raises(errors.DeadlineExceeded):
+        pipeline.plan(spec)
+    assert time.perf_counter() - t0 < spec.deadline + 1.0  # the last iteration and checks
+
+
+@pytest.mark.slow
+def test_too_few_segments_round_an_obstacle_say_so():
+    """Three cubic segments cannot take the upright container round the post from any guess:
+    the error says to use more segments and names the field."""
+    with pytest.raises((errors.SolverFailed, errors.Infeasible), match="try 6 or more") as e:
+        pipeline.plan(seed_reference_spec(segments=3))
+    assert e.value.field == "segments"
