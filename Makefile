@@ -37,6 +37,7 @@ bench: $(VENV)/.installed-bench
 	$(BIN)/python bench/optimality.py
 	$(BIN)/python bench/rotation.py
 	$(BIN)/python bench/methods.py
+	$(BIN)/python bench/scenes.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache
