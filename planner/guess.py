@@ -61,6 +61,35 @@ DETOURS = (
 )
 
 
+# obstacles between the start and goal bearings: one waypoint at each one's bearing, the
+# container this far [m] inside its near face (the wrist 0.2 m further out, hand pointing back)
+BEARING_INSET = (0.2, 0.35)
+
+
+def _bearing_waypoints(robot, q_start, obstacles, polar_start, polar_goal, zm, inset):
+    """Joint waypoints that pass every obstacle between the start and goal bearings at its own
+    bearing, retracted inside it: with two or more posts one mid-way detour is rarely enough
+    (the whole arm lies in the vertical plane of S1, so it must be inside a post to pass it)."""
+    from robots.base import ContainerPose
+
+    (rs, ts), (rg, tg) = polar_start, polar_goal
+    span = float(np.angle(np.exp(1j * (tg - ts))))
+    marks = []
+    for o in obstacles:
+        r_o, t_o = _polar((o.a + o.b) / 2)
+        u = float(np.angle(np.exp(1j * (t_o - ts)))) / span if abs(span) > 1e-6 else -1.0
+        if 0.02 < u < 0.98:
+            marks.append((u, t_o, r_o - o.radius))
+    if len(marks) < 2:
+        return None
+    ways = [q_start]
+    for _, t_o, face in sorted(marks):
+        reach = max(min(0.45 * (rs + rg) / 2, face - inset), 0.1)
+        pos = np.array([reach * np.cos(t_o), reach * np.sin(t_o), zm])
+        ways.append(robot.ik(ContainerPose(pos, t_o + np.pi), reference=ways[-1]))
+    return ways
+
+
 def _collides(robot, traj: SplineTrajectory, obstacles, dt: float = 0.01) -> bool:
     from planner.geometry import capsule_clearance
 
@@ -74,10 +103,11 @@ def _collides(robot, traj: SplineTrajectory, obstacles, dt: float = 0.01) -> boo
 def candidates(
     robot, q_start: np.ndarray, q_goal: np.ndarray, n_segments: int, velocity, jerk, obstacles=()
 ) -> list[tuple[str, SplineTrajectory]]:
-    """Structured initial guesses: the straight joint-space line (unless it hits an obstacle),
-    and with obstacles one waypoint halfway round the base (in cylindrical coordinates) at
-    several reaches and hand headings (pulled in with the hand pointing back to the base,
-    deeper, or retracted with the hand pointing out)."""
+    """Structured initial guesses: the straight joint-space line (unless it hits an obstacle);
+    with two or more obstacles between the start and goal bearings, a waypoint at each one's
+    bearing inside it (BEARING_INSET); and with obstacles one waypoint halfway round the base
+    (in cylindrical coordinates) at several reaches and hand headings (pulled in with the hand
+    pointing back to the base, deeper, or retracted with the hand pointing out)."""
     from robots.base import ContainerPose, UnreachableError
 
     straight = through_waypoints(np.vstack([q_start, q_goal]), n_segments, velocity, jerk)
@@ -89,6 +119,14 @@ def candidates(
     tm = ts + np.angle(np.exp(1j * (tg - ts))) / 2
     zm = float(kin.container_position[:, 2].mean())
     rm = (rs + rg) / 2
+    for inset in BEARING_INSET:  # first: with two posts or more the detours below rarely pass
+        try:
+            ways = _bearing_waypoints(robot, q_start, obstacles, (rs, ts), (rg, tg), zm, inset)
+        except UnreachableError:
+            continue
+        if ways is not None:
+            traj = through_waypoints(np.vstack([*ways, q_goal]), n_segments, velocity, jerk)
+            out.append((f"bearings {inset:.2f}", traj))
     for name, frac, heading in DETOURS:
         pos = np.array([frac * rm * np.cos(tm), frac * rm * np.sin(tm), zm])
         try:

@@ -73,3 +73,19 @@ def post_near_start_spec(**overrides):
 
     post = Capsule(np.array([0.45, -0.75, 0.0]), np.array([0.45, -0.75, 1.0]), 0.05)
     return seed_reference_spec(obstacles=(post,), **overrides)
+
+
+SCENE_4 = (  # bench/scenes.py, scene 4, as drawn (the optimum is sensitive to the 4th digit)
+    (0.4762116963688949, -0.44056573937504484, 0.030353820766275175),
+    (0.5239541317341978, 0.05621221642132379, 0.03601820171960986),
+)
+
+
+def two_posts_spec(**overrides):
+    """The reference start and goal with two posts between their bearings (scene 4 of
+    bench/scenes.py): the mid-way detours alone found 5.722 s, a waypoint at each post's bearing
+    4.320 s (5.302 s with the posts rounded to 0.1 mm)."""
+    from planner.geometry import Capsule
+
+    posts = tuple(Capsule(np.array([x, y, 0.0]), np.array([x, y, 1.0]), r) for x, y, r in SCENE_4)
+    return seed_reference_spec(obstacles=posts, **overrides)

@@ -9,7 +9,12 @@ import robots
 from planner import guess, nlp, pipeline, verify
 from planner.geometry import Capsule, capsule_clearance
 from robots.base import ContainerPose
-from tests.factories import jerk_limited_time, post_near_start_spec, seed_reference_spec
+from tests.factories import (
+    jerk_limited_time,
+    post_near_start_spec,
+    seed_reference_spec,
+    two_posts_spec,
+)
 
 ROBOT = robots.get("pa10")
 
@@ -222,3 +227,16 @@ def test_a_solve_stops_at_its_deadline():
     assert late.stats.return_status == "User_Requested_Stop"
     assert late.stats.iterations <= 1 and not late.stats.success
     assert built.solve(prob, g).stats.success
+
+
+@pytest.mark.slow
+def test_two_posts_solve_faster_through_their_bearings():
+    """Scene 4 of bench/scenes.py: the mid-way detours alone found 5.722 s; a waypoint at each
+    post's bearing finds 4.320 s (this optimum moves with the 4th digit of the posts: 5.302 s
+    rounded to 0.1 mm, so the bound is the old result), verified here on a 1 ms grid without
+    verify.check."""
+    spec = two_posts_spec()
+    best, lim = _solve(spec)
+    assert best.name.startswith("bearings")
+    assert best.solution.trajectory.duration < 5.7
+    _independent_dense_check(best.solution.trajectory, spec.obstacles, lim)

@@ -164,7 +164,7 @@ def test_a_plan_whose_nlp_tilts_between_samples_is_returned_verified():
 
 @pytest.mark.slow
 def test_a_request_no_guess_solves_ends_at_its_deadline():
-    """Two posts where every structured guess runs to IPOPT's iteration limit (a known gap):
+    """Two posts that no structured guess solves (a known gap):
     the plan ends as a deadline error soon after its deadline, because the solve under way
     is stopped too (before, it ran on, up to IPOPT's own 10 s limit)."""
     import time
@@ -172,9 +172,11 @@ def test_a_request_no_guess_solves_ends_at_its_deadline():
     import robots
     from planner import nlp
 
-    second = Capsule(np.array([0.6, 0.2, 0.0]), np.array([0.6, 0.2, 1.0]), 0.05)
-    spec = seed_reference_spec(deadline=2.0)
-    spec = dataclasses.replace(spec, obstacles=(*spec.obstacles, second))
+    posts = tuple(  # scene 14 of bench/scenes.py: no guess solves it even in 30 s
+        Capsule(np.array([x, y, 0.0]), np.array([x, y, 1.0]), r)
+        for x, y, r in ((0.4582, -0.2652, 0.0354), (0.4861, 0.3315, 0.0472))
+    )
+    spec = seed_reference_spec(deadline=2.0, obstacles=posts)
     shape = nlp.Shape("pa10", spec.segments, 2)
     for s in (shape, nlp.coarse(shape)):  # built beforehand: a build cannot be stopped
         nlp.get(robots.get("pa10"), s)
