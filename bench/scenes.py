@@ -3,11 +3,12 @@
 The seed 000 reference start and goal with two vertical posts (radius 30-60 mm) drawn anywhere
 between them round the base (0.45-0.85 m out, bearing -70..40 deg); scenes where the start or
 the goal touches a post are drawn again. Each scene is solved as the planner does (every
-structured guess, staged, dense check) with a 30 s deadline. Prints one row a scene and a
-summary: how many solved, how many within the default 10 s deadline, the plan times, and, as
-the baseline of the same run, the reference case with its one post.
+structured guess, staged, dense check) with a 30 s deadline (or the one given; at the deadline
+the best verified motion found so far is returned). Prints one row a scene and a summary: how
+many solved, how many ran to the deadline, the plan times, and, as the baseline of the same
+run, the reference case with its one post.
 
-    python bench/scenes.py [N_SCENES]
+    python bench/scenes.py [N_SCENES] [DEADLINE]
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import time
 
 import numpy as np
 
-from planner import defaults, pipeline
+from planner import pipeline
 from planner.errors import PlannerError
 from planner.geometry import Capsule
 from planner.pendulum import Pendulum
@@ -27,7 +28,7 @@ from planner.spec import PlanSpec, Suppression
 from robots.base import ContainerPose
 
 N_SCENES = int(sys.argv[1]) if len(sys.argv) > 1 else 14
-DEADLINE = 30.0
+DEADLINE = float(sys.argv[2]) if len(sys.argv) > 2 else 30.0
 
 
 def spec(obstacles) -> PlanSpec:
@@ -87,12 +88,12 @@ def main() -> None:
         print(f"| {len(rows)} | {where} | {elapsed:.1f} | {shown} | {name} |", flush=True)
     times = [t for t, _ in rows]
     solved = [t for t, m in rows if m is not None]
-    in_time = [t for t in solved if t <= defaults.DEADLINE]
+    at_deadline = [t for t in times if t >= DEADLINE - 0.05]
     print()
     print("| measure | value |")
     print("|---|---|")
-    print(f"| solved (30 s deadline) | {len(solved)} of {len(rows)} |")
-    print(f"| solved within the default {defaults.DEADLINE:.0f} s deadline | {len(in_time)} |")
+    print(f"| solved ({DEADLINE:.0f} s deadline) | {len(solved)} of {len(rows)} |")
+    print(f"| ran to the deadline (solved or not) | {len(at_deadline)} |")
     print(f"| plan time, median (all scenes) | {statistics.median(times):.1f} s |")
     print(f"| baseline: the reference case, one post | {base_time:.2f} s ({base_motion:.3f} s) |")
     print(f"| ratio median / baseline | {statistics.median(times) / base_time:.1f} |")
