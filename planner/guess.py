@@ -53,9 +53,12 @@ def _polar(p: np.ndarray) -> tuple[float, float]:
     return float(np.hypot(p[0], p[1])), float(np.arctan2(p[1], p[0]))
 
 
+INWARD_REACH = 0.45  # of the mean start/goal radius: the "inward" detour's, and the largest
+# reach of a bearing waypoint
+
 # (radius as a fraction of the mean start/goal radius, yaw relative to the radial direction)
 DETOURS = (
-    ("inward", 0.45, np.pi),
+    ("inward", INWARD_REACH, np.pi),
     ("inward-deep", 0.3, np.pi),
     ("retracted", 0.58, 0.0),
 )
@@ -66,14 +69,13 @@ DETOURS = (
 BEARING_INSET = (0.2, 0.35)
 
 
-def _bearing_waypoints(robot, q_start, obstacles, polar_start, polar_goal, zm, inset):
-    """Joint waypoints that pass every obstacle between the start and goal bearings at its own
-    bearing, retracted inside it: with two or more posts one mid-way detour is rarely enough
-    (the whole arm lies in the vertical plane of S1, so it must be inside a post to pass it)."""
+def _bearing_waypoints(robot, q_start, obstacles, ts, span, rm, zm, inset):
+    """Joint waypoints that pass every obstacle between the start bearing ``ts`` and ``ts +
+    span`` at its own bearing, retracted inside it (``rm``: the mean start/goal radius, ``zm``:
+    the height [m]): with two or more posts one mid-way detour is rarely enough (the whole arm
+    lies in the vertical plane of S1, so it must be inside a post to pass it)."""
     from robots.base import ContainerPose
 
-    (rs, ts), (rg, tg) = polar_start, polar_goal
-    span = float(np.angle(np.exp(1j * (tg - ts))))
     marks = []
     for o in obstacles:
         r_o, t_o = _polar((o.a + o.b) / 2)
@@ -84,7 +86,7 @@ def _bearing_waypoints(robot, q_start, obstacles, polar_start, polar_goal, zm, i
         return None
     ways = [q_start]
     for _, t_o, face in sorted(marks):
-        reach = max(min(0.45 * (rs + rg) / 2, face - inset), 0.1)
+        reach = max(min(INWARD_REACH * rm, face - inset), 0.1)
         pos = np.array([reach * np.cos(t_o), reach * np.sin(t_o), zm])
         ways.append(robot.ik(ContainerPose(pos, t_o + np.pi), reference=ways[-1]))
     return ways
@@ -116,12 +118,13 @@ def candidates(
     out = [] if _collides(robot, straight, obstacles) else [("straight", straight)]
     kin = robot.fk(np.vstack([q_start, q_goal]))
     (rs, ts), (rg, tg) = _polar(kin.container_position[0]), _polar(kin.container_position[1])
-    tm = ts + np.angle(np.exp(1j * (tg - ts))) / 2
+    span = float(np.angle(np.exp(1j * (tg - ts))))  # the shorter way round the base
+    tm = ts + span / 2
     zm = float(kin.container_position[:, 2].mean())
     rm = (rs + rg) / 2
     for inset in BEARING_INSET:  # first: with two posts or more the detours below rarely pass
         try:
-            ways = _bearing_waypoints(robot, q_start, obstacles, (rs, ts), (rg, tg), zm, inset)
+            ways = _bearing_waypoints(robot, q_start, obstacles, ts, span, rm, zm, inset)
         except UnreachableError:
             continue
         if ways is not None:

@@ -733,10 +733,13 @@ def solve_staged(
     third of the FK rows and finds the homotopy class cheaply; the full one then only polishes.
     Measured on the seed reference case: 39 + 26 iterations (0.35 s) instead of 160 (1.42 s),
     the same optimum; over 8 problems 2-3 x less time and as good or better optima, except
-    +0.3-0.6 % on 8 and 10 segments. The stats add up both stages (iterations, time)."""
+    +0.3-0.6 % on 8 and 10 segments. The stats add up both stages (iterations, time); a coarse
+    solve stopped by the deadline is returned as it is."""
     rough, hit_c = get(robot, coarse(shape))
     full, hit = get(robot, shape)
     pre = rough.solve(prob, guess, cache_hit=hit_c, deadline=deadline)
+    if pre.stats.status is SolveStatus.TIME_LIMIT:  # out of time: the full NLP would stop too
+        return pre
     start = pre.trajectory if pre.stats.success else guess
     sol = full.solve(prob, start, cache_hit=hit, deadline=deadline)
     stats = replace(

@@ -81,11 +81,17 @@ SCENE_4 = (  # bench/scenes.py, scene 4, as drawn (the optimum is sensitive to t
 )
 
 
-def two_posts_spec(**overrides):
-    """The reference start and goal with two posts between their bearings (scene 4 of
-    bench/scenes.py): the mid-way detours alone found 5.722 s, a waypoint at each post's bearing
-    4.320 s (5.302 s with the posts rounded to 0.1 mm)."""
+SCENE_14 = (  # bench/scenes.py, scene 14, rounded to 0.1 mm: as drawn no guess solves it in 30 s
+    (0.4582, -0.2652, 0.0354),
+    (0.4861, 0.3315, 0.0472),
+)
+
+
+def two_posts_spec(scene=SCENE_4, **overrides):
+    """The reference start and goal with two vertical posts (x, y, radius) [m] between their
+    bearings. Scene 4: the mid-way detours alone found 5.722 s, a waypoint at each post's
+    bearing 4.320 s (5.302 s with the posts rounded to 0.1 mm)."""
     from planner.geometry import Capsule
 
-    posts = tuple(Capsule(np.array([x, y, 0.0]), np.array([x, y, 1.0]), r) for x, y, r in SCENE_4)
+    posts = tuple(Capsule(np.array([x, y, 0.0]), np.array([x, y, 1.0]), r) for x, y, r in scene)
     return seed_reference_spec(obstacles=posts, **overrides)

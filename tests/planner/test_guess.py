@@ -27,13 +27,13 @@ def test_two_posts_get_a_waypoint_at_each_bearing_first():
     q0 = pipeline.resolve(ROBOT, spec.start, None, "start", lim)
     qf = pipeline.resolve(ROBOT, spec.goal, q0, "goal", lim)
     ends = ROBOT.fk(np.vstack([q0, qf])).container_position
-    polar = [(float(np.hypot(*p[:2])), float(np.arctan2(p[1], p[0]))) for p in ends]
+    (rs, ts), (rg, tg) = [(float(np.hypot(*p[:2])), float(np.arctan2(p[1], p[0]))) for p in ends]
+    span = float(np.angle(np.exp(1j * (tg - ts))))
     centres = [(o.a + o.b) / 2 for o in spec.obstacles]
-    order = np.argsort(
-        [np.angle(np.exp(1j * (np.arctan2(c[1], c[0]) - polar[0][1]))) for c in centres]
-    )
+    order = np.argsort([np.angle(np.exp(1j * (np.arctan2(c[1], c[0]) - ts))) for c in centres])
+    rm = (rs + rg) / 2
     for inset in guess.BEARING_INSET:
-        ways = guess._bearing_waypoints(ROBOT, q0, spec.obstacles, *polar, 0.2, inset)
+        ways = guess._bearing_waypoints(ROBOT, q0, spec.obstacles, ts, span, rm, 0.2, inset)
         assert len(ways) == 3 and np.array_equal(ways[0], q0)
         p = ROBOT.fk(np.vstack(ways[1:])).container_position
         for k, o in zip(order, range(2), strict=True):

@@ -9,7 +9,13 @@ from planner.geometry import Capsule
 from planner.slosh import Container
 from planner.spec import JointTarget, Suppression
 from robots.base import ContainerPose
-from tests.factories import SEED_PENDULUM, post_near_start_spec, seed_reference_spec
+from tests.factories import (
+    SCENE_14,
+    SEED_PENDULUM,
+    post_near_start_spec,
+    seed_reference_spec,
+    two_posts_spec,
+)
 
 
 def test_unreachable_goal_names_the_problem():
@@ -172,11 +178,7 @@ def test_a_request_no_guess_solves_ends_at_its_deadline():
     import robots
     from planner import nlp
 
-    posts = tuple(  # scene 14 of bench/scenes.py: no guess solves it even in 30 s
-        Capsule(np.array([x, y, 0.0]), np.array([x, y, 1.0]), r)
-        for x, y, r in ((0.4582, -0.2652, 0.0354), (0.4861, 0.3315, 0.0472))
-    )
-    spec = seed_reference_spec(deadline=2.0, obstacles=posts)
+    spec = two_posts_spec(SCENE_14, deadline=2.0)
     shape = nlp.Shape("pa10", spec.segments, 2)
     for s in (shape, nlp.coarse(shape)):  # built beforehand: a build cannot be stopped
         nlp.get(robots.get("pa10"), s)
