@@ -121,8 +121,8 @@ class SolveStatus(Enum):
     FAILED = "failed"
 
 
-_IPOPT_STATUS = {
-    "User_Requested_Stop": SolveStatus.TIME_LIMIT,  # _Deadline: the request's deadline passed
+IPOPT_STATUS = {
+    "User_Requested_Stop": SolveStatus.TIME_LIMIT,  # DeadlineCallback: past the deadline
     "Solve_Succeeded": SolveStatus.SOLVED,
     "Solved_To_Acceptable_Level": SolveStatus.ACCEPTABLE,
     "Infeasible_Problem_Detected": SolveStatus.INFEASIBLE,
@@ -132,7 +132,7 @@ _IPOPT_STATUS = {
 }
 
 
-class _Deadline(ca.Callback):
+class DeadlineCallback(ca.Callback):
     """IPOPT's iteration callback: asks it to stop at its next iteration once ``deadline``
     (time.perf_counter) has passed, so a request's deadline also bounds the solve under way
     when it passes. Set by BuiltNLP.solve under the NLP's lock."""
@@ -402,7 +402,7 @@ class BuiltNLP:
             # reference cases (the plain NLP lands on poorer local optima with it)
             opts["ipopt.alpha_for_y"] = "safer-min-dual-infeas"
         self._problem = {"x": x, "p": par, "f": objective, "g": g}
-        self._stop = _Deadline(self.n_x, self.n_g, self.n_p)
+        self._stop = DeadlineCallback(self.n_x, self.n_g, self.n_p)
         opts["iteration_callback"] = self._stop
         self._opts = opts
         self.solver = ca.nlpsol("trajectory", "ipopt", self._problem, opts)
@@ -670,7 +670,7 @@ class BuiltNLP:
         worst = self.worst_violation(x, prob)
         ret = st.get("return_status", "unknown")
         stats = SolveStats(
-            status=_IPOPT_STATUS.get(ret, SolveStatus.FAILED),
+            status=IPOPT_STATUS.get(ret, SolveStatus.FAILED),
             return_status=ret,
             iterations=int(st.get("iter_count", 0)),
             solve_time=elapsed,

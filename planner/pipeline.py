@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 import robots
-from planner import defaults, guess, nlp, retime, shaping, slosh, spline, verify
+from planner import defaults, guess, nlp, retime, shapetime, shaping, slosh, spline, verify
 from planner.errors import (
     DeadlineExceeded,
     GoalInCollision,
@@ -483,6 +483,62 @@ def retime_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, window: int
     return (*found[0], first)
 
 
+def timed_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, need, limit_sway, deadline):
+    """Repair of a shaped motion that exceeds a velocity or jerk limit: the re-timing of the
+    NLP's path whose shaped motion ends first (planner.shapetime), within the uniform slow-down
+    ``need`` that would hold the limits. Returns (final, report, timing, sway) once the dense
+    check passes and the simulated residual is at most ``limit_sway`` [rad], else None."""
+    timing = shapetime.fastest(robot, traj, trans, rot, lim, 0.5 * pend.period, need, deadline)
+    if timing.status not in (nlp.SolveStatus.SOLVED, nlp.SolveStatus.ACCEPTABLE):
+        if timing.status is nlp.SolveStatus.TIME_LIMIT:
+            raise DeadlineExceeded("the shaped re-timing was stopped at the deadline")
+        return None
+    k = max(int(round(spec.sample_period / dt)), 1)
+    n = k * int(math.ceil(timing.duration / (k * dt) - 1e-9))
+    times = dt * np.arange(n + 1)
+    final = verify.Samples(times, *timing.evaluate(times))
+    report = verify.check(robot, final, spec.obstacles, lim, floor=spec.floor)
+    if not report.ok:
+        return None
+    sway = _sway(robot, final.q, dt, pend)
+    return (final, report, timing, sway) if sway.residual <= limit_sway else None
+
+
+def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadline):
+    """The faster of the two re-timings of the NLP motion for a shaped motion ``shaped`` that
+    breaks a velocity or jerk limit: the NLP of planner.shapetime (tried when the uniform
+    slow-down ``need`` is at most MAX_UNIFORM_STRETCH, its residual held to
+    SHAPE_RETIME_RESIDUAL_GROWTH x that of ``shaped``) and the fixed-point iteration of
+    retime_for_shaping. Returns (final, report, sway, what was done) or None.
+
+    Measured on the reference case (pendulum, with the post): the NLP is faster with ZVD (3.670
+    against 3.890 s), the iteration with ZV (3.630 against 3.750 s); with EI and with the seed
+    container under ZVD the NLP's faster motion leaves over 1.25 x the residual."""
+    trans, rot, window = shapers
+    found = []
+    if need <= defaults.MAX_UNIFORM_STRETCH:
+        limit = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * _sway(robot, shaped.q, dt, pend).residual
+        timed = timed_for_shaping(
+            robot, traj, spec, lim, pend, dt, trans, rot, need, limit, deadline
+        )
+        if timed is not None:
+            final, report, timing, sway = timed
+            how = (
+                f"re-timed the NLP path so that its shaped motion ends first within the limits "
+                f"(an NLP on a {timing.h * 1000:.1f} ms grid, {timing.iterations} iterations)"
+            )
+            found.append((final, report, sway, how))
+    retimed = retime_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, window, deadline)
+    if retimed is not None:
+        final, report, _, iterations, sway = retimed
+        how = (
+            f"re-timed the NLP motion before shaping ({iterations} iterations; slowed where the "
+            f"shaped motion was too fast, sped up where it had headroom)"
+        )
+        found.append((final, report, sway, how))
+    return min(found, key=lambda f: f[0].times[-1]) if found else None
+
+
 def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
     """Suppression of one NLP solution, verified; repaired when it fails. A joint too fast after
     shaping re-times the unshaped motion (retime_for_shaping; a uniform slow-down if that finds
@@ -517,24 +573,24 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
         if attempt == REPAIR_ATTEMPTS or time.perf_counter() > deadline:
             break
         limits_only = report is not None and not _geometric(failures)
-        retimed = None
+        need = (
+            1.01
+            * max(float(report.velocity_ratio.max()), float(report.jerk_ratio.max()) ** (1 / 3))
+            if report is not None
+            else math.inf
+        )
         if limits_only and shaping_on and stretch == 1.0:
-            retimed = retime_for_shaping(
-                robot, traj, spec, lim, pend, dt, trans, rot, window, deadline
+            repaired = repair_shaped(
+                robot, traj, spec, lim, pend, dt, (trans, rot, window), final, need, deadline
             )
-        if retimed is not None:
-            final, report, unshaped, iterations, sway = retimed
-            notes.append(
-                f"repair {attempt + 1}: re-timed the NLP motion before shaping ({iterations} "
-                f"iterations; slowed where the shaped motion was too fast, sped up where it had "
-                f"headroom), {final.times[-1] - original.times[-1]:+.3f} s with the shaper "
-                f"({'; '.join(failures)})"
-            )
-            return cand, final, original, report, notes, sway
+            if repaired is not None:
+                final, report, sway, how = repaired
+                notes.append(
+                    f"repair {attempt + 1}: {how}, {final.times[-1] - original.times[-1]:+.3f} s "
+                    f"with the shaper ({'; '.join(failures)})"
+                )
+                return cand, final, original, report, notes, sway
         if limits_only:
-            need = 1.01 * max(
-                float(report.velocity_ratio.max()), float(report.jerk_ratio.max()) ** (1 / 3)
-            )
             if stretch * need > defaults.MAX_UNIFORM_STRETCH:
                 failures = (
                     f"only a {stretch * need:.1f} x slow-down would hold the limits (at most "

@@ -37,16 +37,16 @@ def test_every_limit_and_clearance_hold(reference_shaped):
 
 
 @pytest.mark.slow
-def test_added_time(reference_shaped):
-    """Target: at most one pendulum period. Measured: 1.11 periods. The shaped Cartesian path
-    cuts the corner round the obstacle, where S1 would exceed its 1 rad/s (x1.37), so the
-    unshaped motion is re-timed before shaping (slower where the shaped motion is too fast,
-    faster where it has headroom; see the notes). This bound guards against regressions (it was
-    1.65 periods with a slow-down only); the pendulum inside the NLP (method "nlp") needs none."""
+def test_added_time_at_most_one_period(reference_shaped):
+    """Issue 4's target: at most one pendulum period. Measured: 0.87 periods (3.670 against
+    2.890 s). Shaped as solved, the Cartesian path cuts the corner round the post, where S1 would
+    run at 1.37 x its 1 rad/s, so the NLP's path is re-timed before shaping by the NLP of
+    planner.shapetime (the shaped motion of the fastest input that holds every limit; the
+    fixed-point iteration it replaced here reached 1.11 periods, a uniform slow-down 1.65)."""
     m = reference_shaped["metrics"]
     added = m["motion_time"] - m["motion_time_unshaped"]
-    assert 0.0 < added <= 1.15 * PERIOD_PENDULUM
-    assert any("re-timed the NLP motion before shaping" in n for n in reference_shaped["notes"])
+    assert 0.0 < added <= PERIOD_PENDULUM
+    assert any("its shaped motion ends first" in n for n in reference_shaped["notes"])
 
 
 @pytest.mark.slow

@@ -1,0 +1,323 @@
+"""Post-shaping whose input is re-timed by an NLP so that the shaped motion holds every limit.
+
+Seed 000 sec. 3 shapes the container path of the NLP solution. The shaped path cuts corners, and
+near the base axis that drives a joint past its velocity or jerk limit. The shaper cancels the
+sway of whatever motion it is given, so the input may be any re-timing s(t) of the NLP's path:
+only the shaped motion is executed. This module finds the fastest one as an NLP.
+
+On a grid t_k = k h of the input (h divides half the damped period, so the impulses of the ZV
+family fall on it), s_k = s(k h) is the NLP clock reached at t_k (s_0 = 0, s_k = S from step n
+on). The shaped pose at t_m is the FIR of the container path p(s), psi(s) [seed 000 eq. 6 on a
+grid]:
+
+    x_m = sum_j c_j p(s_{m-j}),   psi_m = sum_j r_j psi(s_{m-j})
+
+with c, r the taps of the translation and the yaw shaper. Its joint configuration q_m (a
+decision variable) satisfies FK(q_m) = (x_m, psi_m, upright): the IK of the seed, as equality
+rows. The executed motion is the uniform cubic B-spline with control points q_m (three rest
+points at either end): its velocity is a convex combination of (q_{m+1} - q_m) / h and its
+jerk is (q_{m+3} - 3 q_{m+2} + 3 q_{m+1} - q_m) / h^3, piecewise constant, so rows on those
+differences hold the limits on the whole continuous motion, not at samples only.
+
+One solve: the input may take up to ``stretch`` x the NLP's duration, the uniform slow-down that
+holds every limit (so the guess, that slow-down, is feasible), and the objective, the integral
+of the path still to go, makes it end as early as it can. The shaper leaves a null space (it
+cancels every odd multiple of its mode) in which s may wander; the executed motion is built
+from the q_m, not from s, so that does no harm.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import threading
+import time
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+from scipy.interpolate import BSpline
+
+from planner import defaults
+from planner.nlp import IPOPT_STATUS, DeadlineCallback, Limits, SolveStatus
+from planner.retime import _spline_casadi, spline_parameters
+from planner.spline import SplineTrajectory
+from robots.base import Robot
+
+REST = 3  # control points at rest at either end of the cubic B-spline
+
+
+@dataclass(frozen=True)
+class ShapedTiming:
+    """A re-timed, shaped motion.
+
+    h: grid step [s]; clock: (n + 1,) the input's NLP clock s_k at k h [s]; control:
+    (n_control, n_joints) the B-spline's control points [rad], REST at rest at each end;
+    status, iterations, solve_time [s]: the IPOPT run."""
+
+    h: float
+    clock: np.ndarray
+    control: np.ndarray
+    status: SolveStatus
+    iterations: int
+    solve_time: float
+
+    @property
+    def duration(self) -> float:
+        """[s] from the first to the last control point that moves."""
+        return self.h * (self.control.shape[0] - REST)
+
+    def evaluate(self, times: np.ndarray) -> tuple[np.ndarray, ...]:
+        """q, q', q'', q''' (m, n_joints) at times (m,) [s], exact (at rest beyond the end)."""
+        knots = self.h * np.arange(-REST, self.control.shape[0] + 1)
+        spl = BSpline(knots, self.control, 3, extrapolate=False)
+        t = np.clip(np.asarray(times, dtype=float), 0.0, self.duration)
+        moving = (np.asarray(times) < self.duration)[:, None]
+        return (spl(t), *(spl(t, d) * moving for d in (1, 2, 3)))
+
+
+def grid_step(half_period: float, step: float = defaults.SHAPE_TIMING_STEP) -> float:
+    """The largest h <= step that divides half the damped period [s]."""
+    return half_period / math.ceil(half_period / step - 1e-9)
+
+
+def taps(shaper, h: float) -> tuple[tuple[int, ...], np.ndarray]:
+    """The shaper's FIR taps on the grid h: the steps that carry weight, and their weights. The
+    steps are the NLP's structure (three for ZVD on its grid), the weights its parameters."""
+    k = shaper.kernel(h)
+    steps = np.flatnonzero(np.abs(k) > 1e-12)
+    return tuple(int(i) for i in steps), k[steps]
+
+
+class _Built:
+    """The NLP for one (robot, segments, steps, tap steps of either shaper); every number is a
+    parameter.
+
+    par = [spline parameters, c, r (the tap weights), q_start, q_goal, velocity, jerk, S, h,
+    psi_0, psi travel]."""
+
+    def __init__(self, robot: Robot, n_segments: int, n_steps: int, trans_steps, rot_steps):
+        nj = robot.n_joints
+        n_taps = max(trans_steps[-1], rot_steps[-1]) + 1
+        self.n_steps, self.n_taps, self.nj = n_steps, n_taps, nj
+        self.n_shaped = n_steps + n_taps - 1
+        n_spl = n_segments + 1 + 4 * nj * n_segments
+        fk = robot.fk_casadi()
+
+        spl, s_sym = ca.SX.sym("spl", n_spl), ca.SX.sym("s")
+        big_s, psi0, travel = ca.SX.sym("S"), ca.SX.sym("psi0"), ca.SX.sym("travel")
+        frames, rot = fk(_spline_casadi(s_sym, spl, n_segments, nj))
+        ref = psi0 + travel * s_sym / big_s  # the yaw relative to a ramp: no branch cut on it
+        rel = ca.atan2(
+            rot[1, 0] * ca.cos(ref) - rot[0, 0] * ca.sin(ref),
+            rot[0, 0] * ca.cos(ref) + rot[1, 0] * ca.sin(ref),
+        )
+        path = ca.Function(
+            "container_path",
+            [s_sym, spl, big_s, psi0, travel],
+            [ca.vertcat(frames[:, -1], ref + rel)],
+        )
+        q_sym, x_sym, y_sym = ca.SX.sym("q", nj), ca.SX.sym("x", 3), ca.SX.sym("psi")
+        frames, rot = fk(q_sym)
+        pose = ca.Function(
+            "pose_rows",
+            [q_sym, x_sym, y_sym],
+            [
+                ca.vertcat(
+                    frames[:, -1] - x_sym,
+                    rot[1, 0] * ca.cos(y_sym) - rot[0, 0] * ca.sin(y_sym),
+                    rot[0, 2],
+                    rot[1, 2],
+                )
+            ],
+        )
+
+        names = ("spl", "c", "r", "q0", "qf", "v", "j", "S", "h", "psi0", "travel")
+        sizes = (n_spl, len(trans_steps), len(rot_steps), nj, nj, nj, nj, 1, 1, 1, 1)
+        self.n_par = sum(sizes)
+        par = ca.MX.sym("par", self.n_par)
+        parts, at = {}, 0
+        for name, size in zip(names, sizes, strict=True):
+            parts[name], at = par[at : at + size], at + size
+        p = parts
+        s_in = ca.MX.sym("s", n_steps - 1)
+        q_m = ca.MX.sym("q", nj, self.n_shaped)
+
+        def at_clock(s_row):
+            return path.map(s_row.numel())(s_row, p["spl"], p["S"], p["psi0"], p["travel"])
+
+        ends = at_clock(ca.horzcat(0, p["S"]))
+        inner = at_clock(s_in.T)
+        # path at k = -(n_taps - 1) .. n_steps + n_taps - 2: p(0) before the input, p(S) after
+        full = ca.horzcat(
+            ca.repmat(ends[:, 0], 1, n_taps), inner, ca.repmat(ends[:, 1], 1, n_taps - 1)
+        )
+
+        def window(j, rows):
+            return full[rows, n_taps - 1 - j : n_taps - 1 - j + self.n_shaped]
+
+        shaped_x = sum(p["c"][i] * window(j, slice(0, 3)) for i, j in enumerate(trans_steps))
+        shaped_y = sum(p["r"][i] * window(j, 3) for i, j in enumerate(rot_steps))
+        rows_pose = pose.map(self.n_shaped)(q_m, shaped_x, shaped_y)
+        ctrl = ca.horzcat(ca.repmat(p["q0"], 1, REST), q_m, ca.repmat(p["qf"], 1, REST))
+        n_ctrl = self.n_shaped + 2 * REST
+        vel = (ctrl[:, 1:] - ctrl[:, :-1]) / ca.repmat(p["v"] * p["h"], 1, n_ctrl - 1)
+        jerk = (ctrl[:, 3:] - 3 * ctrl[:, 2:-1] + 3 * ctrl[:, 1:-2] - ctrl[:, :-3]) / ca.repmat(
+            p["j"] * p["h"] ** 3, 1, n_ctrl - 3
+        )
+        s_full = ca.vertcat(0, s_in, p["S"])
+        objective = ca.sum1(p["S"] - s_in) * p["h"] / p["S"]
+        self.blocks = (
+            ("pose", rows_pose.numel()),
+            ("velocity", vel.numel()),
+            ("jerk", jerk.numel()),
+            ("monotone", n_steps),
+        )
+        g = ca.vertcat(ca.vec(rows_pose), ca.vec(vel), ca.vec(jerk), s_full[1:] - s_full[:-1])
+        x = ca.vertcat(s_in, ca.vec(q_m))
+        self.n_x = x.numel()
+        opts = {
+            "expand": True,
+            "print_time": False,
+            "ipopt.print_level": 0,
+            "ipopt.sb": "yes",
+            "ipopt.max_iter": defaults.SHAPE_TIMING_MAX_ITER,
+            "ipopt.tol": defaults.IPOPT_TOL,
+            "ipopt.max_wall_time": defaults.DEADLINE,
+            "ipopt.mumps_pivot_order": defaults.MUMPS_PIVOT_ORDER,
+        }
+        self.stop = DeadlineCallback(self.n_x, g.numel(), self.n_par)
+        opts["iteration_callback"] = self.stop
+        self.solver = ca.nlpsol(
+            "shaped_timing", "ipopt", {"x": x, "f": objective, "g": g, "p": par}, opts
+        )
+        self.lock = threading.Lock()
+
+    def bounds(self, n_end: int, big_s: float, lim: Limits):
+        """lbx, ubx, lbg, ubg with the input at S from step n_end on."""
+        lo_s = np.zeros(self.n_steps - 1)
+        lo_s[n_end - 1 :] = big_s
+        lbx = np.concatenate([lo_s, np.tile(lim.position_lower, self.n_shaped)])
+        ubx = np.concatenate(
+            [np.full(self.n_steps - 1, big_s), np.tile(lim.position_upper, self.n_shaped)]
+        )
+        sizes = dict(self.blocks)
+        lbg = np.concatenate(
+            [
+                np.zeros(sizes["pose"]),
+                -np.ones(sizes["velocity"] + sizes["jerk"]),
+                np.zeros(self.n_steps),
+            ]
+        )
+        ubg = np.concatenate(
+            [
+                np.zeros(sizes["pose"]),
+                np.ones(sizes["velocity"] + sizes["jerk"]),
+                np.full(self.n_steps, np.inf),
+            ]
+        )
+        return lbx, ubx, lbg, ubg
+
+
+@functools.lru_cache(maxsize=8)
+def built(robot: Robot, n_segments: int, n_steps: int, trans_steps, rot_steps) -> _Built:
+    return _Built(robot, n_segments, n_steps, trans_steps, rot_steps)
+
+
+def _path_numeric(robot: Robot, traj: SplineTrajectory, s: np.ndarray) -> np.ndarray:
+    """(m, 4) container position [m] and unwrapped yaw [rad] at the NLP clock s (m,) [s]."""
+    kin = robot.fk(traj.evaluate(np.clip(s, 0.0, traj.duration))[0])
+    return np.hstack([kin.container_position, np.unwrap(kin.yaw)[:, None]])
+
+
+class _Problem:
+    """One re-timing problem: the built NLP, its parameters, and a guess from any input."""
+
+    def __init__(self, robot, traj, trans, rot, lim, half_period, n_end_max):
+        self.robot, self.traj, self.lim = robot, traj, lim
+        self.h = grid_step(half_period)
+        self.q0, self.qf = traj.positions[0], traj.positions[-1]
+        (self.c_steps, self.c), (self.r_steps, self.r) = taps(trans, self.h), taps(rot, self.h)
+        mult = defaults.SHAPE_TIMING_STEP_MULTIPLE
+        n_steps = mult * math.ceil(n_end_max / mult)
+        self.nlp = built(robot, traj.n_segments, n_steps, self.c_steps, self.r_steps)
+        yaw = _path_numeric(robot, traj, np.linspace(0.0, traj.duration, 200))[:, 3]
+        self.par = np.concatenate(
+            [
+                spline_parameters(traj),
+                self.c,
+                self.r,
+                self.q0,
+                self.qf,
+                lim.velocity,
+                lim.jerk,
+                [traj.duration, self.h, yaw[0], yaw[-1] - yaw[0]],
+            ]
+        )
+
+    def shaped_ik(self, clock: np.ndarray) -> np.ndarray:
+        """IK (n_shaped, n_joints) of the shaped path of an input clock (n_steps + 1,)."""
+        n_taps, n_shaped = self.nlp.n_taps, self.nlp.n_shaped
+        path = _path_numeric(self.robot, self.traj, clock)
+        full = np.vstack(
+            [np.repeat(path[:1], n_taps - 1, 0), path, np.repeat(path[-1:], n_taps - 1, 0)]
+        )
+
+        def fir(steps, weights, col):
+            kernel = np.zeros(n_taps)
+            kernel[list(steps)] = weights
+            return np.convolve(full[:, col], kernel, "valid")
+
+        x = np.stack([fir(self.c_steps, self.c, i) for i in range(3)], axis=1)
+        y = fir(self.r_steps, self.r, 3)
+        return self.robot.ik_path(x[:n_shaped], y[:n_shaped], reference=self.q0)
+
+    def solve(self, n_end: int, clock: np.ndarray, deadline: float):
+        """One IPOPT run with the input at S from step n_end, from the input ``clock``."""
+        nlp = self.nlp
+        lbx, ubx, lbg, ubg = nlp.bounds(n_end, self.traj.duration, self.lim)
+        x0 = np.clip(np.concatenate([clock[1:-1], self.shaped_ik(clock).ravel()]), lbx, ubx)
+        with nlp.lock:
+            nlp.stop.deadline = deadline
+            t0 = time.perf_counter()
+            res = nlp.solver(x0=x0, p=self.par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            elapsed = time.perf_counter() - t0
+            st = nlp.solver.stats()
+        x = np.asarray(res["x"]).ravel()
+        status = IPOPT_STATUS.get(st.get("return_status", ""), SolveStatus.FAILED)
+        clock = np.concatenate([[0.0], x[: nlp.n_steps - 1], [self.traj.duration]])
+        q = x[nlp.n_steps - 1 :].reshape(nlp.n_shaped, nlp.nj)
+        return status, int(st.get("iter_count", 0)), elapsed, clock, q
+
+    def uniform(self, n_end: int) -> np.ndarray:
+        """The NLP's clock slowed uniformly to end at step n_end."""
+        k = np.arange(self.nlp.n_steps + 1)
+        return self.traj.duration * np.minimum(k / n_end, 1.0)
+
+    def timing(self, status, iterations, solve_time, clock, q) -> ShapedTiming:
+        ctrl = np.vstack([np.repeat(self.q0[None], REST, 0), q, np.repeat(self.qf[None], REST, 0)])
+        moving = np.flatnonzero(np.abs(ctrl - self.qf).max(axis=1) > defaults.POSITION_TOL)
+        ctrl = ctrl[: moving[-1] + REST + 1]
+        ctrl[moving[-1] + 1 :] = self.qf
+        return ShapedTiming(self.h, clock, ctrl, status, iterations, solve_time)
+
+
+def fastest(
+    robot: Robot,
+    traj: SplineTrajectory,
+    trans,
+    rot,
+    lim: Limits,
+    half_period: float,
+    stretch: float,
+    deadline: float = math.inf,
+) -> ShapedTiming:
+    """The re-timing of ``traj``'s path whose shaped motion ends first within ``stretch`` x its
+    duration (see the module's docstring); its status says whether IPOPT solved it.
+
+    trans, rot: the translation and yaw shapers (planner.shaping); half_period: half the damped
+    period of the mode [s]; stretch: a uniform slow-down that holds every limit after shaping;
+    deadline: a time.perf_counter() value at which IPOPT stops (status TIME_LIMIT)."""
+    n_end = math.ceil(stretch * traj.duration / grid_step(half_period))
+    prob = _Problem(robot, traj, trans, rot, lim, half_period, n_end)
+    return prob.timing(*prob.solve(n_end, prob.uniform(n_end), deadline))

@@ -1,0 +1,89 @@
+"""planner.shapetime: the re-timing NLP of the shaper's input, cross-checked independently."""
+
+import math
+
+import numpy as np
+import pytest
+
+from planner import pipeline, shapetime, shaping, verify
+from planner.nlp import SolveStatus
+from planner.spec import Suppression
+from tests.factories import seed_reference_spec
+
+
+def test_the_difference_rows_bound_the_whole_bspline():
+    """The NLP bounds (q_{m+1} - q_m) / h and the third differences / h^3 of the control points;
+    on the executed cubic B-spline those are a bound on |q'| everywhere and q''' exactly."""
+    rng = np.random.default_rng(3)
+    h = 0.02
+    ctrl = np.cumsum(rng.normal(size=(40, 6)) * 0.01, axis=0)
+    ctrl = np.vstack([np.repeat(ctrl[:1], 3, 0), ctrl, np.repeat(ctrl[-1:], 3, 0)])
+    timing = shapetime.ShapedTiming(h, np.zeros(2), ctrl, SolveStatus.SOLVED, 0, 0.0)
+    t = np.linspace(0.0, timing.duration, 20001)
+    q, qd, qdd, qddd = timing.evaluate(t)
+    np.testing.assert_allclose(q[0], ctrl[0], atol=1e-12)
+    np.testing.assert_allclose(q[-1], ctrl[-1], atol=1e-12)
+    assert np.all(np.abs(qd) <= np.abs(np.diff(ctrl, axis=0) / h).max(axis=0) + 1e-12)
+    third = np.diff(ctrl, 3, axis=0) / h**3  # one value per knot interval
+    interval = np.minimum((t[:-1] / h).astype(int), third.shape[0] - 1)
+    np.testing.assert_allclose(qddd[:-1], third[interval], rtol=1e-9, atol=1e-6)
+    np.testing.assert_allclose(qd[[0, -1]], 0.0, atol=1e-12)  # at rest at either end
+
+
+def test_the_grid_carries_the_zv_family_impulses_exactly():
+    """h divides half the damped period, so ZVD's three impulses fall on steps 0, M, 2M."""
+    shaper = shaping.zvd(7.0)
+    h = shapetime.grid_step(shaper.duration / 2, 0.02)
+    assert h <= 0.02
+    steps, weights = shapetime.taps(shaper, h)
+    m = round(shaper.duration / 2 / h)
+    assert steps == (0, m, 2 * m)
+    np.testing.assert_allclose(weights, [0.25, 0.5, 0.25], atol=1e-12)
+
+
+@pytest.fixture(scope="module")
+def reference_timing():
+    spec = seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd"))
+    robot, pend = pipeline.robot_of("pa10"), pipeline.pendulum_of(spec.liquid)
+    lim = pipeline.limits_of(robot, spec)
+    q0 = pipeline.resolve(robot, spec.start, None, "start", lim)
+    qf = pipeline.resolve(robot, spec.goal, q0, "goal", lim)
+    traj = pipeline.solve_nlp(robot, q0, qf, spec, lim, math.inf)[0].solution.trajectory
+    dt, _ = pipeline._fine_dt(spec.sample_period)
+    original = verify.Samples.of_spline(traj.on_grid(spec.sample_period), dt)
+    trans, rot = pipeline.shapers_for(robot, spec, pend, original)
+    timing = shapetime.fastest(robot, traj, trans, rot, lim, pend.period / 2, 1.4)
+    return spec, robot, pend, lim, traj, trans, rot, timing, dt
+
+
+@pytest.mark.slow
+def test_its_poses_are_the_shaper_applied_to_its_input(reference_timing):
+    """The NLP's rows, redone with planner.shaping on the input it returns: the container path of
+    the NLP solution at the clock s_k, shaped on the grid h, is the FK of the control points."""
+    spec, robot, _, _, traj, trans, rot, timing, _ = reference_timing
+    assert timing.status is SolveStatus.SOLVED
+    kin = robot.fk(traj.evaluate(timing.clock)[0])
+    pos = shaping.shape(kin.container_position, timing.h, trans)
+    yaw = shaping.shape(np.unwrap(kin.yaw), timing.h, rot)
+    at = robot.fk(timing.control[shapetime.REST : -shapetime.REST])
+    n = at.frames.shape[0]
+    np.testing.assert_allclose(at.container_position, pos[:n], atol=1e-6)
+    np.testing.assert_allclose(np.unwrap(at.yaw), yaw[:n], atol=1e-6)
+    np.testing.assert_allclose(at.tilt, 0.0, atol=1e-6)
+
+
+@pytest.mark.slow
+def test_its_motion_holds_the_limits_within_one_period_and_cancels_the_sway(reference_timing):
+    """Issue 4's target on the reference case with ZVD: S1 would run at 1.37 x its limit as
+    shaped; the re-timed shaped motion holds every limit on the 1 ms grid, ends within one
+    pendulum period of the NLP motion, and leaves under 1 % of its sway."""
+    spec, robot, pend, lim, traj, _, _, timing, dt = reference_timing
+    t = dt * np.arange(int(round(timing.duration / dt)) + 1)
+    final = verify.Samples(t, *timing.evaluate(t))
+    report = verify.check(robot, final, spec.obstacles, lim, floor=spec.floor)
+    assert report.ok, report.failures
+    assert report.velocity_ratio.max() <= 1.0 + 1e-6 and report.jerk_ratio.max() <= 1.0 + 1e-6
+    assert timing.duration - traj.duration <= pend.period
+    unshaped = verify.Samples.of_spline(traj, dt)
+    residual = pipeline._sway(robot, final.q, dt, pend).residual
+    assert residual <= 0.01 * pipeline._sway(robot, unshaped.q, dt, pend).residual
