@@ -17,7 +17,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from planner import defaults, nlp, pipeline
+from planner import defaults, nlp, pipeline, verify
 from planner.geometry import Capsule
 from planner.pendulum import Pendulum, simulate
 from planner.slosh import Container
@@ -84,6 +84,7 @@ def main() -> None:
             )
     plot(histories)
     warm_solves()
+    shaped_retimings()
 
 
 def warm_solves() -> None:
@@ -127,6 +128,68 @@ def warm_solves() -> None:
             f"| {case} | {med:.2f} | {med / six.stats.solve_time:.2f} | "
             f"{sols[0].stats.iterations} | {sols[0].trajectory.duration:.3f} |"
         )
+
+
+def shaped_retimings() -> None:
+    """The two re-timings of post-shaping on the same NLP motion, each on its own: the NLP of
+    planner.shapetime against the fixed-point iteration (the baseline, as a ratio in the same
+    run). The planner keeps the faster verified one whose residual is within 1.25 x that of the
+    NLP motion shaped as it is."""
+    print(
+        "\npost-shaping repairs of the same NLP motion (with the post), each verified on the "
+        "1 ms grid; NLP = planner.shapetime, iteration = the fixed-point re-timing"
+    )
+    print(
+        "| case | shaper | as shaped: residual [deg] | NLP: motion [s] / residual [deg] / "
+        "time [s] | iteration: motion [s] / residual [deg] / time [s] | NLP / iteration (motion) |"
+    )
+    print("|---|---|---|---|---|---|")
+    for case, liquid in CASES.items():
+        base = spec(liquid, Suppression("shape"))
+        robot, pend = pipeline.robot_of("pa10"), pipeline.pendulum_of(liquid)
+        lim = pipeline.limits_of(robot, base)
+        q0 = pipeline.resolve(robot, base.start, None, "start", lim)
+        qf = pipeline.resolve(robot, base.goal, q0, "goal", lim)
+        traj = pipeline.solve_nlp(robot, q0, qf, base, lim, math.inf)[0].solution.trajectory
+        dt, _ = pipeline._fine_dt(base.sample_period)
+        original = verify.Samples.of_spline(traj.on_grid(base.sample_period), dt)
+        for name in ("zv", "zvd", "ei"):
+            s = spec(liquid, Suppression("shape", shaper=name, rotation_shaper=name))
+            trans, rot = pipeline.shapers_for(robot, s, pend, original)
+            shaped = pipeline.post_shape(robot, original, s, dt, trans, rot)
+            report = verify.check(robot, shaped, s.obstacles, lim, floor=s.floor)
+            need = 1.01 * max(report.velocity_ratio.max(), report.jerk_ratio.max() ** (1 / 3))
+            as_shaped = pipeline._sway(robot, shaped.q, dt, pend).residual_deg
+            t0 = time.perf_counter()
+            timed = pipeline.timed_for_shaping(
+                robot, traj, s, lim, pend, dt, trans, rot, need, math.inf, math.inf
+            )
+            t_nlp = time.perf_counter() - t0
+            window = int(math.ceil(max(trans.duration, rot.duration) / dt))
+            t0 = time.perf_counter()
+            fixed = pipeline.retime_for_shaping(
+                robot, traj, s, lim, pend, dt, trans, rot, window, math.inf
+            )
+            t_fixed = time.perf_counter() - t0
+            a = (
+                "failed"
+                if timed is None
+                else f"{timed[0].times[-1]:.3f} / {timed[3].residual_deg:.3f}"
+            )
+            b = (
+                "failed"
+                if fixed is None
+                else f"{fixed[0].times[-1]:.3f} / {fixed[4].residual_deg:.3f}"
+            )
+            ratio = (
+                f"{timed[0].times[-1] / fixed[0].times[-1]:.3f}"
+                if timed is not None and fixed is not None
+                else ""
+            )
+            print(
+                f"| {case} | {name} | {as_shaped:.3f} | {a} / {t_nlp:.2f} | {b} / {t_fixed:.2f} "
+                f"| {ratio} |"
+            )
 
 
 def plot(histories) -> None:

@@ -75,4 +75,6 @@ SHAPE_RETIME_RESIDUAL_GROWTH = 1.25  # a faster re-timing may leave this much mo
 SHAPE_TIMING_STEP = 0.02  # [s] largest grid step of the shaped re-timing NLP (planner.shapetime)
 SHAPE_TIMING_STEP_MULTIPLE = 25  # its number of steps is a multiple of this (few cached builds)
 SHAPE_TIMING_MAX_ITER = 150  # IPOPT iterations of one of its solves
+SHAPE_TIMING_SOLVE_BUDGET = 2.0  # [s] it is tried only with this much of the deadline left
+SHAPE_TIMING_BUILD_BUDGET = 5.0  # [s] ... and this much more when it is not built yet
 MAX_UNIFORM_STRETCH = 2.0  # a shaped motion that needs a larger uniform slow-down is refused

@@ -490,8 +490,6 @@ def timed_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, need, limit_
     check passes and the simulated residual is at most ``limit_sway`` [rad], else None."""
     timing = shapetime.fastest(robot, traj, trans, rot, lim, 0.5 * pend.period, need, deadline)
     if timing.status not in (nlp.SolveStatus.SOLVED, nlp.SolveStatus.ACCEPTABLE):
-        if timing.status is nlp.SolveStatus.TIME_LIMIT:
-            raise DeadlineExceeded("the shaped re-timing was stopped at the deadline")
         return None
     k = max(int(round(spec.sample_period / dt)), 1)
     n = k * int(math.ceil(timing.duration / (k * dt) - 1e-9))
@@ -513,27 +511,46 @@ def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadl
 
     Measured on the reference case (pendulum, with the post): the NLP is faster with ZVD (3.670
     against 3.890 s), the iteration with ZV (3.630 against 3.750 s); with EI and with the seed
-    container under ZVD the NLP's faster motion leaves over 1.25 x the residual."""
+    container under ZVD the NLP's faster motion leaves over 1.25 x the residual. The NLP is
+    skipped when the deadline leaves less than SHAPE_TIMING_SOLVE_BUDGET seconds, plus
+    SHAPE_TIMING_BUILD_BUDGET when it is not built yet (a build cannot be stopped)."""
     trans, rot, window = shapers
     found = []
-    if need <= defaults.MAX_UNIFORM_STRETCH:
-        limit = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * _sway(robot, shaped.q, dt, pend).residual
-        timed = timed_for_shaping(
-            robot, traj, spec, lim, pend, dt, trans, rot, need, limit, deadline
-        )
-        if timed is not None:
-            final, report, timing, sway = timed
-            how = (
-                f"re-timed the NLP path so that its shaped motion ends first within the limits "
-                f"(an NLP on a {timing.h * 1000:.1f} ms grid, {timing.iterations} iterations)"
-            )
-            found.append((final, report, sway, how))
     retimed = retime_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, window, deadline)
     if retimed is not None:
         final, report, _, iterations, sway = retimed
         how = (
             f"re-timed the NLP motion before shaping ({iterations} iterations; slowed where the "
             f"shaped motion was too fast, sped up where it had headroom)"
+        )
+        found.append((final, report, sway, how))
+    if need > defaults.MAX_UNIFORM_STRETCH:
+        return found[0] if found else None
+    half = 0.5 * pend.period
+    budget = defaults.SHAPE_TIMING_SOLVE_BUDGET
+    if not shapetime.is_built(robot, traj, trans, rot, half, need):
+        budget += defaults.SHAPE_TIMING_BUILD_BUDGET
+    left = deadline - time.perf_counter()
+    if left < budget:  # a build cannot be stopped once under way
+        if not found:
+            return None
+        final, report, sway, how = found[0]
+        return (
+            final,
+            report,
+            sway,
+            (
+                f"{how}; the re-timing NLP was skipped: {left:.1f} s of the deadline left, "
+                f"{budget:.0f} s needed"
+            ),
+        )
+    limit = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * _sway(robot, shaped.q, dt, pend).residual
+    timed = timed_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, need, limit, deadline)
+    if timed is not None:
+        final, report, timing, sway = timed
+        how = (
+            f"re-timed the NLP path so that its shaped motion ends first within the limits "
+            f"(an NLP on a {timing.h * 1000:.1f} ms grid, {timing.iterations} iterations)"
         )
         found.append((final, report, sway, how))
     return min(found, key=lambda f: f[0].times[-1]) if found else None

@@ -28,7 +28,6 @@ from the q_m, not from s, so that does no harm.
 
 from __future__ import annotations
 
-import functools
 import math
 import threading
 import time
@@ -87,6 +86,21 @@ def taps(shaper, h: float) -> tuple[tuple[int, ...], np.ndarray]:
     k = shaper.kernel(h)
     steps = np.flatnonzero(np.abs(k) > 1e-12)
     return tuple(int(i) for i in steps), k[steps]
+
+
+def _sparse(a: np.ndarray) -> ca.DM:
+    """A constant matrix as a sparse CasADi DM (a dense one makes every product dense)."""
+    cols, rows = np.nonzero(a.T)  # column-major: the order of a Sparsity's nonzeros
+    sp = ca.Sparsity.triplet(a.shape[0], a.shape[1], rows.tolist(), cols.tolist())
+    return ca.DM(sp, a[rows, cols].tolist())
+
+
+def _difference(n: int, order: int) -> np.ndarray:
+    """(n, n - order): x @ D is the order-th forward difference of the columns of x (k, n)."""
+    d = np.eye(n)
+    for k in range(order):
+        d = d @ (np.eye(n - k, n - k - 1, -1) - np.eye(n - k, n - k - 1))
+    return d
 
 
 class _Built:
@@ -148,23 +162,27 @@ class _Built:
 
         ends = at_clock(ca.horzcat(0, p["S"]))
         inner = at_clock(s_in.T)
-        # path at k = -(n_taps - 1) .. n_steps + n_taps - 2: p(0) before the input, p(S) after
-        full = ca.horzcat(
-            ca.repmat(ends[:, 0], 1, n_taps), inner, ca.repmat(ends[:, 1], 1, n_taps - 1)
-        )
+        # the path at k = -(n_taps - 1) .. n_steps + n_taps - 2 (p(0) before the input, p(S)
+        # after), shifted by each tap's step: constant sparse matrices, one product each
+        n_full = n_steps + 2 * n_taps - 2
+        place = np.zeros((2, n_full))
+        place[0, :n_taps], place[1, n_taps + n_steps - 1 :] = 1.0, 1.0
+        full = ends @ _sparse(place) + inner @ _sparse(np.eye(n_steps - 1, n_full, n_taps))
 
-        def window(j, rows):
-            return full[rows, n_taps - 1 - j : n_taps - 1 - j + self.n_shaped]
+        def shifted(steps, weights, rows):
+            return sum(
+                weights[i]
+                * (full[rows, :] @ _sparse(np.eye(n_full, self.n_shaped, j - n_taps + 1)))
+                for i, j in enumerate(steps)
+            )
 
-        shaped_x = sum(p["c"][i] * window(j, slice(0, 3)) for i, j in enumerate(trans_steps))
-        shaped_y = sum(p["r"][i] * window(j, 3) for i, j in enumerate(rot_steps))
+        shaped_x = shifted(trans_steps, p["c"], slice(0, 3))
+        shaped_y = shifted(rot_steps, p["r"], 3)
         rows_pose = pose.map(self.n_shaped)(q_m, shaped_x, shaped_y)
         ctrl = ca.horzcat(ca.repmat(p["q0"], 1, REST), q_m, ca.repmat(p["qf"], 1, REST))
         n_ctrl = self.n_shaped + 2 * REST
-        vel = (ctrl[:, 1:] - ctrl[:, :-1]) / ca.repmat(p["v"] * p["h"], 1, n_ctrl - 1)
-        jerk = (ctrl[:, 3:] - 3 * ctrl[:, 2:-1] + 3 * ctrl[:, 1:-2] - ctrl[:, :-3]) / ca.repmat(
-            p["j"] * p["h"] ** 3, 1, n_ctrl - 3
-        )
+        vel = ca.diag(1 / (p["v"] * p["h"])) @ (ctrl @ _sparse(_difference(n_ctrl, 1)))
+        jerk = ca.diag(1 / (p["j"] * p["h"] ** 3)) @ (ctrl @ _sparse(_difference(n_ctrl, 3)))
         s_full = ca.vertcat(0, s_in, p["S"])
         objective = ca.sum1(p["S"] - s_in) * p["h"] / p["S"]
         self.blocks = (
@@ -219,9 +237,31 @@ class _Built:
         return lbx, ubx, lbg, ubg
 
 
-@functools.lru_cache(maxsize=8)
+_BUILT: dict[tuple, _Built] = {}
+_BUILD_LOCK = threading.Lock()
+
+
 def built(robot: Robot, n_segments: int, n_steps: int, trans_steps, rot_steps) -> _Built:
-    return _Built(robot, n_segments, n_steps, trans_steps, rot_steps)
+    """The NLP of this structure, built on first use and cached."""
+    key = (robot.name, n_segments, n_steps, trans_steps, rot_steps)
+    with _BUILD_LOCK:
+        if key not in _BUILT:
+            _BUILT[key] = _Built(robot, n_segments, n_steps, trans_steps, rot_steps)
+        return _BUILT[key]
+
+
+def structure(traj: SplineTrajectory, trans, rot, half_period: float, stretch: float):
+    """(n_end, n_steps, h, translation taps, yaw taps) of the NLP for one re-timing."""
+    h = grid_step(half_period)
+    n_end = math.ceil(stretch * traj.duration / h)
+    mult = defaults.SHAPE_TIMING_STEP_MULTIPLE
+    return n_end, mult * math.ceil(n_end / mult), h, taps(trans, h), taps(rot, h)
+
+
+def is_built(robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch) -> bool:
+    """Whether :func:`fastest` with these arguments would find its NLP built already."""
+    _, n_steps, _, (c_steps, _), (r_steps, _) = structure(traj, trans, rot, half_period, stretch)
+    return (robot.name, traj.n_segments, n_steps, c_steps, r_steps) in _BUILT
 
 
 def _path_numeric(robot: Robot, traj: SplineTrajectory, s: np.ndarray) -> np.ndarray:
@@ -233,13 +273,11 @@ def _path_numeric(robot: Robot, traj: SplineTrajectory, s: np.ndarray) -> np.nda
 class _Problem:
     """One re-timing problem: the built NLP, its parameters, and a guess from any input."""
 
-    def __init__(self, robot, traj, trans, rot, lim, half_period, n_end_max):
+    def __init__(self, robot, traj, trans, rot, lim, half_period, stretch):
         self.robot, self.traj, self.lim = robot, traj, lim
-        self.h = grid_step(half_period)
+        self.n_end, n_steps, self.h, c, r = structure(traj, trans, rot, half_period, stretch)
+        (self.c_steps, self.c), (self.r_steps, self.r) = c, r
         self.q0, self.qf = traj.positions[0], traj.positions[-1]
-        (self.c_steps, self.c), (self.r_steps, self.r) = taps(trans, self.h), taps(rot, self.h)
-        mult = defaults.SHAPE_TIMING_STEP_MULTIPLE
-        n_steps = mult * math.ceil(n_end_max / mult)
         self.nlp = built(robot, traj.n_segments, n_steps, self.c_steps, self.r_steps)
         yaw = _path_numeric(robot, traj, np.linspace(0.0, traj.duration, 200))[:, 3]
         self.par = np.concatenate(
@@ -318,6 +356,5 @@ def fastest(
     trans, rot: the translation and yaw shapers (planner.shaping); half_period: half the damped
     period of the mode [s]; stretch: a uniform slow-down that holds every limit after shaping;
     deadline: a time.perf_counter() value at which IPOPT stops (status TIME_LIMIT)."""
-    n_end = math.ceil(stretch * traj.duration / grid_step(half_period))
-    prob = _Problem(robot, traj, trans, rot, lim, half_period, n_end)
-    return prob.timing(*prob.solve(n_end, prob.uniform(n_end), deadline))
+    prob = _Problem(robot, traj, trans, rot, lim, half_period, stretch)
+    return prob.timing(*prob.solve(prob.n_end, prob.uniform(prob.n_end), deadline))

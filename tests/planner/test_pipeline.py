@@ -195,3 +195,19 @@ def test_too_few_segments_round_an_obstacle_say_so():
     with pytest.raises((errors.SolverFailed, errors.Infeasible), match="try 6 or more") as e:
         pipeline.plan(seed_reference_spec(segments=3))
     assert e.value.field == "segments"
+
+
+@pytest.mark.slow
+def test_without_time_for_the_retiming_nlp_the_iteration_alone_repairs(monkeypatch):
+    """The re-timing NLP's build cannot be stopped, so it is skipped when the deadline leaves too
+    little time: the fixed-point re-timing alone then repairs the shaped motion (verified, slower:
+    3.89 against 3.67 s on the reference case with ZVD) and the notes say why."""
+    from planner import defaults
+
+    monkeypatch.setattr(defaults, "SHAPE_TIMING_SOLVE_BUDGET", 1e6)
+    res = pipeline.plan(seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd")))
+    assert any("the re-timing NLP was skipped" in n for n in res.notes)
+    assert any("re-timed the NLP motion before shaping" in n for n in res.notes)
+    m = res.metrics
+    assert m.max_velocity_ratio <= 1.0 + 1e-6 and m.max_jerk_ratio <= 1.0 + 1e-6
+    assert m.motion_time > 3.75
