@@ -96,8 +96,7 @@ def warm_solves() -> None:
     base = spec(Pendulum(0.2), Suppression("nlp"))
     robot = pipeline.robot_of("pa10")
     lim = pipeline.limits_of(robot, base)
-    q0 = pipeline.resolve(robot, base.start, None, "start", lim)
-    qf = pipeline.resolve(robot, base.goal, q0, "goal", lim)
+    q0, qf = pipeline.endpoints(robot, base, lim)
     prob = nlp.Problem(q0, qf, base.obstacles, lim)
     six = pipeline.solve_nlp(robot, q0, qf, base, lim, deadline=math.inf)[0].solution
     t0 = time.perf_counter()
@@ -148,8 +147,7 @@ def shaped_retimings() -> None:
         base = spec(liquid, Suppression("shape"))
         robot, pend = pipeline.robot_of("pa10"), pipeline.pendulum_of(liquid)
         lim = pipeline.limits_of(robot, base)
-        q0 = pipeline.resolve(robot, base.start, None, "start", lim)
-        qf = pipeline.resolve(robot, base.goal, q0, "goal", lim)
+        q0, qf = pipeline.endpoints(robot, base, lim)
         traj = pipeline.solve_nlp(robot, q0, qf, base, lim, math.inf)[0].solution.trajectory
         dt, _ = pipeline._fine_dt(base.sample_period)
         original = verify.Samples.of_spline(traj.on_grid(base.sample_period), dt)

@@ -62,8 +62,7 @@ def main() -> None:
     ref = spec([post(0.5, -0.3, 0.05)])
     robot = pipeline.robot_of("pa10")
     lim = pipeline.limits_of(robot, ref)
-    q0 = pipeline.resolve(robot, ref.start, None, "start", lim)
-    qf = pipeline.resolve(robot, ref.goal, q0, "goal", lim)
+    q0, qf = pipeline.endpoints(robot, ref, lim)
     solve(ref, robot, q0, qf, lim)  # builds the one-post NLPs
     base_time, base_motion, _ = solve(ref, robot, q0, qf, lim)
     print("| scene | posts (x, y, r) [m] | plan [s] | motion [s] | guess or error |")

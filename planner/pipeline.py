@@ -142,6 +142,12 @@ def resolve(robot: Robot, end, reference, which: str, lim: nlp.Limits) -> np.nda
         raise err(f"{which} pose ({pos}) m, yaw {end.yaw:.3f} rad: {e}", field=which) from None
 
 
+def endpoints(robot: Robot, spec: PlanSpec, lim: nlp.Limits) -> tuple[np.ndarray, np.ndarray]:
+    """Start and goal joints (n_joints,) [rad] of a spec by IK, the goal on the start's branch."""
+    q0 = resolve(robot, spec.start, None, "start", lim)
+    return q0, resolve(robot, spec.goal, q0, "goal", lim)
+
+
 def check_clear(robot: Robot, q: np.ndarray, spec: PlanSpec, which: str) -> None:
     """Start and goal must keep the clearance margin to every obstacle and to the floor."""
     err = StartInCollision if which == "start" else GoalInCollision
@@ -837,8 +843,7 @@ def plan(spec: PlanSpec) -> PlanResult:
     robot = robot_of(spec.robot)
     lim = limits_of(robot, spec)
     pend = pendulum_of(spec.liquid)
-    q0 = resolve(robot, spec.start, None, "start", lim)
-    qf = resolve(robot, spec.goal, q0, "goal", lim)
+    q0, qf = endpoints(robot, spec, lim)
     check_clear(robot, q0, spec, "start")
     check_clear(robot, qf, spec, "goal")
     if np.allclose(q0, qf, atol=1e-9):

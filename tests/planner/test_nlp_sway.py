@@ -53,8 +53,7 @@ def plain_ten():
     spec = seed_reference_spec(segments=defaults.SWAY_SEGMENTS)
     robot = pipeline.robot_of("pa10")
     lim = pipeline.limits_of(robot, spec)
-    q0 = pipeline.resolve(robot, spec.start, None, "start", lim)
-    qf = pipeline.resolve(robot, spec.goal, q0, "goal", lim)
+    q0, qf = pipeline.endpoints(robot, spec, lim)
     best = pipeline.solve_nlp(robot, q0, qf, spec, lim, deadline=math.inf)[0]
     built, _ = nlp.get(robot, nlp.Shape("pa10", defaults.SWAY_SEGMENTS, 1, sway=True))
     model = nlp.SwayModel(

@@ -114,8 +114,7 @@ def test_retiming_for_shaping_holds_the_limits_and_still_cancels_the_sway():
     spec = seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd"))
     robot, pend = pipeline.robot_of("pa10"), pipeline.pendulum_of(spec.liquid)
     lim = pipeline.limits_of(robot, spec)
-    q0 = pipeline.resolve(robot, spec.start, None, "start", lim)
-    qf = pipeline.resolve(robot, spec.goal, q0, "goal", lim)
+    q0, qf = pipeline.endpoints(robot, spec, lim)
     cand = pipeline.solve_nlp(robot, q0, qf, spec, lim, math.inf)[0]
     dt, _ = pipeline._fine_dt(spec.sample_period)
     traj = cand.solution.trajectory

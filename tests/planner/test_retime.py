@@ -68,8 +68,7 @@ def reference_nlp():
     spec = seed_reference_spec()
     robot = pipeline.robot_of("pa10")
     lim = pipeline.limits_of(robot, spec)
-    q0 = pipeline.resolve(robot, spec.start, None, "start", lim)
-    qf = pipeline.resolve(robot, spec.goal, q0, "goal", lim)
+    q0, qf = pipeline.endpoints(robot, spec, lim)
     best = pipeline.solve_nlp(robot, q0, qf, spec, lim, deadline=math.inf)[0]
     return robot, lim, best.solution.trajectory
 

@@ -46,8 +46,7 @@ def reference_timing():
     spec = seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd"))
     robot, pend = pipeline.robot_of("pa10"), pipeline.pendulum_of(spec.liquid)
     lim = pipeline.limits_of(robot, spec)
-    q0 = pipeline.resolve(robot, spec.start, None, "start", lim)
-    qf = pipeline.resolve(robot, spec.goal, q0, "goal", lim)
+    q0, qf = pipeline.endpoints(robot, spec, lim)
     traj = pipeline.solve_nlp(robot, q0, qf, spec, lim, math.inf)[0].solution.trajectory
     dt, _ = pipeline._fine_dt(spec.sample_period)
     original = verify.Samples.of_spline(traj.on_grid(spec.sample_period), dt)
