@@ -519,7 +519,8 @@ def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadl
     against 3.890 s), the iteration with ZV (3.630 against 3.750 s); with EI and with the seed
     container under ZVD the NLP's faster motion leaves over 1.25 x the residual. The NLP is
     skipped when the deadline leaves less than SHAPE_TIMING_SOLVE_BUDGET seconds, plus
-    SHAPE_TIMING_BUILD_BUDGET when it is not built yet (a build cannot be stopped)."""
+    SHAPE_TIMING_BUILD_BUDGET when it is not built yet (a build cannot be stopped; it is then
+    built in the background for the next request of the same structure)."""
     trans, rot, window = shapers
     found = []
     retimed = retime_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, window, deadline)
@@ -534,22 +535,19 @@ def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadl
         return found[0] if found else None
     half = 0.5 * pend.period
     budget = defaults.SHAPE_TIMING_SOLVE_BUDGET
-    if not shapetime.is_built(robot, traj, trans, rot, half, need):
+    ready = shapetime.is_built(robot, traj, trans, rot, half, need)
+    if not ready:
         budget += defaults.SHAPE_TIMING_BUILD_BUDGET
     left = deadline - time.perf_counter()
     if left < budget:  # a build cannot be stopped once under way
+        if not ready:
+            shapetime.build_in_background(robot, traj, trans, rot, half, need)
         if not found:
             return None
         final, report, sway, how = found[0]
-        return (
-            final,
-            report,
-            sway,
-            (
-                f"{how}; the re-timing NLP was skipped: {left:.1f} s of the deadline left, "
-                f"{budget:.0f} s needed"
-            ),
-        )
+        later = "" if ready else " (it is being built for the next request)"
+        skipped = f"the re-timing NLP was skipped: {left:.1f} s of the deadline left"
+        return final, report, sway, f"{how}; {skipped}, {budget:.0f} s needed{later}"
     limit = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * _sway(robot, shaped.q, dt, pend).residual
     timed = timed_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, need, limit, deadline)
     if timed is not None:

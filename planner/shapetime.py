@@ -28,6 +28,7 @@ from the q_m, not from s, so that does no harm.
 
 from __future__ import annotations
 
+import concurrent.futures
 import math
 import threading
 import time
@@ -258,10 +259,29 @@ def structure(traj: SplineTrajectory, trans, rot, half_period: float, stretch: f
     return n_end, mult * math.ceil(n_end / mult), h, taps(trans, h), taps(rot, h)
 
 
+def _key_args(robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch) -> tuple:
+    _, n_steps, _, (c_steps, _), (r_steps, _) = structure(traj, trans, rot, half_period, stretch)
+    return robot, traj.n_segments, n_steps, c_steps, r_steps
+
+
 def is_built(robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch) -> bool:
     """Whether :func:`fastest` with these arguments would find its NLP built already."""
-    _, n_steps, _, (c_steps, _), (r_steps, _) = structure(traj, trans, rot, half_period, stretch)
-    return (robot.name, traj.n_segments, n_steps, c_steps, r_steps) in _BUILT
+    robot, *rest = _key_args(robot, traj, trans, rot, half_period, stretch)
+    return (robot.name, *rest) in _BUILT
+
+
+_BACKGROUND = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="shapetime-build")
+
+
+def build_in_background(robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch):
+    """Start building the NLP that :func:`fastest` with these arguments needs, for a later
+    request (a request without the time for a build goes on without it)."""
+    _BACKGROUND.submit(built, *_key_args(robot, traj, trans, rot, half_period, stretch))
+
+
+def wait_for_background_builds() -> None:
+    """Return once every build started by :func:`build_in_background` so far has finished."""
+    _BACKGROUND.submit(lambda: None).result()
 
 
 def _path_numeric(robot: Robot, traj: SplineTrajectory, s: np.ndarray) -> np.ndarray:

@@ -210,3 +210,18 @@ def test_without_time_for_the_retiming_nlp_the_iteration_alone_repairs(monkeypat
     m = res.metrics
     assert m.max_velocity_ratio <= 1.0 + 1e-6 and m.max_jerk_ratio <= 1.0 + 1e-6
     assert m.motion_time > 3.75
+
+
+@pytest.mark.slow
+def test_with_the_default_deadline_the_retiming_nlp_serves_from_the_next_request_on():
+    """With the default 10 s deadline a first request may have no time for the re-timing NLP's
+    build (it depends on the machine); it is then built in the background, and the next request
+    of the same structure is re-timed by it: 3.67 s on the reference case with ZVD."""
+    from planner import shapetime
+
+    spec = seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd"), deadline=10.0)
+    pipeline.plan(spec)
+    shapetime.wait_for_background_builds()
+    res = pipeline.plan(spec)
+    assert any("its shaped motion ends first" in n for n in res.notes), res.notes
+    assert res.metrics.motion_time - res.metrics.motion_time_unshaped <= SEED_PENDULUM.period
