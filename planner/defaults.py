@@ -25,7 +25,6 @@ VELOCITY_PIECES = 2  # Bernstein subdivisions of each segment's velocity (sound 
 SEGMENTS = 6
 IPOPT_MAX_ITER = 300
 IPOPT_TOL = 1e-6
-MUMPS_PIVOT_ORDER = 6  # QAMD ordering: the shaped re-timing NLP solves 2.3 x faster than by default
 SOLVE_FEASIBILITY_TOL = 1e-6  # largest constraint violation accepted from IPOPT
 WARM_BOUND_PUSH = 1e-6  # and how far it pushes that solution off its bounds
 
@@ -75,6 +74,7 @@ SHAPE_RETIME_RESIDUAL_GROWTH = 1.25  # a faster re-timing may leave this much mo
 SHAPE_TIMING_STEP = 0.02  # [s] largest grid step of the shaped re-timing NLP (planner.shapetime)
 SHAPE_TIMING_STEP_MULTIPLE = 25  # its number of steps is a multiple of this (few cached builds)
 SHAPE_TIMING_MAX_ITER = 150  # IPOPT iterations of one of its solves
+SHAPE_TIMING_MUMPS_ORDER = 6  # QAMD: it solves 2.3 x faster than with MUMPS's default ordering
 SHAPE_TIMING_SOLVE_BUDGET = 2.0  # [s] it is tried only with this much of the deadline left
 SHAPE_TIMING_BUILD_BUDGET = 5.0  # [s] ... and this much more when it is not built yet
 MAX_UNIFORM_STRETCH = 2.0  # a shaped motion that needs a larger uniform slow-down is refused

@@ -203,7 +203,7 @@ class _Built:
             "ipopt.max_iter": defaults.SHAPE_TIMING_MAX_ITER,
             "ipopt.tol": defaults.IPOPT_TOL,
             "ipopt.max_wall_time": defaults.DEADLINE,
-            "ipopt.mumps_pivot_order": defaults.MUMPS_PIVOT_ORDER,
+            "ipopt.mumps_pivot_order": defaults.SHAPE_TIMING_MUMPS_ORDER,
         }
         self.stop = DeadlineCallback(self.n_x, g.numel(), self.n_par)
         opts["iteration_callback"] = self.stop
