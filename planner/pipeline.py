@@ -494,7 +494,10 @@ def timed_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, need, limit_
     NLP's path whose shaped motion ends first (planner.shapetime), within the uniform slow-down
     ``need`` that would hold the limits. Returns (final, report, timing, sway) once the dense
     check passes and the simulated residual is at most ``limit_sway`` [rad], else None."""
-    timing = shapetime.fastest(robot, traj, trans, rot, lim, 0.5 * pend.period, need, deadline)
+    try:
+        timing = shapetime.fastest(robot, traj, trans, rot, lim, 0.5 * pend.period, need, deadline)
+    except UnreachableError:  # the guess's shaped path leaves the workspace
+        return None
     if timing.status not in (nlp.SolveStatus.SOLVED, nlp.SolveStatus.ACCEPTABLE):
         return None
     k = max(int(round(spec.sample_period / dt)), 1)

@@ -225,3 +225,20 @@ def test_with_the_default_deadline_the_retiming_nlp_serves_from_the_next_request
     res = pipeline.plan(spec)
     assert any("its shaped motion ends first" in n for n in res.notes), res.notes
     assert res.metrics.motion_time - res.metrics.motion_time_unshaped <= SEED_PENDULUM.period
+
+
+@pytest.mark.slow
+def test_a_retiming_nlp_whose_guess_leaves_the_workspace_is_passed_over(monkeypatch):
+    """The re-timing NLP starts from the IK of a shaped path, which may leave the workspace; the
+    plan then goes on with the fixed-point re-timing (uncaught, the IK's error would leave the
+    planner as a 500)."""
+    from planner import shapetime
+    from robots.base import UnreachableError
+
+    def unreachable(self, clock):
+        raise UnreachableError("the shaped guess leaves the workspace")
+
+    monkeypatch.setattr(shapetime._Problem, "shaped_ik", unreachable)
+    res = pipeline.plan(seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd")))
+    assert any("re-timed the NLP motion before shaping" in n for n in res.notes)
+    assert res.metrics.max_velocity_ratio <= 1.0 + 1e-6
