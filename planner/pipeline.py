@@ -7,8 +7,8 @@
 3. Suppression: "none" keeps it; "shape" shapes the container's translation and yaw in task space
    (seed 000 sec. 3) and maps every sample back to joints by IK.
 4. The final trajectory is verified on the dense grid (limits, clearance, tilt, floor); if it fails,
-   it is repaired (slower limits, larger margin) and planned again; an unverified trajectory is
-   never returned.
+   it is repaired (the NLP's path re-timed before shaping, a larger margin, a uniform slow-down)
+   and checked again; an unverified trajectory is never returned.
 5. Metrics from a simulation of the nonlinear spherical pendulum on the final container motion.
 """
 
