@@ -156,7 +156,7 @@ def shaped_retimings() -> None:
             trans, rot = pipeline.shapers_for(robot, s, pend, original)
             shaped = pipeline.post_shape(robot, original, s, dt, trans, rot)
             report = verify.check(robot, shaped, s.obstacles, lim, floor=s.floor)
-            need = 1.01 * max(report.velocity_ratio.max(), report.jerk_ratio.max() ** (1 / 3))
+            need = pipeline.uniform_need(report)
             as_shaped = pipeline._sway(robot, shaped.q, dt, pend).residual_deg
             t0 = time.perf_counter()
             timed = pipeline.timed_for_shaping(

@@ -401,6 +401,12 @@ def _limit_ratio(final: verify.Samples, lim) -> np.ndarray:
     )
 
 
+def uniform_need(report: verify.Report) -> float:
+    """The uniform slow-down that brings a motion within its velocity and jerk limits (a stretch
+    c divides q' by c and the jerk by c^3), with 1 % to spare."""
+    return 1.01 * max(float(report.velocity_ratio.max()), float(report.jerk_ratio.max()) ** (1 / 3))
+
+
 def _geometric(failures) -> bool:
     """Whether a dense check failed on the path itself (clearance, floor, tilt), which no
     re-timing mends, rather than on a velocity or jerk limit only."""
@@ -518,9 +524,9 @@ def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadl
     SHAPE_RETIME_RESIDUAL_GROWTH x that of ``shaped``) and the fixed-point iteration of
     retime_for_shaping. Returns (final, report, sway, what was done) or None.
 
-    Measured on the reference case (pendulum, with the post): the NLP is faster with ZVD (3.670
-    against 3.890 s), the iteration with ZV (3.630 against 3.750 s); with EI and with the seed
-    container under ZVD the NLP's faster motion leaves over 1.25 x the residual. The NLP is
+    Measured on the reference case (with the post): the NLP's motion is 6-12 % faster with ZV,
+    ZVD and EI on the seed pendulum and container, but only with ZVD on the pendulum (3.670
+    against 3.890 s) is its residual within that bound (bench/methods.py). The NLP is
     skipped when the deadline leaves less than SHAPE_TIMING_SOLVE_BUDGET seconds, plus
     SHAPE_TIMING_BUILD_BUDGET when it is not built yet (a build cannot be stopped; it is then
     built in the background for the next request of the same structure)."""
@@ -565,7 +571,7 @@ def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadl
 
 def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
     """Suppression of one NLP solution, verified; repaired when it fails. A joint too fast after
-    shaping re-times the unshaped motion (retime_for_shaping; a uniform slow-down if that finds
+    shaping re-times the unshaped motion (repair_shaped; a uniform slow-down if that finds
     nothing); lost clearance re-solves the NLP with a larger margin."""
     notes = [] if cand.name == "straight" else [f"initial guess: {cand.name}"]
     notes += cand.notes
@@ -597,12 +603,7 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
         if attempt == REPAIR_ATTEMPTS or time.perf_counter() > deadline:
             break
         limits_only = report is not None and not _geometric(failures)
-        need = (
-            1.01
-            * max(float(report.velocity_ratio.max()), float(report.jerk_ratio.max()) ** (1 / 3))
-            if report is not None
-            else math.inf
-        )
+        need = uniform_need(report) if report is not None else math.inf
         if limits_only and shaping_on and stretch == 1.0:
             repaired = repair_shaped(
                 robot, traj, spec, lim, pend, dt, (trans, rot, window), final, need, deadline

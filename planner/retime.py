@@ -101,7 +101,7 @@ def spline_parameters(traj: SplineTrajectory) -> np.ndarray:
     return np.concatenate([traj.knot_times, coef.ravel()])
 
 
-def _spline_casadi(s, spl, n_segments: int, n_joints: int):
+def spline_casadi(s, spl, n_segments: int, n_joints: int):
     """q(s) of the spline whose :func:`spline_parameters` are ``spl`` (s clamped to the ends)."""
     knots = spl[: n_segments + 1]
     coef = ca.reshape(spl[n_segments + 1 :], 4, n_joints * n_segments)
@@ -137,7 +137,7 @@ def _model(robot: Robot, n_segments: int, n_steps: int) -> _Model:
     dt, length, damping, gravity = (par[i] for i in range(4))
     spl = par[4:]
     sig = ca.SX.sym("s")
-    p = robot.fk_casadi()(_spline_casadi(sig, spl, n_segments, nj))[0][:, -1]
+    p = robot.fk_casadi()(spline_casadi(sig, spl, n_segments, nj))[0][:, -1]
     p_s = ca.jacobian(p, sig)
     pivot = ca.Function("pivot_path", [sig, par], [p_s, ca.jacobian(p_s, sig)])
     xp, ap = ca.SX.sym("x", 4), ca.SX.sym("a", 3)

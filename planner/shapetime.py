@@ -7,8 +7,8 @@ only the shaped motion is executed. This module finds the fastest one as an NLP.
 
 On a grid t_k = k h of the input (h divides half the damped period, so the impulses of the ZV
 family fall on it), s_k = s(k h) is the NLP clock reached at t_k (s_0 = 0, s_k = S from step n
-on). The shaped pose at t_m is the FIR of the container path p(s), psi(s) [seed 000 eq. 6 on a
-grid]:
+on). The shaped pose at t_m is the FIR of the container path p(s), psi(s) (seed 000 sec. 2,
+Fig. 2, the convolution, on a grid; sec. 3 shapes every axis alike):
 
     x_m = sum_j c_j p(s_{m-j}),   psi_m = sum_j r_j psi(s_{m-j})
 
@@ -40,7 +40,7 @@ from scipy.interpolate import BSpline
 
 from planner import defaults
 from planner.nlp import IPOPT_STATUS, DeadlineCallback, Limits, SolveStatus
-from planner.retime import _spline_casadi, spline_parameters
+from planner.retime import spline_casadi, spline_parameters
 from planner.spline import SplineTrajectory
 from robots.base import Robot
 
@@ -121,7 +121,7 @@ class _Built:
 
         spl, s_sym = ca.SX.sym("spl", n_spl), ca.SX.sym("s")
         big_s, psi0, travel = ca.SX.sym("S"), ca.SX.sym("psi0"), ca.SX.sym("travel")
-        frames, rot = fk(_spline_casadi(s_sym, spl, n_segments, nj))
+        frames, rot = fk(spline_casadi(s_sym, spl, n_segments, nj))
         ref = psi0 + travel * s_sym / big_s  # the yaw relative to a ramp: no branch cut on it
         rel = ca.atan2(
             rot[1, 0] * ca.cos(ref) - rot[0, 0] * ca.sin(ref),
