@@ -151,10 +151,9 @@ class _Built:
         sizes = (n_spl, len(trans_steps), len(rot_steps), nj, nj, nj, nj, 1, 1, 1, 1)
         self.n_par = sum(sizes)
         par = ca.MX.sym("par", self.n_par)
-        parts, at = {}, 0
+        p, at = {}, 0  # the parameter vector's parts by name
         for name, size in zip(names, sizes, strict=True):
-            parts[name], at = par[at : at + size], at + size
-        p = parts
+            p[name], at = par[at : at + size], at + size
         s_in = ca.MX.sym("s", n_steps - 1)
         q_m = ca.MX.sym("q", nj, self.n_shaped)
 
