@@ -159,7 +159,7 @@ def shaped_retimings() -> None:
             need = pipeline.uniform_need(report)
             as_shaped = pipeline._sway(robot, shaped.q, dt, pend).residual_deg
             t0 = time.perf_counter()
-            timed = pipeline.timed_for_shaping(
+            timed, _ = pipeline.timed_for_shaping(
                 robot, traj, s, lim, pend, dt, trans, rot, need, math.inf, math.inf
             )
             t_nlp = time.perf_counter() - t0

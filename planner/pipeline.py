@@ -498,23 +498,34 @@ def retime_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, window: int
 def timed_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, need, limit_sway, deadline):
     """Repair of a shaped motion that exceeds a velocity or jerk limit: the re-timing of the
     NLP's path whose shaped motion ends first (planner.shapetime), within the uniform slow-down
-    ``need`` that would hold the limits. Returns (final, report, timing, sway) once the dense
-    check passes and the simulated residual is at most ``limit_sway`` [rad], else None."""
+    ``need`` that would hold the limits. Returns ((final, report, timing, sway), "") once the
+    dense check passes and the simulated residual is at most ``limit_sway`` [rad], else
+    (None, why not)."""
     try:
         timing = shapetime.fastest(robot, traj, trans, rot, lim, 0.5 * pend.period, need, deadline)
-    except UnreachableError:  # the guess's shaped path leaves the workspace
-        return None
+    except UnreachableError:
+        return None, "the re-timing NLP's guess left the workspace"
     if timing.status not in (nlp.SolveStatus.SOLVED, nlp.SolveStatus.ACCEPTABLE):
-        return None
+        worst = timing.worst
+        where = "" if worst is None else f", worst: {worst.block} row at {worst.label}"
+        return None, (
+            f"the re-timing NLP ended {timing.status.value} after {timing.iterations} "
+            f"iterations{where}"
+        )
     k = max(int(round(spec.sample_period / dt)), 1)
     n = k * int(math.ceil(timing.duration / (k * dt) - 1e-9))
     times = dt * np.arange(n + 1)
     final = verify.Samples(times, *timing.evaluate(times))
     report = verify.check(robot, final, spec.obstacles, lim, floor=spec.floor)
     if not report.ok:
-        return None
+        return None, f"the re-timing NLP's motion failed the dense check ({report.failures[0]})"
     sway = _sway(robot, final.q, dt, pend)
-    return (final, report, timing, sway) if sway.residual <= limit_sway else None
+    if sway.residual > limit_sway:
+        return None, (
+            f"the re-timing NLP's motion ({final.times[-1]:.3f} s) was refused: residual "
+            f"{sway.residual_deg:.3f} deg over {math.degrees(limit_sway):.3f}"
+        )
+    return (final, report, timing, sway), ""
 
 
 def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadline):
@@ -558,15 +569,23 @@ def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadl
         skipped = f"the re-timing NLP was skipped: {left:.1f} s of the deadline left"
         return final, report, sway, f"{how}; {skipped}, {budget:.0f} s needed{later}"
     limit = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * _sway(robot, shaped.q, dt, pend).residual
-    timed = timed_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, need, limit, deadline)
+    timed, why = timed_for_shaping(
+        robot, traj, spec, lim, pend, dt, trans, rot, need, limit, deadline
+    )
     if timed is not None:
         final, report, timing, sway = timed
         how = (
             f"re-timed the NLP path so that its shaped motion ends first within the limits "
             f"(an NLP on a {timing.h * 1000:.1f} ms grid, {timing.iterations} iterations)"
         )
-        found.append((final, report, sway, how))
-    return min(found, key=lambda f: f[0].times[-1]) if found else None
+        if found and found[0][0].times[-1] <= final.times[-1]:
+            why = f"the re-timing NLP's motion ({final.times[-1]:.3f} s) was not faster"
+        else:
+            return final, report, sway, how
+    if not found:
+        return None
+    final, report, sway, how = found[0]
+    return final, report, sway, f"{how}; {why}"
 
 
 def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):

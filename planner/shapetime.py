@@ -14,10 +14,12 @@ Fig. 2, the convolution, on a grid; sec. 3 shapes every axis alike):
 
 with c, r the taps of the translation and the yaw shaper. Its joint configuration q_m (a
 decision variable) satisfies FK(q_m) = (x_m, psi_m, upright): the IK of the seed, as equality
-rows. The executed motion is the uniform cubic B-spline with control points q_m (three rest
-points at either end): its velocity is a convex combination of (q_{m+1} - q_m) / h and its
-jerk is (q_{m+3} - 3 q_{m+2} + 3 q_{m+1} - q_m) / h^3, piecewise constant, so rows on those
-differences hold the limits on the whole continuous motion, not at samples only.
+rows (so a start or goal given in joints a little off upright makes it infeasible; measured:
+an inequality within the tilt bound instead lets IPOPT end at 5.32 s on the reference case).
+The executed motion is the uniform cubic B-spline with control points q_m (three rest points
+at either end): its velocity is a convex combination of (q_{m+1} - q_m) / h
+and its jerk is (q_{m+3} - 3 q_{m+2} + 3 q_{m+1} - q_m) / h^3, piecewise constant, so rows on
+those differences hold the limits on the whole continuous motion, not at samples only.
 
 One solve: the input may take up to ``stretch`` x the NLP's duration, the uniform slow-down that
 holds every limit (so the guess, that slow-down, is feasible), and the objective, the integral
@@ -39,7 +41,7 @@ import numpy as np
 from scipy.interpolate import BSpline
 
 from planner import defaults
-from planner.nlp import IPOPT_STATUS, DeadlineCallback, Limits, SolveStatus
+from planner.nlp import IPOPT_STATUS, DeadlineCallback, Limits, SolveStatus, Violation
 from planner.retime import spline_casadi, spline_parameters
 from planner.spline import SplineTrajectory
 from robots.base import Robot
@@ -53,7 +55,7 @@ class ShapedTiming:
 
     h: grid step [s]; clock: (n + 1,) the input's NLP clock s_k at k h [s]; control:
     (n_control, n_joints) the B-spline's control points [rad], REST at rest at each end;
-    status, iterations, solve_time [s]: the IPOPT run."""
+    status, iterations, solve_time [s]: the IPOPT run; worst: its worst violated row, if any."""
 
     h: float
     clock: np.ndarray
@@ -61,6 +63,7 @@ class ShapedTiming:
     status: SolveStatus
     iterations: int
     solve_time: float
+    worst: Violation | None = None
 
     @property
     def duration(self) -> float:
@@ -191,7 +194,12 @@ class _Built:
             ("jerk", jerk.numel()),
             ("monotone", n_steps),
         )
-        g = ca.vertcat(ca.vec(rows_pose), ca.vec(vel), ca.vec(jerk), s_full[1:] - s_full[:-1])
+        g = ca.vertcat(
+            ca.vec(rows_pose),
+            ca.vec(vel),
+            ca.vec(jerk),
+            s_full[1:] - s_full[:-1],
+        )
         x = ca.vertcat(s_in, ca.vec(q_m))
         self.n_x = x.numel()
         opts = {
@@ -204,12 +212,29 @@ class _Built:
             "ipopt.max_wall_time": defaults.DEADLINE,
             "ipopt.mumps_pivot_order": defaults.SHAPE_TIMING_MUMPS_ORDER,
         }
+        self.g_fn = ca.Function("shaped_timing_rows", [x, par], [g])
         self.stop = DeadlineCallback(self.n_x, g.numel(), self.n_par)
         opts["iteration_callback"] = self.stop
         self.solver = ca.nlpsol(
             "shaped_timing", "ipopt", {"x": x, "f": objective, "g": g, "p": par}, opts
         )
         self.lock = threading.Lock()
+
+    def worst_violation(self, x, par, lbg, ubg) -> Violation | None:
+        """The row furthest outside its bounds at x, named by block and sample (or step)."""
+        g = np.asarray(self.g_fn(x, par)).ravel()
+        viol = np.maximum(lbg - g, 0.0) + np.maximum(g - ubg, 0.0)
+        if viol.size == 0 or viol.max() <= defaults.SOLVE_FEASIBILITY_TOL:
+            return None
+        row = int(np.argmax(viol))
+        amount = float(viol[row])
+        for name, size in self.blocks:
+            if row < size:
+                per = {"pose": 6, "velocity": self.nj, "jerk": self.nj}.get(name, 1)
+                what = "step" if name in ("velocity", "jerk") else "sample"
+                return Violation(name, f"{what} {row // per}", amount)
+            row -= size
+        raise AssertionError("row outside every block")
 
     def bounds(self, n_end: int, big_s: float, lim: Limits):
         """lbx, ubx, lbg, ubg with the input at S from step n_end on."""
@@ -344,19 +369,20 @@ class _Problem:
         status = IPOPT_STATUS.get(st.get("return_status", ""), SolveStatus.FAILED)
         clock = np.concatenate([[0.0], x[: nlp.n_steps - 1], [self.traj.duration]])
         q = x[nlp.n_steps - 1 :].reshape(nlp.n_shaped, nlp.nj)
-        return status, int(st.get("iter_count", 0)), elapsed, clock, q
+        worst = nlp.worst_violation(x, self.par, lbg, ubg)
+        return status, int(st.get("iter_count", 0)), elapsed, clock, q, worst
 
     def uniform(self, n_end: int) -> np.ndarray:
         """The NLP's clock slowed uniformly to end at step n_end."""
         k = np.arange(self.nlp.n_steps + 1)
         return self.traj.duration * np.minimum(k / n_end, 1.0)
 
-    def timing(self, status, iterations, solve_time, clock, q) -> ShapedTiming:
+    def timing(self, status, iterations, solve_time, clock, q, worst) -> ShapedTiming:
         ctrl = np.vstack([np.repeat(self.q0[None], REST, 0), q, np.repeat(self.qf[None], REST, 0)])
         moving = np.flatnonzero(np.abs(ctrl - self.qf).max(axis=1) > defaults.POSITION_TOL)
         ctrl = ctrl[: moving[-1] + REST + 1]
         ctrl[moving[-1] + 1 :] = self.qf
-        return ShapedTiming(self.h, clock, ctrl, status, iterations, solve_time)
+        return ShapedTiming(self.h, clock, ctrl, status, iterations, solve_time, worst)
 
 
 def fastest(
