@@ -512,7 +512,7 @@ def timed_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, need, limit_
             f"the re-timing NLP ended {timing.status.value} after {timing.iterations} "
             f"iterations{where}"
         )
-    k = max(int(round(spec.sample_period / dt)), 1)
+    k = _fine_dt(spec.sample_period)[1]  # dense samples per returned one
     n = k * int(math.ceil(timing.duration / (k * dt) - 1e-9))
     times = dt * np.arange(n + 1)
     final = verify.Samples(times, *timing.evaluate(times))

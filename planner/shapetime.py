@@ -40,7 +40,7 @@ import casadi as ca
 import numpy as np
 from scipy.interpolate import BSpline
 
-from planner import defaults
+from planner import defaults, shaping
 from planner.nlp import IPOPT_STATUS, DeadlineCallback, Limits, SolveStatus, Violation
 from planner.retime import spline_casadi, spline_parameters
 from planner.spline import SplineTrajectory
@@ -320,15 +320,16 @@ class _Problem:
     def __init__(self, robot, traj, trans, rot, lim, half_period, stretch):
         self.robot, self.traj, self.lim = robot, traj, lim
         self.n_end, n_steps, self.h, c, r = structure(traj, trans, rot, half_period, stretch)
-        (self.c_steps, self.c), (self.r_steps, self.r) = c, r
+        (c_steps, c_weights), (r_steps, r_weights) = c, r
+        self.trans, self.rot = trans, rot
         self.q0, self.qf = traj.positions[0], traj.positions[-1]
-        self.nlp = built(robot, traj.n_segments, n_steps, self.c_steps, self.r_steps)
+        self.nlp = built(robot, traj.n_segments, n_steps, c_steps, r_steps)
         yaw = _path_numeric(robot, traj, np.linspace(0.0, traj.duration, 200))[:, 3]
         self.par = np.concatenate(
             [
                 spline_parameters(traj),
-                self.c,
-                self.r,
+                c_weights,
+                r_weights,
                 self.q0,
                 self.qf,
                 lim.velocity,
@@ -339,20 +340,15 @@ class _Problem:
 
     def shaped_ik(self, clock: np.ndarray) -> np.ndarray:
         """IK (n_shaped, n_joints) of the shaped path of an input clock (n_steps + 1,)."""
-        n_taps, n_shaped = self.nlp.n_taps, self.nlp.n_shaped
         path = _path_numeric(self.robot, self.traj, clock)
-        full = np.vstack(
-            [np.repeat(path[:1], n_taps - 1, 0), path, np.repeat(path[-1:], n_taps - 1, 0)]
-        )
+        n = self.nlp.n_shaped
 
-        def fir(steps, weights, col):
-            kernel = np.zeros(n_taps)
-            kernel[list(steps)] = weights
-            return np.convolve(full[:, col], kernel, "valid")
+        def at_rest(x):  # each shaper's output, at rest to the NLP's n_shaped samples
+            return np.concatenate([x, np.repeat(x[-1:], max(n - x.shape[0], 0), axis=0)])[:n]
 
-        x = np.stack([fir(self.c_steps, self.c, i) for i in range(3)], axis=1)
-        y = fir(self.r_steps, self.r, 3)
-        return self.robot.ik_path(x[:n_shaped], y[:n_shaped], reference=self.q0)
+        x = at_rest(shaping.shape(path[:, :3], self.h, self.trans))
+        y = at_rest(shaping.shape(path[:, 3], self.h, self.rot))
+        return self.robot.ik_path(x, y, reference=self.q0)
 
     def solve(self, n_end: int, clock: np.ndarray, deadline: float):
         """One IPOPT run with the input at S from step n_end, from the input ``clock``."""
