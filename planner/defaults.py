@@ -24,6 +24,7 @@ COARSE_SAMPLES_PER_SEGMENT = 2  # the same in the NLP solved first from a guess 
 VELOCITY_PIECES = 2  # Bernstein subdivisions of each segment's velocity (sound bound)
 SEGMENTS = 6
 IPOPT_MAX_ITER = 300
+APPROX_HESSIAN_MAX_ITER = 60  # then the exact Hessian finishes (BuiltNLP.solve)
 IPOPT_TOL = 1e-6
 SOLVE_FEASIBILITY_TOL = 1e-6  # largest constraint violation accepted from IPOPT
 WARM_BOUND_PUSH = 1e-6  # and how far it pushes that solution off its bounds

@@ -55,6 +55,9 @@ class Shape:
     velocity_pieces: int = defaults.VELOCITY_PIECES
     checked_capsules: tuple[str, ...] | None = None  # robot capsules kept clear; None: all
     sway: bool = False  # method "nlp": the container's linearised pendulum inside the NLP
+    # the Lagrangian Hessian IPOPT steps with holds the clearance rows' second derivatives
+    # (exact Newton steps); without them it is an approximation, see BuiltNLP._hessian
+    clearance_curvature: bool = False
 
 
 @dataclass(frozen=True)
@@ -396,6 +399,11 @@ class BuiltNLP:
             "ipopt.constr_viol_tol": defaults.SOLVE_FEASIBILITY_TOL,
             "ipopt.max_wall_time": defaults.DEADLINE,
             "ipopt.mu_strategy": "adaptive",
+            # measured on the reference case: MUMPS's own scaling of the KKT matrix took 45 %
+            # of its time, IPOPT's step is as good without it (the same iterates); the residual
+            # check of each step is skipped too (MUMPS solves these systems to full accuracy)
+            "ipopt.mumps_scaling": 0,
+            "ipopt.fast_step_computation": "yes",
         }
         if shape.sway:
             # measured: 60-70 iterations from the plain solution instead of 70-130 on the
@@ -405,10 +413,30 @@ class BuiltNLP:
         self._stop = DeadlineCallback(self.n_x, self.n_g, self.n_p)
         opts["iteration_callback"] = self._stop
         self._opts = opts
-        self.solver = ca.nlpsol("trajectory", "ipopt", self._problem, opts)
-        self._warm = None
+        self._solvers: dict[tuple[bool, bool], ca.Function] = {}
+        self._approx_hessian = None if shape.clearance_curvature else self._hessian()
+        self.solver = self._solver(warm=False, exact=False)
         self._lock = threading.Lock()
         self.build_time = time.perf_counter() - t0
+
+    def _hessian(self) -> ca.Function:
+        """The Lagrangian Hessian without the clearance rows' second derivatives (upper
+        triangle, as IPOPT takes it). Those are 97 % of the exact Hessian's instructions (the FK
+        curvature of two configurations through the segment distance, for every capsule and
+        obstacle); measured on the reference case, the full NLP started from the coarse
+        solution reaches the same optimum in 23-25 iterations instead of 26-33, at half the
+        time an iteration. IPOPT still checks the exact KKT conditions: only its steps change."""
+        x, p, f, g = (self._problem[k] for k in ("x", "p", "f", "g"))
+        lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", self.n_g)
+        keep = np.concatenate([np.full(len(b.rows), b.name != "clearance") for b in self.blocks])
+        lagrangian = lam_f * f + ca.dot(lam_g * ca.DM(keep.astype(float)), g)
+        return ca.Function(
+            "nlp_hess_l",
+            [x, p, lam_f, lam_g],
+            [ca.triu(ca.hessian(lagrangian, x)[0])],
+            ["x", "p", "lam_f", "lam_g"],
+            ["triu_hess_gamma_x_x"],
+        )
 
     def _sway_rows(self, pivot, blocks, par):
         """Method "nlp": the linearised pendulum of the container on the sample grid.
@@ -625,21 +653,26 @@ class BuiltNLP:
             row -= len(b.rows)
         raise AssertionError("row outside every block")
 
-    def _warm_solver(self):
-        """The same NLP with IPOPT started from a previous primal-dual solution (built on first
-        use): a re-solve after a small change of the parameters takes a few iterations."""
-        if self._warm is None:
+    def _solver(self, warm: bool, exact: bool) -> ca.Function:
+        """IPOPT on this NLP, built on first use: started from a guess, or (``warm``) from a
+        previous primal-dual solution, where a re-solve after a small change of the parameters
+        takes a few iterations; with the Hessian of :meth:`_hessian` and at most
+        APPROX_HESSIAN_MAX_ITER iterations, or with the exact one (``exact``, or a shape with
+        ``clearance_curvature``) and IPOPT_MAX_ITER."""
+        exact = exact or self.shape.clearance_curvature
+        if (warm, exact) not in self._solvers:
             opts = dict(self._opts)
-            opts.update(
-                {
-                    "ipopt.warm_start_init_point": "yes",
-                    "ipopt.warm_start_bound_push": defaults.WARM_BOUND_PUSH,
-                    "ipopt.warm_start_mult_bound_push": defaults.WARM_BOUND_PUSH,
-                    "ipopt.warm_start_slack_bound_push": defaults.WARM_BOUND_PUSH,
-                }
-            )
-            self._warm = ca.nlpsol("trajectory_warm", "ipopt", self._problem, opts)
-        return self._warm
+            if not exact:
+                opts["hess_lag"] = self._approx_hessian
+                opts["ipopt.max_iter"] = defaults.APPROX_HESSIAN_MAX_ITER
+            if warm:
+                push = defaults.WARM_BOUND_PUSH
+                opts["ipopt.warm_start_init_point"] = "yes"
+                for what in ("", "mult_", "slack_"):
+                    opts[f"ipopt.warm_start_{what}bound_push"] = push
+            name = f"trajectory_{'warm' if warm else 'cold'}_{'exact' if exact else 'approx'}"
+            self._solvers[warm, exact] = ca.nlpsol(name, "ipopt", self._problem, opts)
+        return self._solvers[warm, exact]
 
     def solve(
         self,
@@ -648,40 +681,56 @@ class BuiltNLP:
         cache_hit: bool = True,
         warm: Solution | None = None,
         deadline: float = math.inf,
+        exact: bool = False,
     ) -> Solution:
         """Solve from ``guess`` (a trajectory with this shape's segments), or from the primal and
-        dual solution ``warm`` of a previous solve of this NLP (``guess`` is then ignored).
-        IPOPT stops at its first iteration after ``deadline`` (time.perf_counter), status
-        TIME_LIMIT."""
+        dual solution ``warm`` of a previous solve of this NLP (``guess`` is then ignored), with
+        the exact Hessian if ``exact``. A solve with the approximate Hessian that runs out of
+        iterations is finished by the exact one from where it stopped (near some optima the
+        approximate one converges only linearly). IPOPT stops at its first iteration after
+        ``deadline`` (time.perf_counter), status TIME_LIMIT."""
         lbx, ubx, lbg, ubg = self.bounds(prob)
         par = self.parameters(prob)
         with self._lock:
             if warm is None:
-                solver, start = self.solver, {"x0": np.clip(self.pack(guess, prob), lbx, ubx)}
+                start = {"x0": np.clip(self.pack(guess, prob), lbx, ubx)}
             else:
-                solver = self._warm_solver()
                 start = {"x0": warm.x, "lam_x0": warm.lam_x, "lam_g0": warm.lam_g}
+            exact = exact or self.shape.clearance_curvature
             self._stop.deadline = deadline
             t0 = time.perf_counter()
+            solver = self._solver(warm is not None, exact)
             res = solver(p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **start)
-            elapsed = time.perf_counter() - t0
             st = solver.stats()
+            its, evals = st.get("iter_count", 0), _eval_time(st)
+            if not exact and st.get("return_status") == "Maximum_Iterations_Exceeded":
+                solver = self._solver(warm=True, exact=True)
+                start = {"x0": res["x"], "lam_x0": res["lam_x"], "lam_g0": res["lam_g"]}
+                res = solver(p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **start)
+                st = solver.stats()
+                its, evals = its + st.get("iter_count", 0), evals + _eval_time(st)
+            elapsed = time.perf_counter() - t0
         x = np.asarray(res["x"]).ravel()
         worst = self.worst_violation(x, prob)
         ret = st.get("return_status", "unknown")
         stats = SolveStats(
             status=IPOPT_STATUS.get(ret, SolveStatus.FAILED),
             return_status=ret,
-            iterations=int(st.get("iter_count", 0)),
+            iterations=int(its),
             solve_time=elapsed,
             cache_hit=cache_hit,
             objective=float(res["f"]),
             max_violation=0.0 if worst is None else worst.amount,
             worst=worst,
-            eval_time=sum(v for k, v in st.items() if k.startswith("t_wall_nlp_")),
+            eval_time=evals,
         )
         lam_g, lam_x = (np.asarray(res[k]).ravel() for k in ("lam_g", "lam_x"))
         return Solution(self.unpack(x, prob), stats, x, lam_g, lam_x)
+
+
+def _eval_time(stats: dict) -> float:
+    """[s] of a solve in CasADi's functions (f, g, their derivatives, the Hessian)."""
+    return sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_"))
 
 
 def _polynomial_hold() -> ca.Function:
@@ -720,9 +769,13 @@ _CACHE_LOCK = threading.Lock()
 
 
 def coarse(shape: Shape) -> Shape:
-    """The same NLP with COARSE_SAMPLES_PER_SEGMENT collision and tilt samples a segment: solved
-    first from a structured guess, its solution starts the full NLP (see solve_staged)."""
-    return replace(shape, samples_per_segment=defaults.COARSE_SAMPLES_PER_SEGMENT)
+    """The same NLP with COARSE_SAMPLES_PER_SEGMENT collision and tilt samples a segment and the
+    exact Hessian: solved first from a structured guess, its solution starts the full NLP (see
+    solve_staged). Measured: without the clearance curvature the coarse stage from a guess takes
+    more iterations (73 instead of 39 on the reference case) or lands on a poorer optimum."""
+    return replace(
+        shape, samples_per_segment=defaults.COARSE_SAMPLES_PER_SEGMENT, clearance_curvature=True
+    )
 
 
 def solve_staged(
@@ -741,7 +794,9 @@ def solve_staged(
     if pre.stats.status is SolveStatus.TIME_LIMIT:  # out of time: the full NLP would stop too
         return pre
     start = pre.trajectory if pre.stats.success else guess
-    sol = full.solve(prob, start, cache_hit=hit, deadline=deadline)
+    # the approximate Hessian polishes a coarse solution well, but from a raw guess it may
+    # stall where the exact one converges (measured: 12 segments, guess inward-deep)
+    sol = full.solve(prob, start, cache_hit=hit, deadline=deadline, exact=not pre.stats.success)
     stats = replace(
         sol.stats,
         iterations=pre.stats.iterations + sol.stats.iterations,

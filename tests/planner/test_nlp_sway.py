@@ -147,6 +147,7 @@ def test_sway_bound_keeps_a_container_wave_below_its_rim():
 @pytest.mark.slow
 @pytest.mark.parametrize("method", ["nlp", "dp"])
 def test_out_of_time_is_a_deadline_error_not_an_unverified_plan(method):
-    """Out of time in the plain NLP or in the slosh-aware step: a 504, never a 422 or a plan."""
+    """Out of time in the plain NLP or in the slosh-aware step: a 504, never a 422 or a plan.
+    1.5 s: the cached plain NLP takes about 1 s and method "nlp" 1.2 s more (measured)."""
     with pytest.raises(DeadlineExceeded):
-        pipeline.plan(seed_reference_spec(suppression=Suppression(method), deadline=3.0))
+        pipeline.plan(seed_reference_spec(suppression=Suppression(method), deadline=1.5))
