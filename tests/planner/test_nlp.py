@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import robots
-from planner import guess, nlp, pipeline, verify
+from planner import defaults, guess, nlp, pipeline, verify
 from planner.geometry import Capsule, capsule_clearance
 from robots.base import ContainerPose
 from tests.factories import (
@@ -170,6 +170,59 @@ def test_staged_solve_reaches_the_direct_optimum(monkeypatch):
     assert polish.stats.iterations < alone.stats.iterations
     assert staged.stats.cache_hit
     _independent_dense_check(staged.trajectory, spec.obstacles, lim)
+
+
+def test_the_full_nlp_hessian_leaves_out_only_the_clearance_curvature():
+    """BuiltNLP._hessian against CasADi's exact Hessian of the same Lagrangian at a packed guess
+    and random multipliers: equal once the clearance multipliers are zeroed, and blind to the
+    clearance multipliers alone (which do curve the exact one); the coarse NLP keeps the exact
+    Hessian."""
+    spec = seed_reference_spec()
+    q0, qf, lim = _endpoints(spec)
+    prob = nlp.Problem(q0, qf, spec.obstacles, lim)
+    built = nlp.BuiltNLP(ROBOT, nlp.Shape("pa10", 3, 1, samples_per_segment=2))
+    assert nlp.coarse(built.shape).clearance_curvature and not built.shape.clearance_curvature
+    x, p, f, g = (built._problem[k] for k in ("x", "p", "f", "g"))
+    lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", built.n_g)
+    exact = ca.Function(
+        "exact", [x, p, lam_f, lam_g], [ca.hessian(lam_f * f + ca.dot(lam_g, g), x)[0]]
+    )
+    _, start = guess.candidates(ROBOT, q0, qf, 3, lim.velocity, lim.jerk, spec.obstacles)[0]
+    xv, pv = built.pack(start), built.parameters(prob)
+    clear = np.concatenate([np.full(len(b.rows), b.name == "clearance") for b in built.blocks])
+    lam = np.random.default_rng(3).normal(size=built.n_g)
+
+    def full(fn, lf, lg):  # the symmetric matrix from the upper triangle IPOPT takes
+        h = np.asarray(ca.DM(fn(xv, pv, lf, lg)))
+        return np.triu(h) + np.triu(h, 1).T
+
+    approx = built._approx_hessian
+    np.testing.assert_allclose(
+        full(approx, 1.0, lam), full(exact, 1.0, np.where(clear, 0.0, lam)), atol=1e-9
+    )
+    only_clear = np.where(clear, lam, 0.0)
+    assert np.abs(full(exact, 0.0, only_clear)).max() > 1e-3
+    assert np.abs(full(approx, 0.0, only_clear)).max() == 0.0
+
+
+def test_a_solve_out_of_approximate_iterations_is_finished_with_the_exact_hessian(monkeypatch):
+    """With the approximate Hessian capped at 5 iterations, the full NLP from the coarse
+    solution is finished by the exact one from where it stopped: the same optimum as the
+    default solve, the iterations of both counted."""
+    spec = seed_reference_spec()
+    q0, qf, lim = _endpoints(spec)
+    prob = nlp.Problem(q0, qf, spec.obstacles, lim)
+    shape = nlp.Shape("pa10", 6, 1)
+    _, g = guess.candidates(ROBOT, q0, qf, 6, lim.velocity, lim.jerk, spec.obstacles)[0]
+    coarse, _ = nlp.get(ROBOT, nlp.coarse(shape))
+    start = coarse.solve(prob, g).trajectory
+    default, _ = nlp.get(ROBOT, shape)
+    ref = default.solve(prob, start)
+    monkeypatch.setattr(defaults, "APPROX_HESSIAN_MAX_ITER", 5)
+    capped = nlp.BuiltNLP(ROBOT, shape).solve(prob, start)
+    assert ref.stats.success and capped.stats.success
+    assert capped.stats.iterations > 5
+    assert capped.trajectory.duration == pytest.approx(ref.trajectory.duration, abs=1e-4)
 
 
 def test_a_tilt_between_the_samples_is_solved_again_tighter():
