@@ -21,9 +21,9 @@ Constraints, each a named block so that a failure can say which block and knot:
   ``sway`` (the container's linearised pendulum, one exact step per sample interval) and
   ``residual`` (its end state within the tolerance); see :meth:`BuiltNLP._sway_rows`.
 
-The NLP is built once per :class:`Shape` with every number as a parameter or a bound, and cached;
-a cache hit never calls ``casadi.nlpsol`` (the primal-dual warm-start solver that method "nlp"
-re-solves with is built on its first use and kept with the NLP).
+The NLP is built once per :class:`Shape` with every number as a parameter or a bound, and cached,
+with every IPOPT variant it runs (from a guess or warm from a primal-dual solution, with the
+approximate or the exact Hessian); a cache hit never calls ``casadi.nlpsol``.
 """
 
 from __future__ import annotations
@@ -413,22 +413,34 @@ class BuiltNLP:
         self._stop = DeadlineCallback(self.n_x, self.n_g, self.n_p)
         opts["iteration_callback"] = self._stop
         self._opts = opts
+        # every variant IPOPT runs on this NLP, built here so that a cache hit never calls
+        # nlpsol; they share the derivative functions (each alone costs 0.2-0.7 s to build)
         self._solvers: dict[tuple[bool, bool], ca.Function] = {}
-        self._approx_hessian = None if shape.clearance_curvature else self._hessian()
+        hessians = {True: self._hessian(curvature=True)}
+        if not shape.clearance_curvature:
+            hessians[False] = self._hessian(curvature=False)
+        shared: dict[str, ca.Function] = {}
+        for exact, hess in hessians.items():
+            for warm in (False, True):
+                built = self._build_solver(warm, exact, {"hess_lag": hess, **shared})
+                shared = shared or {k: built.get_function(f"nlp_{k}") for k in ("jac_g", "grad_f")}
         self.solver = self._solver(warm=False, exact=False)
         self._lock = threading.Lock()
         self.build_time = time.perf_counter() - t0
 
-    def _hessian(self) -> ca.Function:
-        """The Lagrangian Hessian without the clearance rows' second derivatives (upper
-        triangle, as IPOPT takes it). Those are 97 % of the exact Hessian's instructions (the FK
-        curvature of two configurations through the segment distance, for every capsule and
-        obstacle); measured on the reference case, the full NLP started from the coarse
-        solution reaches the same optimum in 23-25 iterations instead of 26-33, at half the
-        time an iteration. IPOPT still checks the exact KKT conditions: only its steps change."""
+    def _hessian(self, curvature: bool) -> ca.Function:
+        """The Lagrangian Hessian (upper triangle, as IPOPT takes it), exact or, without
+        ``curvature``, without the clearance rows' second derivatives. Those are 97 % of the
+        exact Hessian's instructions (the FK curvature of two configurations through the segment
+        distance, for every capsule and obstacle); measured on the reference case, the full NLP
+        started from the coarse solution reaches the same optimum without them in 23-25
+        iterations instead of 26-33, at half the time an iteration. IPOPT still checks the exact
+        KKT conditions: only its steps change."""
         x, p, f, g = (self._problem[k] for k in ("x", "p", "f", "g"))
         lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", self.n_g)
-        keep = np.concatenate([np.full(len(b.rows), b.name != "clearance") for b in self.blocks])
+        keep = np.concatenate(
+            [np.full(len(b.rows), curvature or b.name != "clearance") for b in self.blocks]
+        )
         lagrangian = lam_f * f + ca.dot(lam_g * ca.DM(keep.astype(float)), g)
         return ca.Function(
             "nlp_hess_l",
@@ -653,26 +665,26 @@ class BuiltNLP:
             row -= len(b.rows)
         raise AssertionError("row outside every block")
 
-    def _solver(self, warm: bool, exact: bool) -> ca.Function:
-        """IPOPT on this NLP, built on first use: started from a guess, or (``warm``) from a
-        previous primal-dual solution, where a re-solve after a small change of the parameters
-        takes a few iterations; with the Hessian of :meth:`_hessian` and at most
-        APPROX_HESSIAN_MAX_ITER iterations, or with the exact one (``exact``, or a shape with
-        ``clearance_curvature``) and IPOPT_MAX_ITER."""
-        exact = exact or self.shape.clearance_curvature
-        if (warm, exact) not in self._solvers:
-            opts = dict(self._opts)
-            if not exact:
-                opts["hess_lag"] = self._approx_hessian
-                opts["ipopt.max_iter"] = defaults.APPROX_HESSIAN_MAX_ITER
-            if warm:
-                push = defaults.WARM_BOUND_PUSH
-                opts["ipopt.warm_start_init_point"] = "yes"
-                for what in ("", "mult_", "slack_"):
-                    opts[f"ipopt.warm_start_{what}bound_push"] = push
-            name = f"trajectory_{'warm' if warm else 'cold'}_{'exact' if exact else 'approx'}"
-            self._solvers[warm, exact] = ca.nlpsol(name, "ipopt", self._problem, opts)
+    def _build_solver(self, warm: bool, exact: bool, functions: dict) -> ca.Function:
+        """IPOPT on this NLP started from a guess, or (``warm``) from a previous primal-dual
+        solution, where a re-solve after a small change of the parameters takes a few
+        iterations; with the approximate Hessian at most APPROX_HESSIAN_MAX_ITER iterations
+        (then the exact one finishes, see :meth:`solve`)."""
+        opts = {**self._opts, **functions}
+        if not exact:
+            opts["ipopt.max_iter"] = defaults.APPROX_HESSIAN_MAX_ITER
+        if warm:
+            opts["ipopt.warm_start_init_point"] = "yes"
+            for what in ("", "mult_", "slack_"):
+                opts[f"ipopt.warm_start_{what}bound_push"] = defaults.WARM_BOUND_PUSH
+        name = f"trajectory_{'warm' if warm else 'cold'}_{'exact' if exact else 'approx'}"
+        self._solvers[warm, exact] = ca.nlpsol(name, "ipopt", self._problem, opts)
         return self._solvers[warm, exact]
+
+    def _solver(self, warm: bool, exact: bool) -> ca.Function:
+        """The variant built in __init__; a shape with ``clearance_curvature`` has exact ones
+        only."""
+        return self._solvers[warm, exact or self.shape.clearance_curvature]
 
     def solve(
         self,

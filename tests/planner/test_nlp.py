@@ -196,7 +196,7 @@ def test_the_full_nlp_hessian_leaves_out_only_the_clearance_curvature():
         h = np.asarray(ca.DM(fn(xv, pv, lf, lg)))
         return np.triu(h) + np.triu(h, 1).T
 
-    approx = built._approx_hessian
+    approx = built._hessian(curvature=False)
     np.testing.assert_allclose(
         full(approx, 1.0, lam), full(exact, 1.0, np.where(clear, 0.0, lam)), atol=1e-9
     )
