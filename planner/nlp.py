@@ -796,9 +796,8 @@ def solve_staged(
     """Solve ``shape`` from a rough guess in two stages: its coarse NLP from the guess, then the
     full NLP from that solution (from the guess if the coarse one fails). The coarse NLP has a
     third of the FK rows and finds the homotopy class cheaply; the full one then only polishes.
-    Measured on the seed reference case: 39 + 26 iterations (0.35 s) instead of 160 (1.42 s),
-    the same optimum; over 8 problems 2-3 x less time and as good or better optima, except
-    +0.3-0.6 % on 8 and 10 segments. The stats add up both stages (iterations, time); a coarse
+    Measured on the seed reference case: 39 + 23 iterations (0.17 s) instead of 133 (0.73 s),
+    the same optimum (bench/latency.py). The stats add up both stages (iterations, time); a coarse
     solve stopped by the deadline is returned as it is."""
     rough, hit_c = get(robot, coarse(shape))
     full, hit = get(robot, shape)
