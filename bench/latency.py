@@ -3,7 +3,8 @@
 Prints: cold time (NLP builds + first solve), median and 95th percentile of cached solves from
 the same initial guess as the planner solves (staged: the coarse NLP, then the full one; target:
 100 ms median on a 2-core machine), the full NLP alone from the guess as a ratio in the same run,
-where a staged solve spends its time (function evaluations against IPOPT's own, per stage),
+where a staged solve spends its time (function evaluations against IPOPT's own, per stage,
+and IPOPT's own timers: its linear systems against the rest),
 the motion time with every capsule and with the arm links only (the seed's 2.7 s checked only
 the arm links), and the same NLP solved by scipy's SLSQP with the same exact CasADi derivatives
 (the seed's SQP baseline), as a speed ratio in the same run.
@@ -12,10 +13,14 @@ the arm links), and the same NLP solved by scipy's SLSQP with the same exact Cas
 from __future__ import annotations
 
 import math
+import pathlib
+import re
 import statistics
 import sys
+import tempfile
 import time
 
+import casadi as ca
 import numpy as np
 from scipy.optimize import minimize
 
@@ -171,6 +176,48 @@ def breakdown(robot, shape, prob, g, runs: int = 10) -> None:
             f"| {name} | {its} | {total:.0f} | {evals:.0f} | {total - evals:.0f} | "
             f"{total / max(its, 1):.1f} |"
         )
+    print()
+    print(
+        "IPOPT's own timers, median of 5 solves (print_timing_statistics) [ms]: the function "
+        "evaluations (CasADi), the linear systems (MUMPS) and the rest (line search, barrier "
+        "updates, bookkeeping)"
+    )
+    print("| stage | whole algorithm | function evaluations | linear systems | rest |")
+    print("|---|---|---|---|---|")
+    pre = rough.solve(prob, g)
+    for name, built, start in (("coarse", rough, g), ("full", full, pre.trajectory)):
+        t = ipopt_timers(built, prob, start)
+        whole, evals, linear = (
+            t[k] for k in ("OverallAlgorithm", "Function Evaluations", "PDSystemSolverTotal")
+        )
+        rest = whole - evals - linear
+        print(f"| {name} | {whole:.0f} | {evals:.0f} | {linear:.0f} | {rest:.0f} |")
+
+
+def ipopt_timers(built: nlp.BuiltNLP, prob: nlp.Problem, start, runs: int = 5) -> dict:
+    """IPOPT's own wall-clock timers [ms] of solves of ``built``'s NLP from ``start``, with the
+    same options and Hessian as the planner's solver: the median of ``runs`` solves, each read
+    from IPOPT's output file after it."""
+    opts = {k: v for k, v in built._opts.items() if k != "iteration_callback"}
+    opts["hess_lag"] = built._hessian(curvature=built.shape.clearance_curvature)
+    runs_found = []
+    with tempfile.TemporaryDirectory() as tmp:
+        out = pathlib.Path(tmp) / "ipopt.out"
+        opts.update(
+            {
+                "ipopt.print_timing_statistics": "yes",
+                "ipopt.output_file": str(out),
+                "ipopt.file_print_level": 3,
+            }
+        )
+        solver = ca.nlpsol("timed", "ipopt", built._problem, opts)
+        lbx, ubx, lbg, ubg = built.bounds(prob)
+        x0 = np.clip(built.pack(start), lbx, ubx)
+        for _ in range(runs):
+            solver(x0=x0, p=built.parameters(prob), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            found = re.findall(r"^ *([A-Za-z ]+?)\.+: .*wall: +([0-9.]+)\)", out.read_text(), re.M)
+            runs_found.append({k.strip(): 1000 * float(v) for k, v in found})
+    return {k: statistics.median(r[k] for r in runs_found) for k in runs_found[-1]}
 
 
 def bound(d, v, j):
