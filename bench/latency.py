@@ -199,7 +199,8 @@ def ipopt_timers(built: nlp.BuiltNLP, prob: nlp.Problem, start, runs: int = 5) -
     same options and Hessian as the planner's solver: the median of ``runs`` solves, each read
     from IPOPT's output file after it."""
     opts = {k: v for k, v in built._opts.items() if k != "iteration_callback"}
-    opts["hess_lag"] = built._hessian(curvature=built.shape.clearance_curvature)
+    for k, name in (("hess_lag", "hess_l"), ("jac_g", "jac_g"), ("grad_f", "grad_f")):
+        opts[k] = built.solver.get_function(f"nlp_{name}")  # the planner solver's own
     runs_found = []
     with tempfile.TemporaryDirectory() as tmp:
         out = pathlib.Path(tmp) / "ipopt.out"

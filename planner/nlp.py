@@ -424,7 +424,7 @@ class BuiltNLP:
             for warm in (False, True):
                 built = self._build_solver(warm, exact, {"hess_lag": hess, **shared})
                 shared = shared or {k: built.get_function(f"nlp_{k}") for k in ("jac_g", "grad_f")}
-        self.solver = self._solver(warm=False, exact=False)
+        self.solver = self._solvers[False, shape.clearance_curvature]
         self._lock = threading.Lock()
         self.build_time = time.perf_counter() - t0
 
@@ -681,11 +681,6 @@ class BuiltNLP:
         self._solvers[warm, exact] = ca.nlpsol(name, "ipopt", self._problem, opts)
         return self._solvers[warm, exact]
 
-    def _solver(self, warm: bool, exact: bool) -> ca.Function:
-        """The variant built in __init__; a shape with ``clearance_curvature`` has exact ones
-        only."""
-        return self._solvers[warm, exact or self.shape.clearance_curvature]
-
     def solve(
         self,
         prob: Problem,
@@ -711,12 +706,12 @@ class BuiltNLP:
             exact = exact or self.shape.clearance_curvature
             self._stop.deadline = deadline
             t0 = time.perf_counter()
-            solver = self._solver(warm is not None, exact)
+            solver = self._solvers[warm is not None, exact]
             res = solver(p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **start)
             st = solver.stats()
             its, evals = st.get("iter_count", 0), _eval_time(st)
             if not exact and st.get("return_status") == "Maximum_Iterations_Exceeded":
-                solver = self._solver(warm=True, exact=True)
+                solver = self._solvers[True, True]
                 start = {"x0": res["x"], "lam_x0": res["lam_x"], "lam_g0": res["lam_g"]}
                 res = solver(p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **start)
                 st = solver.stats()
