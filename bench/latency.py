@@ -4,10 +4,11 @@ Prints: cold time (NLP builds + first solve), median and 95th percentile of cach
 the same initial guess as the planner solves (staged: the coarse NLP, then the full one; target:
 100 ms median on a 2-core machine), the full NLP alone from the guess as a ratio in the same run,
 where a staged solve spends its time (function evaluations against IPOPT's own, per stage,
-and IPOPT's own timers: its linear systems against the rest),
-the motion time with every capsule and with the arm links only (the seed's 2.7 s checked only
-the arm links), and the same NLP solved by scipy's SLSQP with the same exact CasADi derivatives
-(the seed's SQP baseline), as a speed ratio in the same run.
+and IPOPT's own timers: its linear systems against the rest), the staged solve with each
+linear solver the bundled IPOPT has, the motion time with every capsule and with the arm links
+only (the seed's 2.7 s checked only the arm links), and the same NLP solved by scipy's SLSQP
+with the same exact CasADi derivatives (the seed's SQP baseline), as a speed ratio in the same
+run.
 """
 
 from __future__ import annotations
@@ -133,6 +134,7 @@ def main() -> None:
     )
     print(f"| speed ratio SLSQP / IPOPT (median) | {sq_time / med:.1f} |")
     breakdown(robot, shape, prob, g)
+    linear_solvers(robot, shape, prob, g)
     all_caps = best_time(robot, lim, q0, qf, obs)
     arm_only = best_time(robot, lim, q0, qf, obs, capsules=("upper_arm", "forearm"))
     arm_no_floor = best_time(
@@ -185,37 +187,73 @@ def breakdown(robot, shape, prob, g, runs: int = 10) -> None:
     print("| stage | whole algorithm | function evaluations | linear systems | rest |")
     print("|---|---|---|---|---|")
     pre = rough.solve(prob, g)
+    own = 0.0
     for name, built, start in (("coarse", rough, g), ("full", full, pre.trajectory)):
         t = ipopt_timers(built, prob, start)
         whole, evals, linear = (
             t[k] for k in ("OverallAlgorithm", "Function Evaluations", "PDSystemSolverTotal")
         )
         rest = whole - evals - linear
+        own += linear + rest
         print(f"| {name} | {whole:.0f} | {evals:.0f} | {linear:.0f} | {rest:.0f} |")
+    print(
+        f"IPOPT's own work of the two stages (linear systems and the rest, without CasADi's "
+        f"functions): {own:.0f} ms, against the 100 ms target for the whole solve"
+    )
+
+
+def like_planner(built: nlp.BuiltNLP, **extra) -> ca.Function:
+    """IPOPT on ``built``'s NLP with the planner solver's options and its own Hessian, Jacobian
+    and gradient functions, changed by ``extra`` (IPOPT options without the prefix)."""
+    opts = {k: v for k, v in built._opts.items() if k != "iteration_callback"}
+    if extra.get("linear_solver", "mumps") != "mumps":
+        opts = {k: v for k, v in opts.items() if not k.startswith("ipopt.mumps")}
+    for k, name in (("hess_lag", "hess_l"), ("jac_g", "jac_g"), ("grad_f", "grad_f")):
+        opts[k] = built.solver.get_function(f"nlp_{name}")
+    opts.update({f"ipopt.{k}": v for k, v in extra.items()})
+    return ca.nlpsol("like_planner", "ipopt", built._problem, opts)
+
+
+def run(solver: ca.Function, built: nlp.BuiltNLP, prob: nlp.Problem, start) -> float:
+    """[s] wall time of one solve of ``solver`` (made by like_planner) from ``start``."""
+    lbx, ubx, lbg, ubg = built.bounds(prob)
+    x0 = np.clip(built.pack(start), lbx, ubx)
+    t0 = time.perf_counter()
+    solver(x0=x0, p=built.parameters(prob), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+    return time.perf_counter() - t0
+
+
+def linear_solvers(robot, shape, prob, g, runs: int = 5) -> None:
+    """The staged solve with each sparse linear solver this IPOPT build has (CasADi's wheel:
+    MUMPS, the planner's, and SPRAL; HSL's and Pardiso are not in it), median of ``runs``."""
+    stages = [nlp.get(robot, nlp.coarse(shape))[0], nlp.get(robot, shape)[0]]
+    coarse_solution = stages[0].solve(prob, g).trajectory
+    print()
+    print("| IPOPT's linear solver | staged solve, median of 5 [ms] | / MUMPS | iterations |")
+    print("|---|---|---|---|")
+    base = None
+    for name in ("mumps", "spral"):
+        solvers = [like_planner(b, linear_solver=name) for b in stages]
+        pairs = list(zip(solvers, stages, (g, coarse_solution), strict=True))
+        times = [sum(run(s, b, prob, start) for s, b, start in pairs) for _ in range(runs)]
+        med = statistics.median(times) * 1000
+        base = base or med
+        its = "+".join(str(s.stats()["iter_count"]) for s in solvers)
+        print(f"| {name} | {med:.0f} | {med / base:.2f} | {its} |")
 
 
 def ipopt_timers(built: nlp.BuiltNLP, prob: nlp.Problem, start, runs: int = 5) -> dict:
     """IPOPT's own wall-clock timers [ms] of solves of ``built``'s NLP from ``start``, with the
     same options and Hessian as the planner's solver: the median of ``runs`` solves, each read
     from IPOPT's output file after it."""
-    opts = {k: v for k, v in built._opts.items() if k != "iteration_callback"}
-    for k, name in (("hess_lag", "hess_l"), ("jac_g", "jac_g"), ("grad_f", "grad_f")):
-        opts[k] = built.solver.get_function(f"nlp_{name}")  # the planner solver's own
     runs_found = []
     with tempfile.TemporaryDirectory() as tmp:
         out = pathlib.Path(tmp) / "ipopt.out"
-        opts.update(
-            {
-                "ipopt.print_timing_statistics": "yes",
-                "ipopt.output_file": str(out),
-                "ipopt.file_print_level": 3,
-            }
+        solver = like_planner(
+            built, print_timing_statistics="yes", output_file=str(out), file_print_level=3
         )
-        solver = ca.nlpsol("timed", "ipopt", built._problem, opts)
-        lbx, ubx, lbg, ubg = built.bounds(prob)
-        x0 = np.clip(built.pack(start), lbx, ubx)
         for _ in range(runs):
-            solver(x0=x0, p=built.parameters(prob), lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            run(solver, built, prob, start)
             found = re.findall(r"^ *([A-Za-z ]+?)\.+: .*wall: +([0-9.]+)\)", out.read_text(), re.M)
             runs_found.append({k.strip(): 1000 * float(v) for k, v in found})
     return {k: statistics.median(r[k] for r in runs_found) for k in runs_found[-1]}

@@ -405,7 +405,14 @@ class BuiltNLP:
             "ipopt.mumps_scaling": 0,
             "ipopt.fast_step_computation": "yes",
         }
-        if shape.sway:
+        if not shape.sway:
+            # IPOPT's barrier update never falls back to its monotone mode. Measured on the 14
+            # two-post scenes of bench/scenes.py: 14 solved instead of 13, median plan 7.7
+            # instead of 8.4 s, the 13 motions 2 % faster in all; the reference plan 0.63
+            # instead of 0.93 s (its third guess 73 instead of 168 iterations, its first 67
+            # instead of 62)
+            opts["ipopt.adaptive_mu_globalization"] = "never-monotone-mode"
+        else:
             # measured: 60-70 iterations from the plain solution instead of 70-130 on the
             # reference cases (the plain NLP lands on poorer local optima with it)
             opts["ipopt.alpha_for_y"] = "safer-min-dual-infeas"

@@ -11,7 +11,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from tests.factories import seed_reference_request
+from tests.factories import SCENE_4, seed_reference_request
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -61,10 +61,12 @@ def test_real_server_plans_answers_health_and_rejects_when_full():
     try:
         results = {}
 
+        # two posts: a shape the warm-up did not build, several seconds to plan
+        posts = [{"a": [x, y, 0.0], "b": [x, y, 1.0], "radius": r} for x, y, r in SCENE_4]
+        slow = seed_reference_request(obstacles=posts, deadline=60.0)
+
         def plan():
-            results["plan"] = httpx.post(
-                f"{url}/v1/plans", json=seed_reference_request(deadline=60.0), timeout=120
-            )
+            results["plan"] = httpx.post(f"{url}/v1/plans", json=slow, timeout=120)
 
         worker = threading.Thread(target=plan)
         worker.start()

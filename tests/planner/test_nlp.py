@@ -144,11 +144,12 @@ def test_solution_states_are_consistent_with_the_dense_check(reference):
     assert rep.min_clearance >= 0.0 and rep.velocity_ratio.max() <= 1 + 1e-6
 
 
-def test_staged_solve_reaches_the_direct_optimum(monkeypatch):
+def test_staged_solve_is_at_least_as_fast_as_the_direct_one(monkeypatch):
     """The coarse NLP first, then the full one from its solution: on the reference case from
-    the 'inward' guess it lands on the optimum the full NLP finds alone; its stats add up both
-    stages (the function-evaluation time is part of each call's time); a second staged solve
-    builds nothing."""
+    the 'inward' guess it lands on an optimum at least as fast as the one the full NLP finds
+    alone (the same one, or, measured, 2.883 against 4.045 s); its stats add up both stages (the
+    function-evaluation time is part of each call's time); a second staged solve builds
+    nothing."""
     spec = seed_reference_spec()
     q0, qf, lim = _endpoints(spec)
     prob = nlp.Problem(q0, qf, spec.obstacles, lim)
@@ -163,7 +164,7 @@ def test_staged_solve_reaches_the_direct_optimum(monkeypatch):
     monkeypatch.setattr(ca, "nlpsol", lambda *_a, **_k: pytest.fail("nlpsol on a cache hit"))
     staged = nlp.solve_staged(ROBOT, shape, prob, g)
     assert alone.stats.success and staged.stats.success
-    assert staged.trajectory.duration == pytest.approx(alone.trajectory.duration, abs=1e-4)
+    assert staged.trajectory.duration <= alone.trajectory.duration + 1e-4
     assert staged.stats.iterations == pre.stats.iterations + polish.stats.iterations
     for st in (pre.stats, polish.stats, staged.stats):  # CasADi's share of each IPOPT call
         assert 0.0 < st.eval_time < st.solve_time

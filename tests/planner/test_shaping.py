@@ -101,13 +101,16 @@ def test_exponential_filter_is_moving_average_without_damping():
     kind=st.sampled_from(["zvd", "exp"]),
 )
 def test_cancellation_survives_sampling(omega, zeta, dt, kind):
-    """Whatever dt (T/dt not an integer), the sampled shaper still cancels the mode."""
+    """Whatever dt (T/dt not an integer), the sampled shaper still cancels the mode: what it
+    leaves is a hundredth of the sway the motion excites (its peak in transit; the unshaped
+    residual alone is no scale: a motion may end near a node of the sway by chance, measured
+    1.5e-4 rad against a peak of 0.059 for omega 19.2 rad/s, dt 1/64 s)."""
     p = pendulum.Pendulum(length=9.81 / omega**2, damping_ratio=zeta)
     t, pos = rest_to_rest(0.02, 0.6, dt)
     unshaped = pendulum.simulate(t, pos, p, residual_window=2.0)
     out = shaping.shape(pos, dt, shaping.design(kind, omega, zeta))
     shaped = pendulum.simulate(dt * np.arange(out.shape[0]), out, p, residual_window=2.0)
-    assert shaped.residual < 0.01 * unshaped.residual + 1e-7
+    assert shaped.residual < 0.01 * max(unshaped.residual, unshaped.peak) + 1e-7
 
 
 def test_shape_keeps_ends_and_lengthens():
