@@ -21,6 +21,7 @@ TILT_TOLERANCE_DEG = 1.0  # [deg] container axis off the world z axis
 TILT_NLP_FRACTION = 0.9  # the NLP holds the tilt at samples to this fraction of the tolerance
 SAMPLES_PER_SEGMENT = 6  # collision / tilt samples per spline segment inside the NLP
 COARSE_SAMPLES_PER_SEGMENT = 2  # the same in the NLP solved first from a guess (staged solve)
+SAME_COARSE_TOL = 1e-6  # two coarse solutions this close (scaled variables) are one optimum
 VELOCITY_PIECES = 2  # Bernstein subdivisions of each segment's velocity (sound bound)
 SEGMENTS = 6
 IPOPT_MAX_ITER = 300

@@ -793,19 +793,33 @@ def coarse(shape: Shape) -> Shape:
 
 
 def solve_staged(
-    robot: Robot, shape: Shape, prob: Problem, guess: SplineTrajectory, deadline: float = math.inf
-) -> Solution:
+    robot: Robot,
+    shape: Shape,
+    prob: Problem,
+    guess: SplineTrajectory,
+    deadline: float = math.inf,
+    seen: list[np.ndarray] | None = None,
+) -> Solution | None:
     """Solve ``shape`` from a rough guess in two stages: its coarse NLP from the guess, then the
     full NLP from that solution (from the guess if the coarse one fails). The coarse NLP has a
     third of the FK rows and finds the homotopy class cheaply; the full one then only polishes.
-    Measured on the seed reference case: 39 + 23 iterations (0.17 s) instead of 133 (0.73 s),
-    the same optimum (bench/latency.py). The stats add up both stages (iterations, time); a coarse
-    solve stopped by the deadline is returned as it is."""
+    Measured on the seed reference case: 42 + 25 iterations (0.19 s) instead of 128 (0.70 s)
+    and a better optimum (bench/latency.py). The stats add up both stages (iterations, time); a
+    coarse solve stopped by the deadline is returned as it is.
+
+    ``seen``: the coarse solutions of earlier guesses of the same problem; a coarse solution
+    equal to one of them (within SAME_COARSE_TOL) returns None, since the full stage would only
+    repeat that guess's (on the reference case two of the three guesses meet there); a new one
+    is appended."""
     rough, hit_c = get(robot, coarse(shape))
     full, hit = get(robot, shape)
     pre = rough.solve(prob, guess, cache_hit=hit_c, deadline=deadline)
     if pre.stats.status is SolveStatus.TIME_LIMIT:  # out of time: the full NLP would stop too
         return pre
+    if seen is not None and pre.stats.success:
+        if any(np.max(np.abs(pre.x - x)) < defaults.SAME_COARSE_TOL for x in seen):
+            return None
+        seen.append(pre.x)
     start = pre.trajectory if pre.stats.success else guess
     # the approximate Hessian polishes a coarse solution well, but from a raw guess it may
     # stall where the exact one converges (measured: 12 segments, guess inward-deep)

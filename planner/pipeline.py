@@ -202,11 +202,13 @@ def solve_nlp(
     shape = nlp.Shape(robot.name, spec.segments, len(near))
     prob = nlp.Problem(q0, qf, near, lim, floor=spec.floor)
     cands = guess.candidates(robot, q0, qf, spec.segments, lim.velocity, lim.jerk, near)
-    found, last, statuses = [], None, []
+    found, last, statuses, seen = [], None, [], []
     for name, g in cands:
         if time.perf_counter() > deadline:
             break
-        sol = nlp.solve_staged(robot, shape, prob, g, deadline)
+        sol = nlp.solve_staged(robot, shape, prob, g, deadline, seen)
+        if sol is None:  # an earlier guess's coarse optimum: its full stage is done
+            continue
         last = sol
         statuses.append(sol.stats.status)
         if not sol.stats.success:
