@@ -14,7 +14,7 @@ from fastapi.responses import JSONResponse
 
 import robots
 from api import convert, schemas
-from planner import defaults, nlp, pipeline, slosh
+from planner import defaults, nlp, pipeline, slosh, workers
 from planner.errors import DeadlineExceeded, PlannerError
 
 log = logging.getLogger("slosh_planner")
@@ -24,13 +24,17 @@ WARMUP_SHAPES = ((defaults.SEGMENTS, 0), (defaults.SEGMENTS, 1))
 
 
 class Settings:
-    """From the environment: SLOSH_DEADLINE [s], SLOSH_WORKERS, SLOSH_QUEUE, SLOSH_WARMUP (0/1)."""
+    """From the environment: SLOSH_DEADLINE [s], SLOSH_WORKERS, SLOSH_QUEUE, SLOSH_WARMUP (0/1),
+    SLOSH_GUESS_PROCESSES (the processes that solve a plan's guesses side by side)."""
 
     def __init__(self) -> None:
         self.deadline = float(os.environ.get("SLOSH_DEADLINE", defaults.DEADLINE))
         self.workers = int(os.environ.get("SLOSH_WORKERS", "1"))
         self.queue = int(os.environ.get("SLOSH_QUEUE", "4"))
         self.warmup = os.environ.get("SLOSH_WARMUP", "1") != "0"
+        self.guess_processes = int(
+            os.environ.get("SLOSH_GUESS_PROCESSES", defaults.GUESS_PROCESSES)
+        )
 
 
 class _State:
@@ -41,18 +45,28 @@ class _State:
         self.ready = asyncio.Event()
 
 
-def _warm_up() -> None:
-    robot = robots.get("pa10")
+def _warm_shapes() -> list[tuple[str, nlp.Shape]]:
+    out = []
     for n, n_obs in WARMUP_SHAPES:
-        shape = nlp.Shape(robot.name, n, n_obs)
-        nlp.get(robot, shape)
-        nlp.get(robot, nlp.coarse(shape))
+        shape = nlp.Shape("pa10", n, n_obs)
+        out += [("pa10", shape), ("pa10", nlp.coarse(shape))]
+    return out
+
+
+def _warm_up() -> None:
+    """Build the default shapes here and in every guess worker (they build theirs meanwhile)."""
+    workers.start(wait=False)
+    for robot_name, shape in _warm_shapes():
+        nlp.get(robots.get(robot_name), shape)
+    workers.start()
 
 
 @asynccontextmanager
 async def lifespan(app: FastAPI):
     state = _State(Settings())
     app.state.planner = state
+    warm = _warm_shapes() if state.settings.warmup else ()
+    workers.configure(state.settings.guess_processes, warm=warm)
     loop = asyncio.get_running_loop()
 
     async def warm():
@@ -64,6 +78,7 @@ async def lifespan(app: FastAPI):
     yield
     task.cancel()
     state.executor.shutdown(wait=False, cancel_futures=True)
+    workers.shutdown()
 
 
 app = FastAPI(

@@ -21,7 +21,7 @@ TILT_TOLERANCE_DEG = 1.0  # [deg] container axis off the world z axis
 TILT_NLP_FRACTION = 0.9  # the NLP holds the tilt at samples to this fraction of the tolerance
 SAMPLES_PER_SEGMENT = 6  # collision / tilt samples per spline segment inside the NLP
 COARSE_SAMPLES_PER_SEGMENT = 2  # the same in the NLP solved first from a guess (staged solve)
-SAME_COARSE_TOL = 1e-6  # two coarse solutions this close (scaled variables) are one optimum
+SAME_OPTIMUM_TOL = 1e-6  # two NLP solutions this close (scaled variables) are one optimum
 VELOCITY_PIECES = 2  # Bernstein subdivisions of each segment's velocity (sound bound)
 SEGMENTS = 6
 IPOPT_MAX_ITER = 300
@@ -42,6 +42,7 @@ TIGHTEN_TILT = 0.98  # ... with the tilt held so that the dense tilt lands at th
 SHAPED_CANDIDATES = 3  # NLP local optima that are post-shaped; the fastest final motion wins
 SAMPLE_PERIOD = 0.01  # [s] of a returned trajectory
 DEADLINE = 10.0  # [s] per request
+GUESS_PROCESSES = 2  # worker processes that solve a plan's guesses side by side (planner.workers)
 
 # slosh-aware methods (issue 6)
 RESIDUAL_TOLERANCE_DEG = 0.1  # [deg] largest residual sway the "nlp" and "dp" methods accept

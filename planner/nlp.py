@@ -793,33 +793,39 @@ def coarse(shape: Shape) -> Shape:
 
 
 def solve_staged(
-    robot: Robot,
-    shape: Shape,
-    prob: Problem,
-    guess: SplineTrajectory,
-    deadline: float = math.inf,
-    seen: list[np.ndarray] | None = None,
-) -> Solution | None:
+    robot: Robot, shape: Shape, prob: Problem, guess: SplineTrajectory, deadline: float = math.inf
+) -> Solution:
     """Solve ``shape`` from a rough guess in two stages: its coarse NLP from the guess, then the
     full NLP from that solution (from the guess if the coarse one fails). The coarse NLP has a
     third of the FK rows and finds the homotopy class cheaply; the full one then only polishes.
     Measured on the seed reference case: 42 + 25 iterations (0.19 s) instead of 128 (0.70 s)
-    and a better optimum (bench/latency.py). The stats add up both stages (iterations, time); a
-    coarse solve stopped by the deadline is returned as it is.
+    and a better optimum (bench/latency.py). See coarse_stage and full_stage."""
+    pre = coarse_stage(robot, shape, prob, guess, deadline)
+    return full_stage(robot, shape, prob, guess, pre, deadline)
 
-    ``seen``: the coarse solutions of earlier guesses of the same problem; a coarse solution
-    equal to one of them (within SAME_COARSE_TOL) returns None, since the full stage would only
-    repeat that guess's (on the reference case two of the three guesses meet there); a new one
-    is appended."""
-    rough, hit_c = get(robot, coarse(shape))
-    full, hit = get(robot, shape)
-    pre = rough.solve(prob, guess, cache_hit=hit_c, deadline=deadline)
-    if pre.stats.status is SolveStatus.TIME_LIMIT:  # out of time: the full NLP would stop too
+
+def coarse_stage(
+    robot: Robot, shape: Shape, prob: Problem, guess: SplineTrajectory, deadline: float = math.inf
+) -> Solution:
+    """The first stage of :func:`solve_staged`: the coarse NLP of ``shape`` from ``guess``."""
+    rough, hit = get(robot, coarse(shape))
+    return rough.solve(prob, guess, cache_hit=hit, deadline=deadline)
+
+
+def full_stage(
+    robot: Robot,
+    shape: Shape,
+    prob: Problem,
+    guess: SplineTrajectory,
+    pre: Solution,
+    deadline: float = math.inf,
+) -> Solution:
+    """The second stage of :func:`solve_staged`: the full NLP from the coarse solution ``pre``
+    (from ``guess`` if ``pre`` failed). The stats add up both stages (iterations, time); a coarse
+    solve stopped by the deadline is returned as it is (the full NLP would stop too)."""
+    if pre.stats.status is SolveStatus.TIME_LIMIT:
         return pre
-    if seen is not None and pre.stats.success:
-        if any(np.max(np.abs(pre.x - x)) < defaults.SAME_COARSE_TOL for x in seen):
-            return None
-        seen.append(pre.x)
+    full, hit = get(robot, shape)
     start = pre.trajectory if pre.stats.success else guess
     # the approximate Hessian polishes a coarse solution well, but from a raw guess it may
     # stall where the exact one converges (measured: 12 segments, guess inward-deep)
@@ -829,9 +835,20 @@ def solve_staged(
         iterations=pre.stats.iterations + sol.stats.iterations,
         solve_time=pre.stats.solve_time + sol.stats.solve_time,
         eval_time=pre.stats.eval_time + sol.stats.eval_time,
-        cache_hit=hit and hit_c,
+        cache_hit=hit and pre.stats.cache_hit,
     )
     return replace(sol, stats=stats)
+
+
+def same_optimum(a: Solution, b: Solution) -> bool:
+    """Whether two successful solutions of one NLP are one local optimum (their variables within
+    SAME_OPTIMUM_TOL): the full stage from either would end at the same place."""
+    return (
+        a.stats.success
+        and b.stats.success
+        and a.x.shape == b.x.shape
+        and float(np.max(np.abs(a.x - b.x))) < defaults.SAME_OPTIMUM_TOL
+    )
 
 
 def get(robot: Robot, shape: Shape) -> tuple[BuiltNLP, bool]:

@@ -21,7 +21,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 import robots
-from planner import defaults, guess, nlp, retime, shapetime, shaping, slosh, spline, verify
+from planner import defaults, guess, nlp, retime, shapetime, shaping, slosh, spline, verify, workers
 from planner.errors import (
     DeadlineExceeded,
     GoalInCollision,
@@ -197,23 +197,30 @@ def solve_nlp(
     robot: Robot, q0, qf, spec: PlanSpec, lim: nlp.Limits, deadline: float
 ) -> list[_Best]:
     """Solve from every structured guess; the trajectories that pass the dense check, fastest
-    first (distinct local optima: post-shaping may favour a slower one)."""
+    first (distinct local optima: post-shaping may favour a slower one).
+
+    The guesses are solved side by side (planner.workers) in two rounds: every coarse stage,
+    then the full stage and the dense check of each distinct coarse optimum (a guess whose coarse
+    stage meets an earlier guess's would only repeat its full stage: on the reference case two
+    of the three guesses meet there)."""
     near = reachable(robot, spec.obstacles, lim.clearance_margin)
     shape = nlp.Shape(robot.name, spec.segments, len(near))
     prob = nlp.Problem(q0, qf, near, lim, floor=spec.floor)
     cands = guess.candidates(robot, q0, qf, spec.segments, lim.velocity, lim.jerk, near)
-    found, last, statuses, seen = [], None, [], []
-    for name, g in cands:
-        if time.perf_counter() > deadline:
-            break
-        sol = nlp.solve_staged(robot, shape, prob, g, deadline, seen)
-        if sol is None:  # an earlier guess's coarse optimum: its full stage is done
-            continue
+    solve = workers.map_ordered if robots.get(robot.name) is robot else _here
+    pres = solve(_coarse_task, [(robot.name, shape, prob, g, deadline) for _, g in cands])
+    distinct = []
+    for (name, g), pre in zip(cands, pres, strict=True):
+        if not any(nlp.same_optimum(pre, k[2]) for k in distinct):
+            distinct.append((name, g, pre))
+    tasks = [(robot.name, shape, prob, g, pre, spec, lim, deadline) for _, g, pre in distinct]
+    found, last, statuses = [], None, []
+    for (name, _, _), (sol, checked) in zip(distinct, solve(_full_task, tasks), strict=True):
         last = sol
         statuses.append(sol.stats.status)
-        if not sol.stats.success:
+        if checked is None:
             continue
-        sol, used, rep, notes = _verified(robot, shape, prob, sol, spec, lim, deadline)
+        sol, used, rep, notes = checked
         if rep.ok and not any(
             abs(b.solution.trajectory.duration - sol.trajectory.duration) < 1e-4 for b in found
         ):
@@ -242,6 +249,29 @@ def solve_nlp(
         f"(last: {last.stats.return_status}){where}{hint}",
         field=field,
     )
+
+
+def _here(fn, tasks) -> list:
+    """The solves of a robot the registry does not hold, in this process (a worker would not
+    find it by name)."""
+    return [fn(t) for t in tasks]
+
+
+def _coarse_task(task) -> nlp.Solution:
+    """Round one of solve_nlp, in a worker: the coarse stage from one guess."""
+    robot_name, shape, prob, g, deadline = task
+    return nlp.coarse_stage(robots.get(robot_name), shape, prob, g, deadline)
+
+
+def _full_task(task) -> tuple:
+    """Round two of solve_nlp, in a worker: the full stage from one coarse solution and, if it
+    succeeded, the dense check (with its re-solves); returns (solution, checked or None)."""
+    robot_name, shape, prob, g, pre, spec, lim, deadline = task
+    robot = robots.get(robot_name)
+    sol = nlp.full_stage(robot, shape, prob, g, pre, deadline)
+    if not sol.stats.success:
+        return sol, None
+    return sol, _verified(robot, shape, prob, sol, spec, lim, deadline)
 
 
 def _tightened(used: nlp.Limits, lim: nlp.Limits, report: verify.Report) -> nlp.Limits | None:

@@ -206,25 +206,26 @@ def test_the_full_nlp_hessian_leaves_out_only_the_clearance_curvature():
     assert np.abs(full(approx, 0.0, only_clear)).max() == 0.0
 
 
-def test_a_guess_that_meets_an_earlier_coarse_optimum_skips_its_full_stage():
+def test_guesses_that_meet_in_one_coarse_optimum_end_in_one_full_optimum():
     """On the reference case the 'inward' and 'inward-deep' guesses end their coarse stages on
-    one optimum; given the first's coarse solution the second returns None, and solved on its own
-    its full stage ends where the first's did (so the planner loses nothing by skipping it)."""
+    one optimum (nlp.same_optimum), 'retracted' on another; the full stages from the first two
+    end where each other's do, so the planner loses nothing by solving only one of them."""
     spec = seed_reference_spec()
     q0, qf, lim = _endpoints(spec)
     prob = nlp.Problem(q0, qf, spec.obstacles, lim)
     shape = nlp.Shape("pa10", 6, 1)
     cands = dict(guess.candidates(ROBOT, q0, qf, 6, lim.velocity, lim.jerk, spec.obstacles))
-    seen = []
-    first = nlp.solve_staged(ROBOT, shape, prob, cands["inward"], seen=seen)
-    assert first is not None and first.stats.success and len(seen) == 1
-    assert nlp.solve_staged(ROBOT, shape, prob, cands["inward-deep"], seen=seen) is None
-    assert len(seen) == 1
-    alone = nlp.solve_staged(ROBOT, shape, prob, cands["inward-deep"])
-    assert alone.stats.success
-    assert np.max(np.abs(alone.x - first.x)) < 1e-6
-    other = nlp.solve_staged(ROBOT, shape, prob, cands["retracted"], seen=seen)
-    assert other is not None and len(seen) == 2  # another coarse optimum: solved in full
+    pres = {k: nlp.coarse_stage(ROBOT, shape, prob, g) for k, g in cands.items()}
+    assert nlp.same_optimum(pres["inward"], pres["inward-deep"])
+    assert not nlp.same_optimum(pres["inward"], pres["retracted"])
+    a, b = (
+        nlp.full_stage(ROBOT, shape, prob, cands[k], pres[k]) for k in ("inward", "inward-deep")
+    )
+    assert a.stats.success and b.stats.success
+    assert np.max(np.abs(a.x - b.x)) < 1e-6
+    assert b.stats.iterations == pres["inward-deep"].stats.iterations + (
+        a.stats.iterations - pres["inward"].stats.iterations
+    )  # the same full stage
 
 
 def test_a_solve_out_of_approximate_iterations_is_finished_with_the_exact_hessian(monkeypatch):

@@ -169,22 +169,28 @@ def test_a_plan_whose_nlp_tilts_between_samples_is_returned_verified():
 
 @pytest.mark.slow
 def test_a_request_no_guess_solves_ends_at_its_deadline():
-    """Two posts that no structured guess solves (a known gap):
-    the plan ends as a deadline error soon after its deadline, because the solve under way
-    is stopped too (before, it ran on, up to IPOPT's own 10 s limit)."""
+    """Two posts that no structured guess solves within 2 s (the planner needs 5-10 s here):
+    the plan ends as a deadline error soon after its deadline, because the solves under way in
+    the guess workers are stopped too (before, one ran on, up to IPOPT's own 10 s limit)."""
     import time
 
     import robots
-    from planner import nlp
+    from planner import nlp, workers
 
     spec = two_posts_spec(SCENE_14, deadline=2.0)
     shape = nlp.Shape("pa10", spec.segments, 2)
-    for s in (shape, nlp.coarse(shape)):  # built beforehand: a build cannot be stopped
+    warm = [("pa10", s) for s in (shape, nlp.coarse(shape))]
+    for _, s in warm:  # built beforehand, here and in the workers: a build cannot be stopped
         nlp.get(robots.get("pa10"), s)
-    t0 = time.perf_counter()
-    with pytest.raises(errors.DeadlineExceeded):
-        pipeline.plan(spec)
-    assert time.perf_counter() - t0 < spec.deadline + 1.0  # the last iteration and checks
+    workers.configure(workers.processes(), warm=warm)
+    workers.start()
+    try:
+        t0 = time.perf_counter()
+        with pytest.raises(errors.DeadlineExceeded):
+            pipeline.plan(spec)
+        assert time.perf_counter() - t0 < spec.deadline + 1.0  # the last iteration and checks
+    finally:
+        workers.configure(workers.processes())
 
 
 @pytest.mark.slow

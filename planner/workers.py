@@ -1,0 +1,109 @@
+"""Independent solves of one plan side by side, in worker processes (one per core).
+
+A plan's structured guesses are independent NLP solves, but IPOPT's linear solver (MUMPS) is not
+thread-safe (coin-or/Ipopt#733), so they run in processes. Each worker keeps its own NLP cache
+(``planner.nlp.get``), built there on first use or by :func:`start`. A pool that breaks (a
+worker died) is dropped, the solves of that call run in this process, and the next call makes
+a new pool.
+"""
+
+from __future__ import annotations
+
+import atexit
+import concurrent.futures as cf
+import multiprocessing as mp
+import os
+import threading
+import time
+from collections.abc import Callable, Sequence
+
+from planner import defaults
+
+_LOCK = threading.Lock()
+_settings = {"processes": defaults.GUESS_PROCESSES, "warm": ()}
+_pool: cf.ProcessPoolExecutor | None = None
+
+
+def configure(processes: int, warm: Sequence = ()) -> None:
+    """Use ``processes`` worker processes (1: every solve in this process); ``warm``: the
+    (robot name, nlp.Shape) pairs each worker builds when it starts. Ends the current pool."""
+    if processes < 1:
+        raise ValueError(f"processes must be at least 1, got {processes}")
+    shutdown()
+    with _LOCK:
+        _settings.update(processes=processes, warm=tuple(warm))
+
+
+def processes() -> int:
+    return _settings["processes"]
+
+
+def start(wait: bool = True, timeout: float = 120.0) -> None:
+    """Start every worker now, not at the first solve, and (``wait``) wait until each has built
+    its ``warm`` shapes (a worker takes tasks only once its initializer is done)."""
+    pool = _get_pool()
+    if pool is None:
+        return
+    pending = [pool.submit(os.getpid) for _ in range(processes())]  # one new worker each
+    ready: set[int] = set()
+    t_end = time.monotonic() + timeout
+    while wait and len(ready) < processes() and time.monotonic() < t_end:
+        ready |= {f.result() for f in pending}
+        pending = [pool.submit(os.getpid) for _ in range(processes())]
+        time.sleep(0.05)
+
+
+def shutdown() -> None:
+    """End the workers (they finish the solve under way, which its deadline bounds)."""
+    global _pool
+    with _LOCK:
+        pool, _pool = _pool, None
+    if pool is not None:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def map_ordered(fn: Callable, tasks: Sequence) -> list:
+    """``[fn(t) for t in tasks]``, in the worker processes when there are two tasks or more
+    and more than one process is configured (``fn`` and the tasks must pickle), else here."""
+    pool = _get_pool() if len(tasks) > 1 else None
+    if pool is None:
+        return [fn(t) for t in tasks]
+    try:
+        return list(pool.map(fn, tasks))
+    except cf.process.BrokenProcessPool:
+        _drop(pool)
+        return [fn(t) for t in tasks]
+
+
+atexit.register(shutdown)  # before the interpreter tears down what the pool's threads use
+
+
+def _get_pool() -> cf.ProcessPoolExecutor | None:
+    global _pool
+    with _LOCK:
+        if _pool is None and _settings["processes"] > 1:
+            # forkserver: a worker never inherits a lock held by another of this process's
+            # threads (the server plans on a thread pool)
+            _pool = cf.ProcessPoolExecutor(
+                _settings["processes"],
+                mp_context=mp.get_context("forkserver"),
+                initializer=_build,
+                initargs=(_settings["warm"],),
+            )
+        return _pool
+
+
+def _drop(pool: cf.ProcessPoolExecutor) -> None:
+    global _pool
+    with _LOCK:
+        if _pool is pool:
+            _pool = None
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _build(warm) -> None:
+    import robots
+    from planner import nlp
+
+    for robot_name, shape in warm:
+        nlp.get(robots.get(robot_name), shape)

@@ -1,0 +1,71 @@
+"""planner.workers: the guesses of a plan solved side by side in worker processes."""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import pytest
+
+import robots
+from planner import pipeline, workers
+from tests.factories import seed_reference_spec
+
+
+@pytest.fixture
+def two_workers():
+    workers.configure(2)
+    yield
+    workers.configure(2)  # a fresh pool for the tests after
+
+
+def test_tasks_run_in_the_workers_in_order(two_workers):
+    pids = workers.map_ordered(_pid_and_square, [1, 2, 3, 4])
+    assert [sq for _, sq in pids] == [1, 4, 9, 16]
+    assert os.getpid() not in {pid for pid, _ in pids}
+
+
+def test_a_broken_pool_falls_back_to_this_process_and_is_replaced(two_workers):
+    workers.start()
+    pool = workers._get_pool()
+    for proc in list(pool._processes.values()):
+        os.kill(proc.pid, signal.SIGKILL)
+    out = workers.map_ordered(_pid_and_square, [2, 3])
+    assert out == [(os.getpid(), 4), (os.getpid(), 9)]  # solved here
+    assert workers._get_pool() is not pool
+    assert os.getpid() not in {pid for pid, _ in workers.map_ordered(_pid_and_square, [1, 2])}
+
+
+def test_one_process_solves_here():
+    workers.configure(1)
+    try:
+        assert workers.map_ordered(_pid_and_square, [1, 2]) == [(os.getpid(), 1), (os.getpid(), 4)]
+    finally:
+        workers.configure(2)
+
+
+def test_guesses_solved_side_by_side_give_the_plan_of_one_process(two_workers):
+    """The reference case through two workers and through this process alone: the same
+    verified motions from the same guesses (IPOPT is deterministic; the workers build their own
+    NLPs from the same shapes)."""
+    robot, spec = robots.get("pa10"), seed_reference_spec()
+    lim = pipeline.limits_of(robot, spec)
+    q0, qf = pipeline.endpoints(robot, spec, lim)
+    side_by_side = pipeline.solve_nlp(robot, q0, qf, spec, lim, deadline=float("inf"))
+    workers.configure(1)
+    alone = pipeline.solve_nlp(robot, q0, qf, spec, lim, deadline=float("inf"))
+    assert [b.name for b in side_by_side] == [b.name for b in alone]
+    for a, b in zip(side_by_side, alone, strict=True):
+        assert a.solution.stats.success
+        assert a.solution.trajectory.duration == pytest.approx(
+            b.solution.trajectory.duration, abs=1e-9
+        )
+
+
+def test_configure_refuses_no_process():
+    with pytest.raises(ValueError, match="at least 1"):
+        workers.configure(0)
+
+
+def _pid_and_square(x: int) -> tuple[int, int]:
+    return os.getpid(), x * x
