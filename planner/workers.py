@@ -3,8 +3,9 @@
 A plan's structured guesses are independent NLP solves, but IPOPT's linear solver (MUMPS) is not
 thread-safe (coin-or/Ipopt#733), so they run in processes. Each worker keeps its own NLP cache
 (``planner.nlp.get``), built there on first use or by :func:`start`. A pool that breaks (a
-worker died) is dropped, the solves of that call run in this process, and the next call makes
-a new pool.
+worker died) is replaced and the call's solves run again in the new one; if that one breaks too
+(a solve that crashes its process), the call fails with SolverFailed rather than crash this
+process.
 """
 
 from __future__ import annotations
@@ -17,7 +18,9 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 
-from planner import defaults
+import robots
+from planner import defaults, nlp
+from planner.errors import SolverFailed
 
 _LOCK = threading.Lock()
 _settings = {"processes": defaults.GUESS_PROCESSES, "warm": ()}
@@ -65,14 +68,15 @@ def shutdown() -> None:
 def map_ordered(fn: Callable, tasks: Sequence) -> list:
     """``[fn(t) for t in tasks]``, in the worker processes when there are two tasks or more
     and more than one process is configured (``fn`` and the tasks must pickle), else here."""
-    pool = _get_pool() if len(tasks) > 1 else None
-    if pool is None:
+    if len(tasks) < 2 or processes() < 2:
         return [fn(t) for t in tasks]
-    try:
-        return list(pool.map(fn, tasks))
-    except cf.process.BrokenProcessPool:
-        _drop(pool)
-        return [fn(t) for t in tasks]
+    for _ in range(2):
+        pool = _get_pool()
+        try:
+            return list(pool.map(fn, tasks))
+        except cf.process.BrokenProcessPool:
+            _drop(pool)
+    raise SolverFailed("a solver process died twice on this request (its NLP crashed IPOPT)")
 
 
 atexit.register(shutdown)  # before the interpreter tears down what the pool's threads use
@@ -102,8 +106,5 @@ def _drop(pool: cf.ProcessPoolExecutor) -> None:
 
 
 def _build(warm) -> None:
-    import robots
-    from planner import nlp
-
     for robot_name, shape in warm:
         nlp.get(robots.get(robot_name), shape)

@@ -8,7 +8,7 @@ import signal
 import pytest
 
 import robots
-from planner import pipeline, workers
+from planner import errors, pipeline, workers
 from tests.factories import seed_reference_spec
 
 
@@ -25,15 +25,23 @@ def test_tasks_run_in_the_workers_in_order(two_workers):
     assert os.getpid() not in {pid for pid, _ in pids}
 
 
-def test_a_broken_pool_falls_back_to_this_process_and_is_replaced(two_workers):
+def test_a_broken_pool_is_replaced_and_the_tasks_run_again(two_workers):
     workers.start()
     pool = workers._get_pool()
     for proc in list(pool._processes.values()):
         os.kill(proc.pid, signal.SIGKILL)
     out = workers.map_ordered(_pid_and_square, [2, 3])
-    assert out == [(os.getpid(), 4), (os.getpid(), 9)]  # solved here
+    assert [sq for _, sq in out] == [4, 9]
+    assert os.getpid() not in {pid for pid, _ in out}  # in the new pool's workers
     assert workers._get_pool() is not pool
-    assert os.getpid() not in {pid for pid, _ in workers.map_ordered(_pid_and_square, [1, 2])}
+
+
+def test_a_task_that_kills_its_worker_twice_fails_cleanly(two_workers):
+    """A solve that crashes its process (a segfault in the solver) must not take this process
+    down: the call is a SolverFailed, and the next call gets a working pool."""
+    with pytest.raises(errors.SolverFailed, match="died twice"):
+        workers.map_ordered(_die, [1, 2])
+    assert [sq for _, sq in workers.map_ordered(_pid_and_square, [1, 2])] == [1, 4]
 
 
 def test_one_process_solves_here():
@@ -69,3 +77,7 @@ def test_configure_refuses_no_process():
 
 def _pid_and_square(x: int) -> tuple[int, int]:
     return os.getpid(), x * x
+
+
+def _die(_x: int) -> None:
+    os.kill(os.getpid(), signal.SIGKILL)
