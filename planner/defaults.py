@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+
 GRAVITY = 9.81  # [m/s^2]
 WATER_KINEMATIC_VISCOSITY = 1.004e-6  # [m^2/s], water at 20 degC
 
@@ -42,7 +44,8 @@ TIGHTEN_TILT = 0.98  # ... with the tilt held so that the dense tilt lands at th
 SHAPED_CANDIDATES = 3  # NLP local optima that are post-shaped; the fastest final motion wins
 SAMPLE_PERIOD = 0.01  # [s] of a returned trajectory
 DEADLINE = 10.0  # [s] per request
-GUESS_PROCESSES = 2  # worker processes that solve a plan's guesses side by side (planner.workers)
+GUESS_PROCESSES = min(4, os.cpu_count() or 1)  # worker processes that solve a plan's guesses
+# side by side (planner.workers): one per core, at most 4 (the reference case has 3 guesses)
 
 # slosh-aware methods (issue 6)
 RESIDUAL_TOLERANCE_DEG = 0.1  # [deg] largest residual sway the "nlp" and "dp" methods accept

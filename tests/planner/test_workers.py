@@ -8,7 +8,7 @@ import signal
 import pytest
 
 import robots
-from planner import errors, pipeline, workers
+from planner import defaults, errors, pipeline, workers
 from tests.factories import seed_reference_spec
 
 
@@ -16,7 +16,7 @@ from tests.factories import seed_reference_spec
 def two_workers():
     workers.configure(2)
     yield
-    workers.configure(2)  # a fresh pool for the tests after
+    workers.configure(defaults.GUESS_PROCESSES)  # a fresh pool for the tests after
 
 
 def test_tasks_run_in_the_workers_in_order(two_workers):
@@ -49,7 +49,7 @@ def test_one_process_solves_here():
     try:
         assert workers.map_ordered(_pid_and_square, [1, 2]) == [(os.getpid(), 1), (os.getpid(), 4)]
     finally:
-        workers.configure(2)
+        workers.configure(defaults.GUESS_PROCESSES)
 
 
 def test_guesses_solved_side_by_side_give_the_plan_of_one_process(two_workers):
