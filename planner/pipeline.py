@@ -207,13 +207,14 @@ def solve_nlp(
     shape = nlp.Shape(robot.name, spec.segments, len(near))
     prob = nlp.Problem(q0, qf, near, lim, floor=spec.floor)
     cands = guess.candidates(robot, q0, qf, spec.segments, lim.velocity, lim.jerk, near)
-    solve = workers.map_ordered if robots.get(robot.name) is robot else _here
-    pres = solve(_coarse_task, [(robot.name, shape, prob, g, deadline) for _, g in cands])
+    # a worker finds the robot by name: one the registry does not hold is solved here
+    who, solve = (robot.name, workers.map_ordered) if _registered(robot) else (robot, _here)
+    pres = solve(_coarse_task, [(who, shape, prob, g, deadline) for _, g in cands])
     distinct = []
     for (name, g), pre in zip(cands, pres, strict=True):
         if not any(nlp.same_optimum(pre, k[2]) for k in distinct):
             distinct.append((name, g, pre))
-    tasks = [(robot.name, shape, prob, g, pre, spec, lim, deadline) for _, g, pre in distinct]
+    tasks = [(who, shape, prob, g, pre, spec, lim, deadline) for _, g, pre in distinct]
     found, last, statuses = [], None, []
     for (name, _, _), (sol, checked) in zip(distinct, solve(_full_task, tasks), strict=True):
         last = sol
@@ -251,23 +252,33 @@ def solve_nlp(
     )
 
 
+def _registered(robot: Robot) -> bool:
+    try:
+        return robots.get(robot.name) is robot
+    except KeyError:
+        return False
+
+
 def _here(fn, tasks) -> list:
-    """The solves of a robot the registry does not hold, in this process (a worker would not
-    find it by name)."""
     return [fn(t) for t in tasks]
 
 
+def _robot(who) -> Robot:
+    """A task's robot: its registry name (in a worker), or the robot itself (solved here)."""
+    return robots.get(who) if isinstance(who, str) else who
+
+
 def _coarse_task(task) -> nlp.Solution:
-    """Round one of solve_nlp, in a worker: the coarse stage from one guess."""
-    robot_name, shape, prob, g, deadline = task
-    return nlp.coarse_stage(robots.get(robot_name), shape, prob, g, deadline)
+    """Round one of solve_nlp (in a worker): the coarse stage from one guess."""
+    who, shape, prob, g, deadline = task
+    return nlp.coarse_stage(_robot(who), shape, prob, g, deadline)
 
 
 def _full_task(task) -> tuple:
-    """Round two of solve_nlp, in a worker: the full stage from one coarse solution and, if it
+    """Round two of solve_nlp (in a worker): the full stage from one coarse solution and, if it
     succeeded, the dense check (with its re-solves); returns (solution, checked or None)."""
-    robot_name, shape, prob, g, pre, spec, lim, deadline = task
-    robot = robots.get(robot_name)
+    who, shape, prob, g, pre, spec, lim, deadline = task
+    robot = _robot(who)
     sol = nlp.full_stage(robot, shape, prob, g, pre, deadline)
     if not sol.stats.success:
         return sol, None

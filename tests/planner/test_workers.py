@@ -8,7 +8,8 @@ import signal
 import pytest
 
 import robots
-from planner import defaults, errors, pipeline, workers
+from planner import defaults, errors, nlp, pipeline, workers
+from planner.geometry import capsule_clearance
 from tests.factories import seed_reference_spec
 
 
@@ -68,6 +69,28 @@ def test_guesses_solved_side_by_side_give_the_plan_of_one_process(two_workers):
         assert a.solution.trajectory.duration == pytest.approx(
             b.solution.trajectory.duration, abs=1e-9
         )
+
+
+def test_a_robot_the_registry_does_not_hold_is_solved_here(two_workers, monkeypatch):
+    """A worker finds the robot by name, so another instance (here a PA10 with a larger
+    container) must not go there: it would be planned with the registry's robot."""
+    from robots.base import ContainerGeometry
+    from robots.pa10 import PA10
+
+    robot = PA10(ContainerGeometry(radius=0.09, height=0.25))
+    monkeypatch.setattr(workers, "map_ordered", lambda *_a: pytest.fail("sent to a worker"))
+    spec = seed_reference_spec()
+    lim = pipeline.limits_of(robot, spec)
+    q0, qf = pipeline.endpoints(robot, spec, lim)
+    best = pipeline.solve_nlp(robot, q0, qf, spec, lim, deadline=float("inf"))[0]
+    assert best.solution.stats.success
+    # the larger container keeps the margin to the post: the plan used this robot's capsules
+    q = best.solution.trajectory.sample(0.001)[1][0]
+    a, b, radii = robot.capsules(q)
+    post = spec.obstacles[0]
+    clear = capsule_clearance(a, b, radii, post.a, post.b, post.radius)
+    assert radii[-1] == 0.09 and clear.min() >= 0.0
+    assert nlp.get(robot, nlp.Shape("pa10", 6, 1))[1]  # its NLP was built (and solved) here
 
 
 def test_configure_refuses_no_process():
