@@ -949,7 +949,8 @@ def plan(spec: PlanSpec) -> PlanResult:
     best, final, unshaped, report, notes, sway = outcome
     if sway is None:  # "nlp" and "dp" simulated their final motion already
         sway = _sway(robot, final.q, dt, pend)
-    sway_unshaped = _sway(robot, unshaped.q, dt, pend)
+    # without suppression (and no repair) the final motion is the unshaped one: simulated once
+    sway_unshaped = sway if unshaped is final else _sway(robot, unshaped.q, dt, pend)
     kin = robot.fk(final.q)  # once, on the dense grid; the response takes every k-th sample
     z_acc = np.gradient(np.gradient(kin.container_position[:, 2], dt), dt)
     w_lo, w_hi = slosh.frequency_band(pend.omega, z_acc, pend.gravity)
