@@ -208,15 +208,19 @@ def solve_nlp(
     prob = nlp.Problem(q0, qf, near, lim, floor=spec.floor)
     cands = guess.candidates(robot, q0, qf, spec.segments, lim.velocity, lim.jerk, near)
     # a worker finds the robot by name: one the registry does not hold is solved here
-    who, solve = (robot.name, workers.map_ordered) if _registered(robot) else (robot, _here)
-    pres = solve(_coarse_task, [(who, shape, prob, g, deadline) for _, g in cands])
+    here = not _registered(robot)
+    who = robot if here else robot.name
+    pres = workers.map_ordered(
+        _coarse_task, [(who, shape, prob, g, deadline) for _, g in cands], here=here
+    )
     distinct = []
     for (name, g), pre in zip(cands, pres, strict=True):
         if not any(nlp.same_optimum(pre, k[2]) for k in distinct):
             distinct.append((name, g, pre))
     tasks = [(who, shape, prob, g, pre, spec, lim, deadline) for _, g, pre in distinct]
     found, last, statuses = [], None, []
-    for (name, _, _), (sol, checked) in zip(distinct, solve(_full_task, tasks), strict=True):
+    outs = workers.map_ordered(_full_task, tasks, here=here)
+    for (name, _, _), (sol, checked) in zip(distinct, outs, strict=True):
         last = sol
         statuses.append(sol.stats.status)
         if checked is None:
@@ -257,10 +261,6 @@ def _registered(robot: Robot) -> bool:
         return robots.get(robot.name) is robot
     except KeyError:
         return False
-
-
-def _here(fn, tasks) -> list:
-    return [fn(t) for t in tasks]
 
 
 def _robot(who) -> Robot:

@@ -65,10 +65,11 @@ def shutdown() -> None:
         pool.shutdown(wait=True, cancel_futures=True)
 
 
-def map_ordered(fn: Callable, tasks: Sequence) -> list:
+def map_ordered(fn: Callable, tasks: Sequence, here: bool = False) -> list:
     """``[fn(t) for t in tasks]``, in the worker processes when there are two tasks or more
-    and more than one process is configured (``fn`` and the tasks must pickle), else here."""
-    if len(tasks) < 2 or processes() < 2:
+    and more than one process is configured (``fn`` and the tasks must pickle), else (or with
+    ``here``: tasks a worker could not run) in this process."""
+    if here or len(tasks) < 2 or processes() < 2:
         return [fn(t) for t in tasks]
     for _ in range(2):
         pool = _get_pool()

@@ -148,6 +148,7 @@ def test_sway_bound_keeps_a_container_wave_below_its_rim():
 @pytest.mark.parametrize("method", ["nlp", "dp"])
 def test_out_of_time_is_a_deadline_error_not_an_unverified_plan(method):
     """Out of time in the plain NLP or in the slosh-aware step: a 504, never a 422 or a plan.
-    1.5 s: the cached plain NLP takes about 1 s and method "nlp" 1.2 s more (measured)."""
+    1.5 s: the cached plain NLP takes 0.35-0.5 s (its guesses in two processes), method "nlp"
+    1.5-2 s more and "dp" 6-12 s (measured)."""
     with pytest.raises(DeadlineExceeded):
         pipeline.plan(seed_reference_spec(suppression=Suppression(method), deadline=1.5))

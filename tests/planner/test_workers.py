@@ -78,7 +78,12 @@ def test_a_robot_the_registry_does_not_hold_is_solved_here(two_workers, monkeypa
     from robots.pa10 import PA10
 
     robot = PA10(ContainerGeometry(radius=0.09, height=0.25))
-    monkeypatch.setattr(workers, "map_ordered", lambda *_a: pytest.fail("sent to a worker"))
+
+    def here_only(fn, tasks, here=False):
+        assert here, "sent to a worker"
+        return [fn(t) for t in tasks]
+
+    monkeypatch.setattr(workers, "map_ordered", here_only)
     spec = seed_reference_spec()
     lim = pipeline.limits_of(robot, spec)
     q0, qf = pipeline.endpoints(robot, spec, lim)
