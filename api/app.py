@@ -160,7 +160,7 @@ def list_robots():
 
 @app.post("/v1/slosh/modes", response_model=schemas.SloshModesResponse)
 def slosh_modes(req: schemas.SloshModesRequest):
-    c = convert.container(req.container)
+    c = convert.container(req.container, rim=False)
     return schemas.SloshModesResponse(
         modes=[convert.mode_out(m) for m in slosh.modes(c, req.n_modes)]
     )

@@ -22,9 +22,12 @@ def _endpoint(e: schemas.Pose | schemas.Joints):
     return ContainerPose(np.array(e.position, dtype=float), float(e.yaw))
 
 
-def container(c: schemas.ContainerIn) -> Container:
+def container(c: schemas.ContainerIn, rim: bool = True) -> Container:
+    """The planner's container; without ``rim`` (only its modes are asked for) a container with
+    no height given is taken as filled to the brim rather than refused."""
     kw = {k: v for k, v in c.model_dump().items() if v is not None}
-    kw.setdefault("height", max(0.25, c.fill_height))
+    if not rim:
+        kw.setdefault("height", max(c.fill_height, defaults.CONTAINER_HEIGHT))
     return Container(**kw)
 
 
@@ -104,15 +107,12 @@ def robot_out(robot: Robot) -> schemas.RobotOut:
         velocity_limits=robot.velocity_limits.tolist(),
         jerk_limits=robot.jerk_limits.tolist(),
         link_capsules=[
-            {"name": c.name, "frames": [c.frame_a, c.frame_b], "radius": c.radius}
-            for c in robot.link_capsules
-        ]
-        + [
             {
-                "name": "container",
-                "radius": robot.container.radius,
-                "height": robot.container.height,
+                "name": c.name,
+                "frames": [robot.frame_names[c.frame_a], robot.frame_names[c.frame_b]],
+                "radius": c.radius,
             }
+            for c in robot.link_capsules
         ],
     )
 

@@ -6,6 +6,7 @@ import os
 
 GRAVITY = 9.81  # [m/s^2]
 WATER_KINEMATIC_VISCOSITY = 1.004e-6  # [m^2/s], water at 20 degC
+CONTAINER_HEIGHT = 0.25  # [m] wall height of a container whose request gives none (seed 000 cup)
 
 RESIDUAL_WINDOW = 5.0  # [s] residual sway: largest angle in this window after the motion ends
 SIM_RTOL = 1e-9  # relative tolerance of the pendulum integrator
@@ -84,3 +85,8 @@ SHAPE_TIMING_MUMPS_ORDER = 6  # QAMD: it solves 2.3 x faster than with MUMPS's d
 SHAPE_TIMING_SOLVE_BUDGET = 2.0  # [s] it is tried only with this much of the deadline left
 SHAPE_TIMING_BUILD_BUDGET = 5.0  # [s] ... and this much more when it is not built yet
 MAX_UNIFORM_STRETCH = 2.0  # a shaped motion that needs a larger uniform slow-down is refused
+
+# spill check (planner/spill.py, issue 17)
+SPILL_MARGIN = 0.003  # [m] the wave at the wall keeps this far below the rim
+SPILL_MODES = 3  # sloshing modes of the multi-mode wave model (the 4th adds < 0.5 % of wave)
+SPILL_ATTEMPTS = 3  # slower re-runs of a method whose motion would spill

@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 
 from planner.spline import SplineTrajectory, from_samples
+from robots.base import ContainerGeometry, ContainerPose
 
 
 def _quintic(u):
@@ -74,7 +75,6 @@ def _bearing_waypoints(robot, q_start, obstacles, ts, span, rm, zm, inset):
     span`` at its own bearing, retracted inside it (``rm``: the mean start/goal radius, ``zm``:
     the height [m]): with two or more posts one mid-way detour is rarely enough (the whole arm
     lies in the vertical plane of S1, so it must be inside a post to pass it)."""
-    from robots.base import ContainerPose
 
     marks = []
     for o in obstacles:
@@ -92,30 +92,41 @@ def _bearing_waypoints(robot, q_start, obstacles, ts, span, rm, zm, inset):
     return ways
 
 
-def _collides(robot, traj: SplineTrajectory, obstacles, dt: float = 0.01) -> bool:
+def _collides(robot, traj: SplineTrajectory, obstacles, container, dt: float = 0.01) -> bool:
     from planner.geometry import capsule_clearance
 
     q = traj.sample(dt)[1][0]
-    a, b, radii = robot.capsules(q)
+    a, b, radii = robot.capsules(q, container)
     return any(
         float(capsule_clearance(a, b, radii, o.a, o.b, o.radius).min()) < 0 for o in obstacles
     )
 
 
 def candidates(
-    robot, q_start: np.ndarray, q_goal: np.ndarray, n_segments: int, velocity, jerk, obstacles=()
+    robot,
+    q_start: np.ndarray,
+    q_goal: np.ndarray,
+    n_segments: int,
+    velocity,
+    jerk,
+    obstacles=(),
+    container: ContainerGeometry | None = None,
 ) -> list[tuple[str, SplineTrajectory]]:
     """Structured initial guesses: the straight joint-space line (unless it hits an obstacle);
     with two or more obstacles between the start and goal bearings, a waypoint at each one's
     bearing inside it (BEARING_INSET); and with obstacles one waypoint halfway round the base
     (in cylindrical coordinates) at several reaches and hand headings (pulled in with the hand
     pointing back to the base, deeper, or retracted with the hand pointing out)."""
-    from robots.base import ContainerPose, UnreachableError
+    from robots.base import UnreachableError
 
     straight = through_waypoints(np.vstack([q_start, q_goal]), n_segments, velocity, jerk)
     if not obstacles:
         return [("straight", straight)]
-    out = [] if _collides(robot, straight, obstacles) else [("straight", straight)]
+    out = (
+        []
+        if _collides(robot, straight, obstacles, container or ContainerGeometry())
+        else [("straight", straight)]
+    )
     kin = robot.fk(np.vstack([q_start, q_goal]))
     (rs, ts), (rg, tg) = _polar(kin.container_position[0]), _polar(kin.container_position[1])
     span = float(np.angle(np.exp(1j * (tg - ts))))  # the shorter way round the base

@@ -41,7 +41,7 @@ from planner import defaults
 from planner.defaults import GRAVITY
 from planner.geometry import Capsule, segment_distance_casadi
 from planner.spline import SplineTrajectory
-from robots.base import Robot
+from robots.base import ContainerGeometry, Robot
 
 
 @dataclass(frozen=True)
@@ -85,7 +85,8 @@ class Limits:
 @dataclass(frozen=True)
 class Problem:
     """One planning problem: q_start, q_goal (n_joints,) [rad] at rest; obstacles; limits;
-    the floor height [m]."""
+    the floor height [m]; the carried container (its capsule's radius and length are
+    parameters)."""
 
     q_start: np.ndarray
     q_goal: np.ndarray
@@ -94,6 +95,7 @@ class Problem:
     accel_weight: float = defaults.ACCEL_WEIGHT
     floor: float = defaults.FLOOR_Z  # [m] no capsule may go below this plane; -inf: no floor
     sway: SwayModel | None = None  # required by a Shape with sway
+    container: ContainerGeometry = field(default_factory=ContainerGeometry)
 
 
 @dataclass(frozen=True)
@@ -240,6 +242,7 @@ class BuiltNLP:
         qf = ca.SX.sym("q_goal", nj)
         obs = ca.SX.sym("obstacles", 7, shape.n_obstacles)
         w_a = ca.SX.sym("w_a")
+        c_radius, c_half = ca.SX.sym("container_radius"), ca.SX.sym("container_half_segment")
         zeros = ca.SX.zeros(nj, 1)
         P = ca.horzcat(q0, p_int, qf)
         V = ca.horzcat(zeros, v_int, zeros)
@@ -321,7 +324,7 @@ class BuiltNLP:
         # the capsule through the midpoints (exact for a linear sweep), so a thin obstacle cannot
         # slip between samples
         configs = [q0, *lifted, qf]
-        caps = [robot.capsules_casadi(q) for q in configs]
+        caps = [robot.capsules_casadi(q, c_radius, c_half) for q in configs]
         checked = [
             k
             for k, name in enumerate(robot.capsule_names)
@@ -384,7 +387,7 @@ class BuiltNLP:
                 np.ones(4 * len(sway_vars)),  # scaled by the pendulum length, see sway_scale
             ]
         )
-        par = ca.vertcat(q0, qf, ca.vec(obs), w_a)
+        par = ca.vertcat(q0, qf, ca.vec(obs), w_a, c_radius, c_half)
         if shape.sway:
             self._sway_fn = ca.Function("sway_states", [x_main, par, sway_par], explicit)
             par = ca.vertcat(par, sway_par)
@@ -587,7 +590,15 @@ class BuiltNLP:
         obs = np.zeros((7, self.shape.n_obstacles))
         for o, c in enumerate(prob.obstacles):
             obs[:, o] = np.concatenate([c.a, c.b, [c.radius]])
-        par = np.concatenate([prob.q_start, prob.q_goal, obs.ravel(order="F"), [prob.accel_weight]])
+        c = prob.container
+        par = np.concatenate(
+            [
+                prob.q_start,
+                prob.q_goal,
+                obs.ravel(order="F"),
+                [prob.accel_weight, c.radius, c.half_segment],
+            ]
+        )
         return np.concatenate([par, self._sway_parameters(prob)]) if self.shape.sway else par
 
     def _sway(self, prob: Problem) -> SwayModel:

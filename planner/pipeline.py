@@ -151,7 +151,7 @@ def endpoints(robot: Robot, spec: PlanSpec, lim: nlp.Limits) -> tuple[np.ndarray
 def check_clear(robot: Robot, q: np.ndarray, spec: PlanSpec, which: str) -> None:
     """Start and goal must keep the clearance margin to every obstacle and to the floor."""
     err = StartInCollision if which == "start" else GoalInCollision
-    a, b, radii = robot.capsules(q[None])
+    a, b, radii = robot.capsules(q[None], spec.container)
     for o, obs in enumerate(spec.obstacles):
         c = capsule_clearance(a[0], b[0], radii, obs.a, obs.b, obs.radius)
         k = int(np.argmin(c))
@@ -182,14 +182,24 @@ class _Best:
     notes: tuple[str, ...] = ()
 
 
-def reachable(robot: Robot, obstacles, margin: float) -> tuple:
-    """The obstacles that some configuration could come within ``margin`` of; the others cannot
-    constrain the NLP (the dense check still tests every obstacle)."""
-    c = robot.reach_centre
+def dense_check(robot: Robot, s: verify.Samples, spec: PlanSpec, lim: nlp.Limits):
+    """verify.check of a motion against the request's obstacles, floor and container."""
+    return verify.check(robot, s, spec.obstacles, lim, floor=spec.floor, container=spec.container)
+
+
+def problem(robot: Robot, q0, qf, spec: PlanSpec, lim: nlp.Limits, **kw) -> nlp.Problem:
+    """The NLP problem of a request: the obstacles any configuration could touch, the floor and
+    the request's container."""
+    near = reachable(robot, spec, lim.clearance_margin)
+    return nlp.Problem(q0, qf, near, lim, floor=spec.floor, container=spec.container, **kw)
+
+
+def reachable(robot: Robot, spec: PlanSpec, margin: float) -> tuple:
+    """The obstacles that some configuration could come within ``margin`` of (with the request's
+    container); the others cannot constrain the NLP (the dense check still tests every one)."""
+    c, reach = robot.reach_centre, robot.reach(spec.container)
     return tuple(
-        o
-        for o in obstacles
-        if segment_distance(c, c, o.a, o.b) - o.radius <= robot.reach_radius + margin
+        o for o in spec.obstacles if segment_distance(c, c, o.a, o.b) - o.radius <= reach + margin
     )
 
 
@@ -203,10 +213,12 @@ def solve_nlp(
     then the full stage and the dense check of each distinct coarse optimum (a guess whose coarse
     stage meets an earlier guess's would only repeat its full stage: on the reference case two
     of the three guesses meet there)."""
-    near = reachable(robot, spec.obstacles, lim.clearance_margin)
+    prob = problem(robot, q0, qf, spec, lim)
+    near = prob.obstacles
     shape = nlp.Shape(robot.name, spec.segments, len(near))
-    prob = nlp.Problem(q0, qf, near, lim, floor=spec.floor)
-    cands = guess.candidates(robot, q0, qf, spec.segments, lim.velocity, lim.jerk, near)
+    cands = guess.candidates(
+        robot, q0, qf, spec.segments, lim.velocity, lim.jerk, near, spec.container
+    )
     # a worker finds the robot by name: one the registry does not hold is solved here
     here = not _registered(robot)
     who = robot if here else robot.name
@@ -310,7 +322,7 @@ def _verified(robot: Robot, shape: nlp.Shape, prob: nlp.Problem, sol, spec, lim,
 
     def check(s):
         samples = verify.Samples.of_spline(s.trajectory)
-        return verify.check(robot, samples, spec.obstacles, lim, floor=spec.floor)
+        return dense_check(robot, samples, spec, lim)
 
     rep = check(sol)
     for _ in range(defaults.NLP_TIGHTEN_ATTEMPTS):
@@ -332,9 +344,8 @@ def _verified(robot: Robot, shape: nlp.Shape, prob: nlp.Problem, sol, spec, lim,
 
 def resolve_with(robot: Robot, q0, qf, spec: PlanSpec, lim: nlp.Limits, warm, deadline: float):
     """One solve warm-started from a previous trajectory (a repair with other limits)."""
-    near = reachable(robot, spec.obstacles, lim.clearance_margin)
-    built, hit = nlp.get(robot, nlp.Shape(robot.name, spec.segments, len(near)))
-    prob = nlp.Problem(q0, qf, near, lim, floor=spec.floor)
+    prob = problem(robot, q0, qf, spec, lim)
+    built, hit = nlp.get(robot, nlp.Shape(robot.name, spec.segments, len(prob.obstacles)))
     sol = built.solve(prob, warm, cache_hit=hit, deadline=deadline)
     if sol.stats.status is nlp.SolveStatus.TIME_LIMIT:
         raise DeadlineExceeded(f"repair solve stopped at the {spec.deadline:.1f} s deadline")
@@ -503,7 +514,7 @@ def retime_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, window: int
             peak = float(ratio.max())
             if peak < 1.0 + defaults.SHAPE_RETIME_FINISH:
                 trial = (final, unshaped) if peak <= 1.0 else shaped(sigma * peak * margin)
-                report = verify.check(robot, trial[0], spec.obstacles, lim, floor=spec.floor)
+                report = dense_check(robot, trial[0], spec, lim)
                 if report.ok and (not found or trial[0].times[-1] < found[-1][0].times[-1]):
                     found.append((trial[0], report, trial[1], it))
                 elif _geometric(report.failures):
@@ -559,7 +570,7 @@ def timed_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, need, limit_
     n = k * int(math.ceil(timing.duration / (k * dt) - 1e-9))
     times = dt * np.arange(n + 1)
     final = verify.Samples(times, *timing.evaluate(times))
-    report = verify.check(robot, final, spec.obstacles, lim, floor=spec.floor)
+    report = dense_check(robot, final, spec, lim)
     if not report.ok:
         return None, f"the re-timing NLP's motion failed the dense check ({report.failures[0]})"
     sway = _sway(robot, final.q, dt, pend)
@@ -656,7 +667,7 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
             unshaped = _derivatives(spline.warped(traj, slow, dt, spec.sample_period), dt)
         try:
             final = post_shape(robot, unshaped, spec, dt, trans, rot) if shaping_on else unshaped
-            report = verify.check(robot, final, spec.obstacles, lim, floor=spec.floor)
+            report = dense_check(robot, final, spec, lim)
             failures = report.failures
         except VerificationFailed as e:
             report, failures = None, (str(e),)
@@ -732,7 +743,7 @@ def retime_and_verify(robot, spec, lim, pend, cand: _Best, dt, deadline):
             continue
         q, qd, qdd, qddd = retime.joint_samples(traj, ret, dt)
         final = verify.Samples(dt * np.arange(q.shape[0]), q, qd, qdd, qddd)
-        report = verify.check(robot, final, spec.obstacles, lim, floor=spec.floor)
+        report = dense_check(robot, final, spec, lim)
         if report.failures:
             tried.append(f"{horizon:.2f} s: {report.failures[0]}")
             continue
@@ -824,8 +835,8 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
     check with a simulated residual within the tolerance."""
     k = int(round(spec.sample_period / dt))
     n = defaults.SWAY_SEGMENTS
-    near = reachable(robot, spec.obstacles, lim.clearance_margin)
-    prob = nlp.Problem(q0, qf, near, cand.limits, floor=spec.floor)
+    prob = problem(robot, q0, qf, spec, cand.limits)
+    near = prob.obstacles
     warm = sway_warm_start(robot, prob, cand.solution.trajectory, n, deadline)
     notes = [*cand.notes, f"nlp: pendulum inside the NLP, {n} segments"]
     built, hit = nlp.get(robot, nlp.Shape(robot.name, n, len(near), sway=True))
@@ -854,7 +865,7 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
             break
         sol = sol_k
         final = _at_rest_on_grid(sol.trajectory, dt, k)
-        report = verify.check(robot, final, spec.obstacles, lim, floor=spec.floor)
+        report = dense_check(robot, final, spec, lim)
         sway = _sway(robot, final.q, dt, pend)
         residual = sway.residual
         tried.append(

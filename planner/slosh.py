@@ -35,7 +35,7 @@ class Container:
 
     radius: float
     fill_height: float
-    height: float = 0.25
+    height: float = defaults.CONTAINER_HEIGHT
     kinematic_viscosity: float = defaults.WATER_KINEMATIC_VISCOSITY
     density: float = WATER_DENSITY
     gravity: float = defaults.GRAVITY
@@ -52,7 +52,8 @@ class Container:
             _positive(name, getattr(self, name))
         if self.fill_height > self.height:
             raise InvalidInput(
-                f"fill_height {self.fill_height} m exceeds the container height {self.height} m",
+                f"fill_height {self.fill_height} m exceeds the container height {self.height} m "
+                f"(height defaults to {defaults.CONTAINER_HEIGHT} m): the liquid would overflow",
                 field="fill_height",
             )
 

@@ -15,7 +15,7 @@ from planner.geometry import Capsule
 from planner.nlp import SolveStats
 from planner.pendulum import Pendulum
 from planner.slosh import Container
-from robots.base import ContainerPose
+from robots.base import ContainerGeometry, ContainerPose
 
 
 @dataclass(frozen=True)
@@ -70,6 +70,14 @@ class PlanSpec:
     velocity_scale: float = 1.0
     floor: float = defaults.FLOOR_Z
     deadline: float = defaults.DEADLINE  # [s] wall time for the whole plan
+
+    @property
+    def container(self) -> ContainerGeometry:
+        """The carried container's capsule: the request's container, else (a pendulum only)
+        the seed 000 cup of robots.base.ContainerGeometry."""
+        if isinstance(self.liquid, Container):
+            return ContainerGeometry(self.liquid.radius, self.liquid.height)
+        return ContainerGeometry()
 
 
 @dataclass(frozen=True)

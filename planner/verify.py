@@ -15,7 +15,7 @@ from planner import defaults
 from planner.geometry import Capsule, capsule_clearance
 from planner.nlp import Limits
 from planner.spline import SplineTrajectory
-from robots.base import Robot
+from robots.base import ContainerGeometry, Robot
 
 
 @dataclass(frozen=True)
@@ -62,9 +62,11 @@ def check(
     limits: Limits,
     required_clearance: float = 0.0,
     floor: float = defaults.FLOOR_Z,
+    container: ContainerGeometry | None = None,
 ) -> Report:
     """Check joint position, velocity and jerk limits, clearance >= ``required_clearance`` of every
-    robot capsule (container included) to every obstacle, and the container tilt."""
+    robot capsule and of the ``container``'s (default: the seed 000 cup) to every obstacle and
+    to the floor, and the container tilt."""
     names = robot.joint_names
     failures = []
     vel = np.max(np.abs(s.qd), axis=0) / limits.velocity
@@ -84,7 +86,7 @@ def check(
             f"container tilts {math.degrees(tilt):.3f} deg "
             f"at t = {s.times[np.argmax(kin.tilt)]:.3f} s"
         )
-    a, b, radii = robot.capsules(s.q)
+    a, b, radii = robot.capsules(s.q, container or ContainerGeometry())
     cap_names = robot.capsule_names
     lowest = np.minimum(a[..., 2], b[..., 2]) - radii  # (m, k)
     if lowest.min() < floor - 1e-9:

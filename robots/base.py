@@ -28,7 +28,8 @@ class UnreachableError(ValueError):
 
 @dataclass(frozen=True)
 class LinkCapsule:
-    """A robot capsule between the origins of two kinematic frames. radius [m]."""
+    """A robot capsule between the origins of two kinematic frames, given as their indices in
+    ``Kinematics.frames`` (and the columns of ``fk_casadi``'s frames). radius [m]."""
 
     name: str
     frame_a: int
@@ -38,10 +39,23 @@ class LinkCapsule:
 
 @dataclass(frozen=True)
 class ContainerGeometry:
-    """The carried container: radius [m], height [m]; its centre is the container frame origin."""
+    """The carried container: radius [m], height [m] of its wall; its centre is the container
+    frame origin (the slosh pendulum's pivot). The default is the seed 000 cup."""
 
     radius: float = 0.075
     height: float = 0.25
+
+    @property
+    def half_segment(self) -> float:
+        """Half the length [m] of the segment of the capsule that encloses the cylinder: shorter
+        than the cylinder by one radius at each end (the rim corners stand out by
+        (sqrt 2 - 1) r); zero for a squat container, whose capsule is a sphere."""
+        return max(0.5 * self.height - self.radius, 0.0)
+
+    @property
+    def extent(self) -> float:
+        """Largest distance [m] of the capsule's surface from the container centre."""
+        return self.half_segment + self.radius
 
 
 @dataclass(frozen=True)
@@ -81,19 +95,22 @@ class Kinematics:
 
 @runtime_checkable
 class Robot(Protocol):
-    """What planner/ needs of a robot arm (all arrays over the active joints)."""
+    """What planner/ needs of a robot arm (all arrays over the active joints).
+
+    The container is not part of the robot: its capsule comes from the request
+    (``ContainerGeometry``) and is placed at the container frame that the FK gives.
+    """
 
     name: str
     joint_names: tuple[str, ...]
+    frame_names: tuple[str, ...]  # the frames of Kinematics.frames, the container frame last
     position_lower: np.ndarray  # (n_joints,) [rad]
     position_upper: np.ndarray  # (n_joints,) [rad]
     velocity_limits: np.ndarray  # (n_joints,) [rad/s]
     jerk_limits: np.ndarray  # (n_joints,) [rad/s^3]
     link_capsules: tuple[LinkCapsule, ...]
-    container: ContainerGeometry
     hand_length: float  # [m] wrist centre to container centre, horizontal when upright
-    reach_centre: np.ndarray  # (3,) [m] every robot capsule stays within reach_radius of it
-    reach_radius: float  # [m]
+    reach_centre: np.ndarray  # (3,) [m] every robot capsule stays within reach(c) of it
     wrist_index: int  # index of the wrist centre in Kinematics.frames
 
     @property
@@ -102,6 +119,9 @@ class Robot(Protocol):
     @property
     def capsule_names(self) -> tuple[str, ...]:
         """Names of the robot capsules, the container last, in the order of ``capsules``."""
+
+    def reach(self, container: ContainerGeometry) -> float:
+        """Radius [m] round ``reach_centre`` that no capsule (``container``'s included) leaves."""
 
     def fk_casadi(self) -> ca.Function:
         """q (n_joints,) -> frames (3, n_frames) [m], container_rotation (3, 3)."""
@@ -116,10 +136,41 @@ class Robot(Protocol):
     def ik_path(self, positions: np.ndarray, yaws: np.ndarray, reference=None) -> np.ndarray:
         """IK of a path of upright poses (m, 3), (m,) -> (m, n_joints), on one branch."""
 
-    def capsules_casadi(self, q) -> list[tuple]:
-        """Every robot capsule for a symbolic q: [(a (3,), b (3,), radius [m]), ...], the same
-        order as ``capsules``."""
+    def capsules_casadi(self, q, radius, half) -> list[tuple]:
+        """Every capsule for a symbolic q: [(a (3,), b (3,), radius [m]), ...], the same order
+        as ``capsules``; the container's ``radius`` and ``half`` segment [m] may be symbols."""
 
-    def capsules(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Every robot capsule, the container included, for a batch q (m, n_joints):
+    def capsules(
+        self, q: np.ndarray, container: ContainerGeometry
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Every capsule, ``container`` last, for a batch q (m, n_joints):
         a (m, k, 3), b (m, k, 3) [m], radii (k,) [m]."""
+
+
+class CapsuleArm:
+    """The capsule methods of :class:`Robot`, shared by every arm: link capsules between FK frame
+    origins, and the container's capsule along the container frame's z axis (seed 000's cup
+    or the request's container)."""
+
+    link_capsules: tuple[LinkCapsule, ...]
+
+    @property
+    def capsule_names(self) -> tuple[str, ...]:
+        return tuple(c.name for c in self.link_capsules) + ("container",)
+
+    def capsules_casadi(self, q, radius, half) -> list[tuple]:
+        frames, rot = self.fk_casadi()(q)
+        out = [(frames[:, c.frame_a], frames[:, c.frame_b], c.radius) for c in self.link_capsules]
+        centre, axis = frames[:, -1], rot[:, 2]
+        return out + [(centre - half * axis, centre + half * axis, radius)]
+
+    def capsules(
+        self, q: np.ndarray, container: ContainerGeometry
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        kin = self.fk(q)
+        a = [kin.frames[:, c.frame_a] for c in self.link_capsules]
+        b = [kin.frames[:, c.frame_b] for c in self.link_capsules]
+        half = container.half_segment * kin.container_rotation[:, :, 2]
+        centre = kin.container_position
+        radii = np.array([c.radius for c in self.link_capsules] + [container.radius])
+        return np.stack(a + [centre - half], axis=1), np.stack(b + [centre + half], axis=1), radii

@@ -15,7 +15,14 @@ import casadi as ca
 import numpy as np
 
 from robots import dh
-from robots.base import ContainerGeometry, ContainerPose, Kinematics, LinkCapsule, UnreachableError
+from robots.base import (
+    CapsuleArm,
+    ContainerGeometry,
+    ContainerPose,
+    Kinematics,
+    LinkCapsule,
+    UnreachableError,
+)
 
 DH_ROWS = (
     dh.DHRow(math.pi / 2, 0.315, 0.0),  # S1
@@ -46,7 +53,7 @@ def _rz(yaw: float) -> np.ndarray:
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
-class PA10:
+class PA10(CapsuleArm):
     """The PA10-7C carrying an upright cylindrical container; implements robots.base.Robot."""
 
     name = "pa10"
@@ -58,17 +65,15 @@ class PA10:
     hand_length = HAND
     reach_centre = np.array([0.0, 0.0, L1])  # the shoulder
     wrist_index = CAPSULE_FRAMES.index(5)
+    frame_names = tuple(f"dh{i}" for i in CAPSULE_FRAMES[:-1]) + ("container",)
+    # between the origins of DH frames 1-3, 3-5 and 5-7 (columns of Kinematics.frames)
     link_capsules = (
-        LinkCapsule("upper_arm", 1, 3, 0.06),
-        LinkCapsule("forearm", 3, 5, 0.05),
-        LinkCapsule("hand", 5, 7, 0.04),
+        LinkCapsule("upper_arm", 0, 1, 0.06),
+        LinkCapsule("forearm", 1, 2, 0.05),
+        LinkCapsule("hand", 2, 3, 0.04),
     )
 
-    def __init__(self, container: ContainerGeometry | None = None):
-        self.container = container or ContainerGeometry()
-        # shoulder to wrist, wrist to container centre, then the container capsule's far end
-        half = max(0.5 * self.container.height - self.container.radius, 0.0)
-        self.reach_radius = L2 + L3 + math.hypot(HAND, half) + self.container.radius
+    def __init__(self):
         q = ca.SX.sym("q", 6)
         frames = dh.transforms_casadi(DH_ROWS, _full(q))
         pos = ca.horzcat(*[frames[i][:3, 3] for i in CAPSULE_FRAMES])
@@ -79,9 +84,10 @@ class PA10:
     def n_joints(self) -> int:
         return 6
 
-    @property
-    def capsule_names(self) -> tuple[str, ...]:
-        return tuple(c.name for c in self.link_capsules) + ("container",)
+    def reach(self, container: ContainerGeometry) -> float:
+        """Shoulder to wrist, wrist to container centre (the hand is perpendicular to the
+        container axis), then the container capsule's far end."""
+        return L2 + L3 + math.hypot(HAND, container.half_segment) + container.radius
 
     def fk_casadi(self) -> ca.Function:
         return self._fk
@@ -91,31 +97,6 @@ class PA10:
         return Kinematics(
             frames=t[:, list(CAPSULE_FRAMES)][..., :3, 3], container_rotation=t[:, 7, :3, :3] @ R7C
         )
-
-    def _container_segment(self, centre, axis):
-        # the capsule of the container's radius and height: its segment is shorter than the
-        # cylinder by one radius at each end (the rim corners stand out by (sqrt 2 - 1) r)
-        half = max(0.5 * self.container.height - self.container.radius, 0.0)
-        return centre - half * axis, centre + half * axis
-
-    def capsules_casadi(self, q) -> list[tuple]:
-        frames, rot = self._fk(q)
-        col = CAPSULE_FRAMES.index
-        out = [
-            (frames[:, col(c.frame_a)], frames[:, col(c.frame_b)], c.radius)
-            for c in self.link_capsules
-        ]
-        a, b = self._container_segment(frames[:, 3], rot[:, 2])
-        return out + [(a, b, self.container.radius)]
-
-    def capsules(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        kin = self.fk(q)
-        col = CAPSULE_FRAMES.index
-        a = [kin.frames[:, col(c.frame_a)] for c in self.link_capsules]
-        b = [kin.frames[:, col(c.frame_b)] for c in self.link_capsules]
-        ca_, cb = self._container_segment(kin.container_position, kin.container_rotation[:, :, 2])
-        radii = np.array([c.radius for c in self.link_capsules] + [self.container.radius])
-        return np.stack(a + [ca_], axis=1), np.stack(b + [cb], axis=1), radii
 
     def wrist_position(self, pose: ContainerPose) -> np.ndarray:
         """Wrist centre (frame 5 origin) of an upright container pose [m]."""

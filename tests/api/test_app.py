@@ -18,12 +18,9 @@ def test_healthz_and_robots(client):
     assert pa10["joint_names"] == ["S1", "S2", "E1", "E2", "W1", "W2"]
     assert pa10["velocity_limits"][0] == 1.0 and pa10["jerk_limits"] == [15.0] * 6
     assert pa10["position_limits"][0][1] == pytest.approx(math.radians(177))
-    assert {c["name"] for c in pa10["link_capsules"]} == {
-        "upper_arm",
-        "forearm",
-        "hand",
-        "container",
-    }
+    # the container is the request's, not the robot's
+    assert [c["name"] for c in pa10["link_capsules"]] == ["upper_arm", "forearm", "hand"]
+    assert pa10["link_capsules"][2]["frames"] == ["dh5", "container"]
 
 
 def test_slosh_modes(client):

@@ -8,7 +8,7 @@ import pytest
 import robots
 from planner import defaults, guess, nlp, pipeline, verify
 from planner.geometry import Capsule, capsule_clearance
-from robots.base import ContainerPose
+from robots.base import ContainerGeometry, ContainerPose
 from tests.factories import (
     jerk_limited_time,
     post_near_start_spec,
@@ -38,7 +38,7 @@ def _independent_dense_check(traj, obstacles, lim):
     assert np.all(np.abs(traj.jerks) <= lim.jerk * (1 + 1e-6))
     assert np.all(np.abs(qddd) <= lim.jerk * (1 + 1e-6))
     assert np.all(q >= lim.position_lower - 1e-9) and np.all(q <= lim.position_upper + 1e-9)
-    a, b, radii = ROBOT.capsules(q)
+    a, b, radii = ROBOT.capsules(q, ContainerGeometry())
     clear = (
         min(float(capsule_clearance(a, b, radii, o.a, o.b, o.radius).min()) for o in obstacles)
         if obstacles

@@ -101,7 +101,14 @@ def test_obstacles_out_of_reach_do_not_enter_the_nlp():
     robot = robots.get("pa10")
     far = Capsule(np.array([5.0, 0.0, 0.0]), np.array([5.0, 0.0, 1.0]), 0.1)
     near = Capsule(np.array([0.5, -0.3, 0.0]), np.array([0.5, -0.3, 1.0]), 0.05)
-    assert pipeline.reachable(robot, (far, near), 0.01) == (near,)
+    spec = seed_reference_spec(obstacles=(far, near))
+    assert pipeline.reachable(robot, spec, 0.01) == (near,)
+    # a wider container reaches further: an obstacle just out of the cup's reach enters
+    edge = robot.reach(spec.container) + 0.05 + 0.02
+    just = Capsule(np.array([0.0, edge, 0.0]), np.array([0.0, edge, 1.0]), 0.05)
+    pot = Container(radius=0.2, fill_height=0.1, height=0.3)
+    assert pipeline.reachable(robot, seed_reference_spec(obstacles=(just,)), 0.01) == ()
+    assert pipeline.reachable(robot, seed_reference_spec(obstacles=(just,), liquid=pot), 0.01)
 
 
 @pytest.mark.slow

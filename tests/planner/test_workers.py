@@ -72,12 +72,11 @@ def test_guesses_solved_side_by_side_give_the_plan_of_one_process(two_workers):
 
 
 def test_a_robot_the_registry_does_not_hold_is_solved_here(two_workers, monkeypatch):
-    """A worker finds the robot by name, so another instance (here a PA10 with a larger
-    container) must not go there: it would be planned with the registry's robot."""
-    from robots.base import ContainerGeometry
+    """A worker finds the robot by name, so another instance must not go there: it would be
+    planned with the registry's robot."""
     from robots.pa10 import PA10
 
-    robot = PA10(ContainerGeometry(radius=0.09, height=0.25))
+    robot = PA10()
 
     def here_only(fn, tasks, here=False):
         assert here, "sent to a worker"
@@ -89,13 +88,25 @@ def test_a_robot_the_registry_does_not_hold_is_solved_here(two_workers, monkeypa
     q0, qf = pipeline.endpoints(robot, spec, lim)
     best = pipeline.solve_nlp(robot, q0, qf, spec, lim, deadline=float("inf"))[0]
     assert best.solution.stats.success
-    # the larger container keeps the margin to the post: the plan used this robot's capsules
+    assert nlp.get(robot, nlp.Shape("pa10", 6, 1))[1]  # its NLP was built (and solved) here
+
+
+def test_the_requests_container_reaches_the_workers(two_workers):
+    """The container is an NLP parameter: a wider pot solved in the workers keeps the margin to
+    the post with its own capsule, which the seed's cup would not."""
+    from planner.slosh import Container
+
+    robot = robots.get("pa10")
+    pot = Container(radius=0.12, fill_height=0.1, height=0.25)
+    spec = seed_reference_spec(liquid=pot)
+    lim = pipeline.limits_of(robot, spec)
+    q0, qf = pipeline.endpoints(robot, spec, lim)
+    best = pipeline.solve_nlp(robot, q0, qf, spec, lim, deadline=float("inf"))[0]
     q = best.solution.trajectory.sample(0.001)[1][0]
-    a, b, radii = robot.capsules(q)
+    a, b, radii = robot.capsules(q, spec.container)
     post = spec.obstacles[0]
     clear = capsule_clearance(a, b, radii, post.a, post.b, post.radius)
-    assert radii[-1] == 0.09 and clear.min() >= 0.0
-    assert nlp.get(robot, nlp.Shape("pa10", 6, 1))[1]  # its NLP was built (and solved) here
+    assert radii[-1] == 0.12 and clear.min() >= 0.0
 
 
 def test_configure_refuses_no_process():

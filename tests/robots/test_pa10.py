@@ -7,7 +7,7 @@ import pytest
 
 import robots
 from robots import dh, pa10
-from robots.base import ContainerPose, Robot, UnreachableError
+from robots.base import ContainerGeometry, ContainerPose, Robot, UnreachableError
 
 ROBOT = robots.get("pa10")
 
@@ -114,7 +114,7 @@ def test_joint_limit_is_named():
 
 def test_capsules():
     q = ROBOT.ik(ContainerPose(np.array([0.3, -1.0, 0.2]), -math.pi / 2))
-    a, b, radii = ROBOT.capsules(q[None])
+    a, b, radii = ROBOT.capsules(q[None], ContainerGeometry())
     assert ROBOT.capsule_names == ("upper_arm", "forearm", "hand", "container")
     np.testing.assert_allclose(radii, [0.06, 0.05, 0.04, 0.075])
     np.testing.assert_allclose(a[0, 0], [0, 0, 0.315], atol=1e-12)  # upper arm from frame 1
@@ -122,7 +122,8 @@ def test_capsules():
     axis = b[0, 3] - a[0, 3]
     np.testing.assert_allclose(axis / np.linalg.norm(axis), [0, 0, 1], atol=1e-9)  # upright
     assert np.linalg.norm(axis) + 2 * 0.075 == pytest.approx(0.25)  # the container's height
-    sym = ROBOT.capsules_casadi(ca.DM(q))
+    cup = ContainerGeometry()
+    sym = ROBOT.capsules_casadi(ca.DM(q), cup.radius, cup.half_segment)
     for k, (sa, sb, r) in enumerate(sym):
         np.testing.assert_allclose(np.asarray(sa).ravel(), a[0, k], atol=1e-12)
         np.testing.assert_allclose(np.asarray(sb).ravel(), b[0, k], atol=1e-12)
@@ -133,7 +134,8 @@ def test_every_capsule_stays_within_the_reach_sphere():
     """The bound planner/ uses to drop obstacles no configuration can touch."""
     rng = np.random.default_rng(11)
     q = _random_q(rng, 5000)
-    a, b, radii = ROBOT.capsules(q)
+    pot = ContainerGeometry(radius=0.2, height=0.3)
+    a, b, radii = ROBOT.capsules(q, pot)
     far = (
         np.maximum(
             np.linalg.norm(a - ROBOT.reach_centre, axis=-1),
@@ -141,5 +143,5 @@ def test_every_capsule_stays_within_the_reach_sphere():
         )
         + radii
     )
-    assert far.max() <= ROBOT.reach_radius + 1e-9
-    assert far.max() > 0.95 * ROBOT.reach_radius  # and it is not loose
+    assert far.max() <= ROBOT.reach(pot) + 1e-9
+    assert far.max() > 0.95 * ROBOT.reach(pot)  # and it is not loose
