@@ -95,25 +95,49 @@ def _error(status: int, code: str, message: str, headers: dict | None = None) ->
     )
 
 
-@app.middleware("http")
-async def limit_body(request: Request, call_next):
-    length = request.headers.get("content-length")
-    if length is not None and (not length.isdigit() or int(length) > MAX_BODY):
-        return _error(413, "body_too_large", f"request body must be at most {MAX_BODY} bytes")
-    if length is None and request.method in ("POST", "PUT", "PATCH"):
-        body = b""
-        async for chunk in request.stream():
-            body += chunk
-            if len(body) > MAX_BODY:
-                return _error(
-                    413, "body_too_large", f"request body must be at most {MAX_BODY} bytes"
-                )
+class BodyLimit:
+    """ASGI middleware: a request body of more than ``limit`` bytes gets 413, whether it comes
+    with a Content-Length or chunked (read here, then handed on whole)."""
 
-        async def receive():
+    def __init__(self, app, limit: int = MAX_BODY) -> None:
+        self.app, self.limit = app, limit
+
+    def _too_large(self):
+        return _error(413, "body_too_large", f"request body must be at most {self.limit} bytes")
+
+    async def __call__(self, scope, receive, send):
+        if scope["type"] != "http":
+            return await self.app(scope, receive, send)
+        headers = dict(scope["headers"])
+        length = headers.get(b"content-length")
+        if length is not None:
+            if not length.isdigit() or int(length) > self.limit:
+                return await self._too_large()(scope, receive, send)
+            return await self.app(scope, receive, send)
+        if scope["method"] not in ("POST", "PUT", "PATCH"):
+            return await self.app(scope, receive, send)
+        body, more = b"", True
+        while more:
+            message = await receive()
+            if message["type"] == "http.disconnect":
+                return None
+            body += message.get("body", b"")
+            more = message.get("more_body", False)
+            if len(body) > self.limit:
+                return await self._too_large()(scope, receive, send)
+        replayed = False
+
+        async def replay():
+            nonlocal replayed
+            if replayed:
+                return await receive()
+            replayed = True
             return {"type": "http.request", "body": body, "more_body": False}
 
-        request = Request(request.scope, receive)
-    return await call_next(request)
+        return await self.app(scope, replay, send)
+
+
+app.add_middleware(BodyLimit)
 
 
 def _describe(err: dict) -> str:

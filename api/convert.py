@@ -62,6 +62,7 @@ def plan_spec(req: schemas.PlanRequest, default_deadline: float = defaults.DEADL
         velocity_scale=req.velocity_scale,
         floor=-math.inf if req.floor is None else req.floor,
         deadline=default_deadline if req.deadline is None else req.deadline,
+        spill_margin=req.spill_margin,
     )
 
 

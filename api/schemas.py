@@ -1,19 +1,45 @@
-"""Pydantic v2 models of the HTTP API v1 (the contract in ARCHITECTURE.md)."""
+"""Pydantic v2 models of the HTTP API v1 (the contract in ARCHITECTURE.md).
+
+Every field says what it is, its unit and its default; the numeric ranges come from
+planner.defaults, where the planner checks the same ranges. Numbers refuse booleans (JSON
+``false`` is not 0 here).
+"""
 
 from __future__ import annotations
 
 import math
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
 from planner import defaults
+from planner.spec import DECOMPOSITIONS, METHODS
 
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-Positive = Annotated[float, Field(gt=0, allow_inf_nan=False)]
+
+def _not_bool(value: Any) -> Any:
+    if isinstance(value, bool):
+        raise ValueError("a number is expected, not a boolean")
+    return value
+
+
+NoBool = BeforeValidator(_not_bool)
+
+
+def Number(description: str, **kw) -> Any:  # noqa: N802 (reads as a type)
+    """A finite float (never a boolean) with its description and bounds."""
+    return Annotated[float, NoBool, Field(description=description, allow_inf_nan=False, **kw)]
+
+
+def Integer(description: str, **kw) -> Any:  # noqa: N802
+    return Annotated[int, NoBool, Field(description=description, **kw)]
+
+
+Finite = Annotated[float, NoBool, Field(allow_inf_nan=False)]
 Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 ShaperName = Literal["zv", "zvd", "zvdd", "ei", "ei2", "exp"]
 RotationShaperName = Literal["zv", "zvd", "zvdd", "ei", "ei2", "exp", "zv2lin"]
+MethodName = Literal[METHODS]  # type: ignore[valid-type]
+DecompositionName = Literal[DECOMPOSITIONS]  # type: ignore[valid-type]
 
 
 class _Strict(BaseModel):
@@ -21,64 +47,115 @@ class _Strict(BaseModel):
 
 
 class Pose(_Strict):
-    """An upright container pose: centre position [m] and yaw about world z [rad]."""
+    """An upright container pose: its centre (the slosh pendulum's pivot) and its heading."""
 
-    position: Vec3
-    yaw: Annotated[float, Field(ge=-4 * math.pi, le=4 * math.pi, allow_inf_nan=False)] = 0.0
+    position: Vec3 = Field(description="container centre in the robot base frame [m]")
+    yaw: Number(
+        "heading of the container's x axis about the world z axis [rad] (radians, not degrees)",
+        ge=-4 * math.pi,
+        le=4 * math.pi,
+    ) = 0.0
 
 
 class Joints(_Strict):
-    """A configuration of every active joint [rad], in the robot's joint order."""
+    """A configuration of every active joint, in the robot's joint order (GET /v1/robots)."""
 
-    joints: Annotated[list[Finite], Field(min_length=1, max_length=16)]
+    joints: Annotated[
+        list[Finite],
+        Field(min_length=1, max_length=16, description="joint positions [rad], one per joint"),
+    ]
 
 
 class Obstacle(_Strict):
-    """A capsule: segment a-b [m] and radius [m] (a == b is a sphere)."""
+    """A capsule: the segment a-b swept by a sphere of ``radius`` (a == b is a sphere)."""
 
-    a: Vec3
-    b: Vec3
-    radius: Annotated[float, Field(gt=0, le=10, allow_inf_nan=False)]
+    a: Vec3 = Field(description="one end of the segment [m], robot base frame")
+    b: Vec3 = Field(description="the other end [m]")
+    radius: Number("radius [m]", gt=0, le=10)
 
 
 class ContainerIn(_Strict):
-    radius: Annotated[float, Field(gt=0, le=5, allow_inf_nan=False)]
-    fill_height: Annotated[float, Field(gt=0, le=10, allow_inf_nan=False)]
-    height: Annotated[float, Field(gt=0, le=10, allow_inf_nan=False)] | None = None
-    kinematic_viscosity: Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)] | None = None
-    gravity: Annotated[float, Field(gt=0, le=100, allow_inf_nan=False)] | None = None
+    """An upright cylindrical container partly filled with liquid. Its capsule (radius, height)
+    is checked for collisions; the freeboard height - fill_height bounds the wave at the wall."""
+
+    radius: Number("inner radius R [m]", ge=defaults.MIN_LENGTH, le=5)
+    fill_height: Number("liquid depth at rest h [m]", ge=defaults.MIN_LENGTH, le=10)
+    height: (
+        Number(
+            f"wall height [m]; default {defaults.CONTAINER_HEIGHT} m. A fill_height above it is "
+            "refused (422)",
+            ge=defaults.MIN_LENGTH,
+            le=10,
+        )
+        | None
+    ) = None
+    kinematic_viscosity: (
+        Number(
+            f"liquid's kinematic viscosity [m^2/s]; default water at 20 degC "
+            f"({defaults.WATER_KINEMATIC_VISCOSITY})",
+            gt=0,
+            le=1,
+        )
+        | None
+    ) = None
+    gravity: (
+        Number(
+            f"gravitational acceleration [m/s^2]; default {defaults.GRAVITY}",
+            ge=defaults.MIN_GRAVITY,
+            le=100,
+        )
+        | None
+    ) = None
 
 
 class PendulumIn(_Strict):
-    length: Annotated[float, Field(gt=0, le=100, allow_inf_nan=False)]
-    damping_ratio: Annotated[float, Field(ge=0, lt=1, allow_inf_nan=False)] = 0.0
+    """The liquid as a spherical pendulum only (no rim: no wave height is checked)."""
+
+    length: Number("pendulum length L [m] (omega = sqrt(g / L))", ge=defaults.MIN_LENGTH, le=100)
+    damping_ratio: Number("damping ratio zeta [-]; default 0", ge=0, lt=1) = 0.0
 
 
 class ContainerLiquid(_Strict):
-    container: ContainerIn
+    container: ContainerIn = Field(description="the container and its liquid")
 
 
 class PendulumLiquid(_Strict):
-    pendulum: PendulumIn
+    pendulum: PendulumIn = Field(description="the equivalent pendulum of the liquid")
 
 
 class SuppressionIn(_Strict):
-    """method: "shape" post-shapes the NLP motion (seed 000); "dp" re-times the NLP path by
-    dynamic programming (seed 002); "nlp" plans with the container's pendulum inside the NLP
-    (on 10 segments, whatever ``segments`` says: that field sizes the plain NLP it starts from);
-    "none" returns the NLP motion as it is. residual_tolerance_deg: the largest simulated
-    residual sway "dp" and "nlp" accept; max_sway_deg: "nlp"'s bound on each horizontal sway
-    component during the motion (default 10 deg, lower when a container's wave would reach its
-    rim)."""
+    """How the sloshing is suppressed."""
 
-    method: Literal["none", "shape", "dp", "nlp"] = "shape"
-    shaper: ShaperName = "zvd"
-    rotation_shaper: RotationShaperName = "zvd"
-    decomposition: Literal["container", "wrist_and_yaw"] = "container"
-    residual_tolerance_deg: Annotated[float, Field(gt=0.0, le=10.0, allow_inf_nan=False)] = (
-        defaults.RESIDUAL_TOLERANCE_DEG
+    method: MethodName = Field(
+        "shape",
+        description='"shape" post-shapes the time-optimal motion in task space (seed 000, the '
+        'default); "nlp" plans with the liquid\'s pendulum inside the NLP (10 segments); "dp" '
+        're-times the NLP path by dynamic programming (seed 002); "none" returns the NLP motion',
     )
-    max_sway_deg: Annotated[float, Field(gt=0.0, le=30.0, allow_inf_nan=False)] | None = None
+    shaper: ShaperName = Field("zvd", description='translation shaper of "shape"; default "zvd"')
+    rotation_shaper: RotationShaperName = Field(
+        "zvd", description='yaw shaper of "shape"; default "zvd"; "zv2lin" (seed 000 sec. 3.2)'
+    )
+    decomposition: DecompositionName = Field(
+        "container",
+        description='what "shape" shapes: "container" (its centre and yaw; default) or '
+        '"wrist_and_yaw" (seed 000 sec. 3.2)',
+    )
+    residual_tolerance_deg: Number(
+        f'largest simulated residual sway "nlp" and "dp" accept [deg]; default '
+        f"{defaults.RESIDUAL_TOLERANCE_DEG}",
+        gt=0.0,
+        le=10.0,
+    ) = defaults.RESIDUAL_TOLERANCE_DEG
+    max_sway_deg: (
+        Number(
+            f'"nlp": bound on each horizontal sway component in transit [deg]; default '
+            f"{defaults.SWAY_PEAK_DEG}, lower for a container where the wave would reach the rim",
+            gt=0.0,
+            le=30.0,
+        )
+        | None
+    ) = None
 
 
 PLAN_EXAMPLE = {
@@ -86,7 +163,7 @@ PLAN_EXAMPLE = {
     "start": {"position": [0.3, -1.0, 0.2], "yaw": -1.5708},
     "goal": {"position": [0.7, 0.5, 0.2], "yaw": 0.0},
     "obstacles": [{"a": [0.5, -0.3, 0.0], "b": [0.5, -0.3, 1.0], "radius": 0.05}],
-    "liquid": {"pendulum": {"length": 0.2}},
+    "liquid": {"container": {"radius": 0.075, "fill_height": 0.17}},
     "suppression": {"method": "shape", "shaper": "zvd", "rotation_shaper": "zvd"},
     "segments": 6,
     "sample_period": 0.01,
@@ -94,104 +171,194 @@ PLAN_EXAMPLE = {
 
 
 class PlanRequest(_Strict):
+    """A transfer: start and goal, obstacles, the liquid, and how to suppress its sloshing."""
+
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [PLAN_EXAMPLE]})
 
-    robot: Annotated[str, Field(min_length=1, max_length=64)] = "pa10"
-    start: Pose | Joints
-    goal: Pose | Joints
-    obstacles: Annotated[list[Obstacle], Field(max_length=32)] = []
-    liquid: ContainerLiquid | PendulumLiquid = ContainerLiquid(
-        container=ContainerIn(radius=0.075, fill_height=0.17)
+    robot: Annotated[str, Field(min_length=1, max_length=64)] = Field(
+        "pa10", description='a built-in robot (GET /v1/robots); default "pa10"'
     )
-    suppression: SuppressionIn = SuppressionIn()
-    segments: Annotated[int, Field(ge=3, le=24)] = 6
-    sample_period: Annotated[float, Field(ge=0.001, le=0.1, allow_inf_nan=False)] = 0.01
-    clearance_margin: Annotated[float, Field(ge=0, le=0.5, allow_inf_nan=False)] = 0.01
-    tilt_tolerance_deg: Annotated[float, Field(gt=0, le=10, allow_inf_nan=False)] = 1.0
-    velocity_scale: Annotated[float, Field(gt=0, le=1, allow_inf_nan=False)] = 1.0
-    floor: Annotated[float, Field(ge=-10, le=10, allow_inf_nan=False)] | None = 0.0
-    deadline: Annotated[float, Field(gt=0, le=120, allow_inf_nan=False)] | None = None
+    start: Pose | Joints = Field(description="start: a container pose or joint positions")
+    goal: Pose | Joints = Field(description="goal: a container pose or joint positions")
+    obstacles: Annotated[list[Obstacle], Field(max_length=32)] = Field(
+        [], description="capsule obstacles; default none"
+    )
+    liquid: ContainerLiquid | PendulumLiquid = Field(
+        ContainerLiquid(container=ContainerIn(radius=0.075, fill_height=0.17)),
+        description="the liquid: a container (default: seed 000's, R 0.075 m, 0.17 m of water, "
+        "0.25 m high) or a pendulum",
+    )
+    suppression: SuppressionIn = Field(SuppressionIn(), description="the suppression method")
+    segments: Integer(
+        f"cubic-spline segments of the NLP; default {defaults.SEGMENTS}", ge=3, le=24
+    ) = defaults.SEGMENTS
+    sample_period: Number(
+        f"time step of the returned trajectory [s]; default {defaults.SAMPLE_PERIOD}",
+        ge=0.001,
+        le=0.1,
+    ) = defaults.SAMPLE_PERIOD
+    clearance_margin: Number(
+        f"smallest distance kept to every obstacle and to the floor [m]; default "
+        f"{defaults.CLEARANCE_MARGIN}",
+        ge=0,
+        le=0.5,
+    ) = defaults.CLEARANCE_MARGIN
+    tilt_tolerance_deg: Number(
+        f"largest tilt of the container axis off vertical [deg]; default "
+        f"{defaults.TILT_TOLERANCE_DEG}",
+        gt=0,
+        le=10,
+    ) = defaults.TILT_TOLERANCE_DEG
+    velocity_scale: Number(
+        "fraction of every joint velocity limit the motion may use [-]; default 1", gt=0, le=1
+    ) = 1.0
+    floor: (
+        Number(
+            f"height of the floor plane no capsule may go below [m]; default "
+            f"{defaults.FLOOR_Z}; null: no floor",
+            ge=-10,
+            le=10,
+        )
+        | None
+    ) = defaults.FLOOR_Z
+    deadline: (
+        Number(
+            f"wall time for the whole plan [s]; default the server's (SLOSH_DEADLINE, "
+            f"{defaults.DEADLINE})",
+            gt=0,
+            le=120,
+        )
+        | None
+    ) = None
+    spill_margin: Number(
+        f"how far the wave at the wall stays below the rim [m]; default {defaults.SPILL_MARGIN}",
+        ge=0,
+        le=1,
+    ) = defaults.SPILL_MARGIN
 
 
 class TrajectoryPoint(BaseModel):
-    positions: list[float]
-    velocities: list[float]
-    accelerations: list[float]
-    time_from_start: float
+    positions: list[float] = Field(description="joint positions [rad]")
+    velocities: list[float] = Field(description="joint velocities [rad/s]")
+    accelerations: list[float] = Field(description="joint accelerations [rad/s^2]")
+    time_from_start: float = Field(description="[s]")
 
 
 class Trajectory(BaseModel):
-    """Mirrors ROS trajectory_msgs/JointTrajectory."""
+    """The joint trajectory; mirrors ROS trajectory_msgs/JointTrajectory."""
 
-    joint_names: list[str]
-    points: list[TrajectoryPoint]
+    joint_names: list[str] = Field(description="the robot's active joints, in order")
+    points: list[TrajectoryPoint] = Field(description="uniform in time, sample_period apart")
 
 
 class ContainerPath(BaseModel):
-    times: list[float]
-    positions: list[list[float]]
-    yaw: list[float]
+    """The container centre along the returned trajectory (forward kinematics)."""
+
+    times: list[float] = Field(description="[s], the trajectory's")
+    positions: list[list[float]] = Field(description="container centre [m] per time")
+    yaw: list[float] = Field(description="container heading [rad], unwrapped")
 
 
 class Knots(BaseModel):
-    times: list[float]
-    positions: list[list[float]]
+    """The knots of the NLP's cubic spline (before suppression)."""
+
+    times: list[float] = Field(description="[s]")
+    positions: list[list[float]] = Field(description="joint positions [rad] per knot")
 
 
 class SloshModelOut(BaseModel):
-    omega: float
-    zeta: float
-    pendulum_length: float
-    omega_min: float
-    omega_max: float
+    """The first sloshing mode used, as a pendulum."""
+
+    omega: float = Field(description="natural frequency [rad/s]")
+    zeta: float = Field(description="damping ratio [-]")
+    pendulum_length: float = Field(description="[m]")
+    omega_min: float = Field(
+        description="lowest frequency the motion's vertical acceleration "
+        "sweeps (seed 000 sec. 4) [rad/s]"
+    )
+    omega_max: float = Field(description="highest such frequency [rad/s]")
 
 
 class MetricsOut(BaseModel):
-    motion_time: float
-    motion_time_unshaped: float
-    residual_sway_deg: float
-    residual_sway_unshaped_deg: float
-    max_sway_deg: float
-    min_clearance: float | None
-    max_velocity_ratio: float
-    max_jerk_ratio: float
-    max_tilt_deg: float
+    """What the independent checks measured on the returned motion (1 ms grid)."""
+
+    motion_time: float = Field(description="duration of the returned motion [s]")
+    motion_time_unshaped: float = Field(description="duration of the NLP motion [s]")
+    residual_sway_deg: float = Field(
+        description="largest sway of the simulated nonlinear pendulum in the 5 s after the "
+        "motion [deg]"
+    )
+    residual_sway_unshaped_deg: float = Field(description="the same for the NLP motion [deg]")
+    max_sway_deg: float = Field(description="largest sway while moving [deg]")
+    min_clearance: float | None = Field(
+        description="smallest distance of any capsule to any obstacle [m]; null: no obstacle"
+    )
+    max_velocity_ratio: float = Field(description="largest |joint velocity| / limit [-]")
+    max_jerk_ratio: float = Field(description="largest |joint jerk| / limit [-]")
+    max_tilt_deg: float = Field(description="largest tilt of the container axis [deg]")
+    max_wave_height: float | None = Field(
+        None,
+        description="highest free surface at the wall above rest while moving [m] (the larger "
+        "of the multi-mode model, seed 003 eq. 4, and the pendulum); null: pendulum only",
+    )
+    residual_wave_height: float | None = Field(
+        None, description="the same in the 5 s after the motion [m]; null: pendulum only"
+    )
+    freeboard: float | None = Field(
+        None, description="height - fill_height [m]; null: pendulum only (no rim)"
+    )
 
 
 class SolverOut(BaseModel):
-    status: str
+    """IPOPT's outcome for the NLP that the returned motion comes from."""
+
+    status: str = Field(description="IPOPT's return status")
     success: bool
     iterations: int
-    solve_time_s: float
-    cache_hit: bool
+    solve_time_s: float = Field(description="[s]")
+    cache_hit: bool = Field(description="the NLP was built before this request")
 
 
 class PlanResponse(BaseModel):
+    """A verified plan: the figures first, then the trajectory."""
+
+    metrics: MetricsOut
+    slosh_model: SloshModelOut
+    solver: SolverOut
+    notes: list[str] = Field(description="what the planner did beyond the plain solve")
     trajectory: Trajectory
     container: ContainerPath
     knots: Knots
-    slosh_model: SloshModelOut
-    metrics: MetricsOut
-    solver: SolverOut
-    notes: list[str]
 
 
 class ErrorDetail(BaseModel):
-    code: str
-    message: str
+    code: str = Field(description="stable machine-readable code, e.g. unreachable_goal")
+    message: str = Field(description="what is wrong, naming the field, the value and the unit")
 
 
 class ErrorBody(BaseModel):
+    """Every error the service sends has this body."""
+
     error: ErrorDetail
 
 
+class LinkCapsuleOut(BaseModel):
+    name: str
+    frames: list[str] = Field(description="the two frames whose origins the segment joins")
+    radius: float = Field(description="[m]")
+
+
 class RobotOut(BaseModel):
+    """A robot the service knows."""
+
     name: str
     joint_names: list[str]
-    position_limits: list[list[float]]
-    velocity_limits: list[float]
-    jerk_limits: list[float]
-    link_capsules: list[dict]
+    position_limits: list[list[float]] = Field(description="[lower, upper] per joint [rad]")
+    velocity_limits: list[float] = Field(description="per joint [rad/s]")
+    jerk_limits: list[float] = Field(description="per joint [rad/s^3]")
+    link_capsules: list[LinkCapsuleOut] = Field(
+        description="the robot's collision capsules (the container's comes from the request)"
+    )
 
 
 class SloshModesRequest(_Strict):
@@ -203,15 +370,15 @@ class SloshModesRequest(_Strict):
     )
 
     container: ContainerIn
-    n_modes: Annotated[int, Field(ge=1, le=20)] = 1
+    n_modes: Integer("how many asymmetric modes; default 1", ge=1, le=20) = 1
 
 
 class SloshModeOut(BaseModel):
-    omega: float
-    frequency_hz: float
-    zeta: float
-    pendulum_length: float
-    mass_fraction: float
+    omega: float = Field(description="natural frequency [rad/s] (seed 001 eq. 1)")
+    frequency_hz: float = Field(description="[Hz]")
+    zeta: float = Field(description="damping ratio [-] (seed 001/003 eq. 2)")
+    pendulum_length: float = Field(description="g / omega^2 [m]")
+    mass_fraction: float = Field(description="sloshing mass / liquid mass [-]")
 
 
 class SloshModesResponse(BaseModel):
@@ -223,20 +390,36 @@ class ShaperRequest(_Strict):
         extra="forbid", json_schema_extra={"examples": [{"type": "zvd", "omega": 7.0, "zeta": 0.0}]}
     )
 
-    type: RotationShaperName
-    omega: Annotated[float, Field(gt=0, le=1e4, allow_inf_nan=False)]
-    zeta: Annotated[float, Field(ge=0, lt=1, allow_inf_nan=False)] = 0.0
-    vibration: Annotated[float, Field(gt=0, lt=0.5, allow_inf_nan=False)] | None = None
-    # zv2lin: yaw rate [rad/s], pendulum radius from the yaw axis [m], yaw travel [rad]
-    angular_velocity: Annotated[float, Field(gt=0, le=10, allow_inf_nan=False)] | None = None
-    radius: Annotated[float, Field(gt=0, le=5, allow_inf_nan=False)] | None = None
-    travel: Annotated[float, Field(gt=0, le=4 * math.pi, allow_inf_nan=False)] | None = None
+    type: RotationShaperName = Field(description="the shaper")
+    omega: Number("natural frequency [rad/s]", ge=defaults.MIN_OMEGA, le=1e4)
+    zeta: Number("damping ratio [-]; default 0", ge=0, lt=1) = 0.0
+    vibration: (
+        Number(
+            f"ei, ei2: tolerable residual vibration [-]; default {defaults.EI_VIBRATION}",
+            ge=defaults.MIN_VIBRATION,
+            lt=0.5,
+        )
+        | None
+    ) = None
+    angular_velocity: (
+        Number("zv2lin (required): yaw rate [rad/s]", ge=defaults.MIN_ANGULAR_VELOCITY, le=10)
+        | None
+    ) = None
+    radius: (
+        Number(
+            "zv2lin (required): pendulum distance from the yaw axis [m]",
+            ge=defaults.MIN_LENGTH,
+            le=5,
+        )
+        | None
+    ) = None
+    travel: Number("zv2lin: yaw travel [rad]; default pi/2", gt=0, le=4 * math.pi) | None = None
 
 
 class ShaperResponse(BaseModel):
     """Impulse amplitudes and times [s]; for the exponential filter ("exp") its impulse response
     integrated over 100 equal steps of its period (weights at the step starts)."""
 
-    amplitudes: list[float]
-    times: list[float]
-    duration: float
+    amplitudes: list[float] = Field(description="[-], summing to 1")
+    times: list[float] = Field(description="[s]")
+    duration: float = Field(description="the shaper's length (its delay) [s]")

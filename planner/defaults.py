@@ -6,6 +6,12 @@ import os
 
 GRAVITY = 9.81  # [m/s^2]
 WATER_KINEMATIC_VISCOSITY = 1.004e-6  # [m^2/s], water at 20 degC
+# the physical range of inputs, shared by the planner's checks and the API schema
+MIN_LENGTH = 1e-3  # [m] smallest container radius, fill height and height
+MIN_GRAVITY = 0.1  # [m/s^2] (Pluto's surface: 0.62)
+MIN_OMEGA = 0.01  # [rad/s] slowest mode a shaper is designed for (a 628 s period)
+MIN_VIBRATION = 1e-3  # smallest tolerable vibration of an EI shaper (use ZVD/ZVDD below it)
+MIN_ANGULAR_VELOCITY = 1e-3  # [rad/s] slowest yaw rate ZV2lin is designed for
 CONTAINER_HEIGHT = 0.25  # [m] wall height of a container whose request gives none (seed 000 cup)
 
 RESIDUAL_WINDOW = 5.0  # [s] residual sway: largest angle in this window after the motion ends

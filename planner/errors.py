@@ -70,5 +70,11 @@ class VerificationFailed(PlannerError):
     code = "verification_failed"
 
 
+class WouldSpill(PlannerError):
+    """No verified motion keeps the wave at the wall below the rim less the spill margin."""
+
+    code = "would_spill"
+
+
 class DeadlineExceeded(PlannerError):
     code = "deadline_exceeded"

@@ -21,7 +21,19 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 import robots
-from planner import defaults, guess, nlp, retime, shapetime, shaping, slosh, spline, verify, workers
+from planner import (
+    defaults,
+    guess,
+    nlp,
+    retime,
+    shapetime,
+    shaping,
+    slosh,
+    spill,
+    spline,
+    verify,
+    workers,
+)
 from planner.errors import (
     DeadlineExceeded,
     GoalInCollision,
@@ -33,6 +45,7 @@ from planner.errors import (
     UnreachableGoal,
     UnreachableStart,
     VerificationFailed,
+    WouldSpill,
 )
 from planner.geometry import capsule_clearance, segment_distance
 from planner.pendulum import Pendulum, simulate
@@ -762,17 +775,15 @@ def retime_and_verify(robot, spec, lim, pend, cand: _Best, dt, deadline):
 
 
 def sway_bound(spec: PlanSpec, pend: Pendulum) -> float:
-    """The "nlp" bound on each horizontal sway component in transit [rad]: the request's, else
-    the default lowered, for a container, so that the sway angle of both components together
-    (up to sqrt 2 times the bound) stays below the one whose wave reaches the rim (seed 003
-    eq. 4)."""
-    if spec.suppression.max_sway_deg is not None:
-        return math.radians(spec.suppression.max_sway_deg)
-    bound = math.radians(defaults.SWAY_PEAK_DEG)
+    """The "nlp" bound on each horizontal sway component in transit [rad]: the request's (else
+    SWAY_PEAK_DEG), and for a container at most the rim rule's (planner.spill.allowed_sway: the
+    pendulum's wave keeps the spill margin below the rim), divided by sqrt 2 since both
+    components together reach up to sqrt 2 times the bound."""
+    requested = spec.suppression.max_sway_deg
+    bound = math.radians(defaults.SWAY_PEAK_DEG if requested is None else requested)
     if isinstance(spec.liquid, slosh.Container):
-        mode = slosh.modes(spec.liquid)[0]
-        wall = float(slosh.wave_height([[pend.length]], spec.liquid, [mode.xi])[0])
-        bound = min(bound, math.asin(min(spec.liquid.freeboard / wall, 1.0)) / math.sqrt(2))
+        rim = spill.allowed_sway(spec.liquid, spec.spill_margin) / math.sqrt(2)
+        bound = min(bound, rim)
     return bound
 
 
@@ -889,14 +900,149 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
     return best, final, original, report, notes + tried, sway
 
 
-def _sway(robot: Robot, q: np.ndarray, dt: float, pend: Pendulum):
-    """Simulated sway of the container's pendulum, on a grid of at most 10 ms."""
+def _sway_grid(robot: Robot, q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """The container path of a dense motion on a grid of at most 10 ms: times (m,) [s],
+    positions (m, 3) [m]."""
     step = max(int(round(0.01 / dt)), 1)
     qs = q[::step]
     if (q.shape[0] - 1) % step:
         qs = np.vstack([qs, q[-1:]])
-    pos = robot.fk(qs).container_position
-    return simulate(dt * step * np.arange(qs.shape[0]), pos, pend)
+    return dt * step * np.arange(qs.shape[0]), robot.fk(qs).container_position
+
+
+def _sway(robot: Robot, q: np.ndarray, dt: float, pend: Pendulum):
+    """Simulated sway of the container's pendulum, on a grid of at most 10 ms."""
+    return simulate(*_sway_grid(robot, q, dt), pend)
+
+
+def liquid_check(robot: Robot, q: np.ndarray, dt: float, spec: PlanSpec, sway):
+    """The rim rule on a final motion (planner.spill): the wave of the request's container,
+    from its simulated sway ``sway`` and the multi-mode model; None for a pendulum only (no rim
+    to check)."""
+    if not isinstance(spec.liquid, slosh.Container):
+        return None
+    t, pos = _sway_grid(robot, q, dt)
+    return spill.check(spill.wave(t, pos, sway, spec.liquid), spec.liquid, spec.spill_margin)
+
+
+def run_method(robot, q0, qf, spec: PlanSpec, lim, pend, candidates, dt, deadline):
+    """The request's suppression method on the NLP candidates (the first SHAPED_CANDIDATES for
+    "shape", whose post-shaping may favour a slower local optimum; the fastest otherwise); the
+    fastest verified outcome: (NLP solution, final motion, unshaped motion, dense report, notes,
+    the final motion's simulated sway)."""
+    outcome, errors = None, []
+    method = spec.suppression.method
+    for cand in candidates[: defaults.SHAPED_CANDIDATES if method == "shape" else 1]:
+        if outcome is not None and time.perf_counter() > deadline:
+            break
+        try:
+            if method == "dp":
+                result = retime_and_verify(robot, spec, lim, pend, cand, dt, deadline)
+            elif method == "nlp":
+                result = sway_and_verify(robot, q0, qf, spec, lim, pend, cand, dt, deadline)
+            else:
+                result = suppress_and_verify(robot, q0, qf, spec, lim, pend, cand, dt, deadline)
+        except (VerificationFailed, SolverFailed) as e:
+            errors.append(f"{cand.name}: {e}")
+            continue
+        except DeadlineExceeded as e:  # a verified motion of an earlier candidate still counts
+            errors.append(f"{cand.name}: {e}")
+            break
+        if outcome is None or result[1].times[-1] < outcome[1].times[-1]:
+            outcome = result
+    if outcome is None:
+        if time.perf_counter() > deadline:  # a solve stopped there: out of time, not infeasible
+            raise DeadlineExceeded(
+                f"no verified trajectory within the {spec.deadline:.1f} s deadline "
+                f"({'; '.join(errors)})"
+            )
+        raise VerificationFailed("; ".join(errors))
+    if outcome[5] is None:  # "nlp" and "dp" simulated their final motion already
+        outcome = (*outcome[:5], _sway(robot, outcome[1].q, dt, pend))
+    return outcome
+
+
+def _gentler(spec: PlanSpec, pend: Pendulum, candidates, slow: float, sway_scale: float):
+    """The request and NLP candidates of a run that raises a lower wave: each candidate's
+    motion ``slow`` times slower (accelerations 1 / slow^2: what "shape", "dp" and "none"
+    start from), and "nlp"'s bound on the sway in transit scaled by ``sway_scale``."""
+    cands = [
+        replace(c, solution=replace(c.solution, trajectory=c.solution.trajectory.time_scaled(slow)))
+        for c in candidates
+    ]
+    if spec.suppression.method == "nlp":
+        bound = math.degrees(sway_bound(spec, pend) * sway_scale)
+        spec = replace(spec, suppression=replace(spec.suppression, max_sway_deg=bound))
+    return spec, cands
+
+
+def _rim_bound(spec: PlanSpec, pend: Pendulum) -> float | None:
+    """The "nlp" sway bound [rad] when the rim rule, not the request or the default, sets it."""
+    if spec.suppression.method != "nlp" or not isinstance(spec.liquid, slosh.Container):
+        return None
+    requested = spec.suppression.max_sway_deg
+    loose = math.radians(defaults.SWAY_PEAK_DEG if requested is None else requested)
+    bound = sway_bound(spec, pend)
+    return bound if bound < loose else None
+
+
+def check_freeboard(spec: PlanSpec) -> None:
+    """Every motion raises some wave: a freeboard not above the spill margin keeps none in."""
+    if not (math.isfinite(spec.spill_margin) and spec.spill_margin >= 0.0):
+        raise InvalidInput(
+            f"spill_margin must be >= 0, got {spec.spill_margin!r} m", field="spill_margin"
+        )
+    c = spec.liquid
+    if isinstance(c, slosh.Container) and c.freeboard <= spec.spill_margin:
+        raise WouldSpill(
+            f"the freeboard ({c.freeboard * 1000:.1f} mm: height {c.height} m - fill_height "
+            f"{c.fill_height} m) is not above the spill_margin ({spec.spill_margin * 1000:.1f} "
+            "mm): no motion keeps the liquid in",
+            field="liquid.container.height",
+        )
+
+
+def keep_in(robot, q0, qf, spec: PlanSpec, lim, pend, candidates, dt, deadline):
+    """run_method, then the rim rule: a motion whose wave would reach the rim less the spill
+    margin is planned again gentler (the linear model's wave scales with the accelerations, so
+    the NLP motion is slowed by 1.05 sqrt(wave / allowed) and "nlp"'s sway bound lowered by
+    1.05 wave / allowed), at most SPILL_ATTEMPTS times. Returns (outcome, spill report or None,
+    notes); raises WouldSpill when no verified motion keeps the liquid in."""
+    try:
+        outcome = run_method(robot, q0, qf, spec, lim, pend, candidates, dt, deadline)
+    except VerificationFailed as e:
+        rim = _rim_bound(spec, pend)
+        if rim is None:
+            raise
+        raise WouldSpill(
+            f"nlp: no verified motion holds the sway to {math.degrees(rim):.2f} deg, which keeps "
+            f"the wave {spec.spill_margin * 1000:.1f} mm below the rim ({e})"
+        ) from None
+    report = liquid_check(robot, outcome[1].q, dt, spec, outcome[5])
+    slow, scale, notes = 1.0, 1.0, []
+    for attempt in range(defaults.SPILL_ATTEMPTS + 1):
+        if report is None or report.ok:
+            return outcome, report, notes
+        if attempt == defaults.SPILL_ATTEMPTS:
+            break
+        if time.perf_counter() > deadline:
+            raise WouldSpill(f"{report.message()}; no gentler motion within the deadline")
+        ratio = report.worst / report.allowed
+        slow *= 1.05 * math.sqrt(ratio)
+        scale /= 1.05 * ratio
+        how = (
+            f"with the sway bound scaled by {scale:.2f}"
+            if spec.suppression.method == "nlp"
+            else f"from the NLP motion {slow:.2f} x slower"
+        )
+        notes.append(f"spill: {report.message()}; planned again {how}")
+        gentle_spec, cands = _gentler(spec, pend, candidates, slow, scale)
+        try:
+            outcome = run_method(robot, q0, qf, gentle_spec, lim, pend, cands, dt, deadline)
+        except (VerificationFailed, SolverFailed, DeadlineExceeded) as e:
+            raise WouldSpill(f"{report.message()}; a gentler motion failed: {e}") from None
+        report = liquid_check(robot, outcome[1].q, dt, spec, outcome[5])
+    raise WouldSpill(f"{report.message()}, after {defaults.SPILL_ATTEMPTS} gentler plans")
 
 
 def plan(spec: PlanSpec) -> PlanResult:
@@ -918,6 +1064,7 @@ def plan(spec: PlanSpec) -> PlanResult:
     robot = robot_of(spec.robot)
     lim = limits_of(robot, spec)
     pend = pendulum_of(spec.liquid)
+    check_freeboard(spec)
     q0, qf = endpoints(robot, spec, lim)
     check_clear(robot, q0, spec, "start")
     check_clear(robot, qf, spec, "goal")
@@ -927,39 +1074,11 @@ def plan(spec: PlanSpec) -> PlanResult:
         )
     dt, k = _fine_dt(spec.sample_period)
     candidates = solve_nlp(robot, q0, qf, spec, lim, deadline)
-    # each method gives (NLP solution, final motion, unshaped motion, dense report, notes, the
-    # final motion's simulated sway or None)
-    outcome, errors = None, []
-    for cand in candidates[
-        : defaults.SHAPED_CANDIDATES if spec.suppression.method == "shape" else 1
-    ]:
-        if outcome is not None and time.perf_counter() > deadline:
-            break
-        try:
-            if spec.suppression.method == "dp":
-                result = retime_and_verify(robot, spec, lim, pend, cand, dt, deadline)
-            elif spec.suppression.method == "nlp":
-                result = sway_and_verify(robot, q0, qf, spec, lim, pend, cand, dt, deadline)
-            else:
-                result = suppress_and_verify(robot, q0, qf, spec, lim, pend, cand, dt, deadline)
-        except (VerificationFailed, SolverFailed) as e:
-            errors.append(f"{cand.name}: {e}")
-            continue
-        except DeadlineExceeded as e:  # a verified motion of an earlier candidate still counts
-            errors.append(f"{cand.name}: {e}")
-            break
-        if outcome is None or result[1].times[-1] < outcome[1].times[-1]:
-            outcome = result
-    if outcome is None:
-        if time.perf_counter() > deadline:  # a solve stopped there: out of time, not infeasible
-            raise DeadlineExceeded(
-                f"no verified trajectory within the {spec.deadline:.1f} s deadline "
-                f"({'; '.join(errors)})"
-            )
-        raise VerificationFailed("; ".join(errors))
+    outcome, wave, spill_notes = keep_in(robot, q0, qf, spec, lim, pend, candidates, dt, deadline)
     best, final, unshaped, report, notes, sway = outcome
-    if sway is None:  # "nlp" and "dp" simulated their final motion already
-        sway = _sway(robot, final.q, dt, pend)
+    notes = [*notes, *spill_notes]
+    if wave is None:
+        notes.append("pendulum only: no container rim was given, so no wave height was checked")
     # without suppression (and no repair) the final motion is the unshaped one: simulated once
     sway_unshaped = sway if unshaped is final else _sway(robot, unshaped.q, dt, pend)
     kin = robot.fk(final.q)  # once, on the dense grid; the response takes every k-th sample
@@ -975,6 +1094,9 @@ def plan(spec: PlanSpec) -> PlanResult:
         max_velocity_ratio=float(report.velocity_ratio.max()),
         max_jerk_ratio=float(report.jerk_ratio.max()),
         max_tilt_deg=math.degrees(report.max_tilt),
+        max_wave_height=None if wave is None else wave.wave.peak,
+        residual_wave_height=None if wave is None else wave.wave.residual,
+        freeboard=None if wave is None else wave.freeboard,
     )
     return PlanResult(
         joint_names=robot.joint_names,

@@ -23,12 +23,21 @@ from planner.errors import InvalidInput
 
 
 def _check(omega: float, zeta: float) -> None:
-    if not (math.isfinite(omega) and omega > 0.0):
+    if not (math.isfinite(omega) and omega >= defaults.MIN_OMEGA):
         raise InvalidInput(
-            f"omega must be a positive finite number, got {omega!r} rad/s", field="omega"
+            f"omega must be a finite number >= {defaults.MIN_OMEGA} rad/s, got {omega!r} rad/s",
+            field="omega",
         )
     if not (math.isfinite(zeta) and 0.0 <= zeta < 1.0):
         raise InvalidInput(f"zeta must be in [0, 1), got {zeta!r}", field="zeta")
+
+
+def _check_vibration(vibration: float) -> None:
+    if not (defaults.MIN_VIBRATION <= vibration < 0.5):
+        raise InvalidInput(
+            f"tolerable vibration must be in [{defaults.MIN_VIBRATION}, 0.5), got {vibration!r}",
+            field="vibration",
+        )
 
 
 def damped_period(omega: float, zeta: float) -> float:
@@ -200,10 +209,7 @@ def ei(omega: float, zeta: float = 0.0, vibration: float = defaults.EI_VIBRATION
     With damping, the pattern parameter v of [(1+v)/4, (1-v)/2, (1+v)/4] is solved (brentq) so
     that the damped shaper's residual at omega is exactly ``vibration``.
     """
-    if not (0.0 < vibration < 0.5):
-        raise InvalidInput(
-            f"tolerable vibration must be in (0, 0.5), got {vibration!r}", field="vibration"
-        )
+    _check_vibration(vibration)
 
     def gap(v):
         return (
@@ -221,10 +227,7 @@ def ei2(omega: float, zeta: float = 0.0, vibration: float = defaults.EI_VIBRATIO
     Zero vibration at the design omega (the pattern alternates to zero, damped or not), humps of
     height ``vibration`` either side (exact for zeta = 0).
     """
-    if not (0.0 < vibration < 0.5):
-        raise InvalidInput(
-            f"tolerable vibration must be in (0, 0.5), got {vibration!r}", field="vibration"
-        )
+    _check_vibration(vibration)
     return _from_pattern("ei2", _ei2_pattern(vibration), omega, zeta, vibration=vibration)
 
 

@@ -24,6 +24,15 @@ def _positive(name: str, value: float) -> float:
     return float(value)
 
 
+def _csch(x: float) -> float:
+    """1 / sinh(x) for x > 0, without overflow (0 beyond sinh's float range)."""
+    return 0.0 if x > 700.0 else 1.0 / math.sinh(x)
+
+
+def _sech(x: float) -> float:
+    return 0.0 if x > 700.0 else 1.0 / math.cosh(x)
+
+
 @dataclass(frozen=True)
 class Container:
     """An upright cylindrical container partly filled with liquid.
@@ -41,6 +50,8 @@ class Container:
     gravity: float = defaults.GRAVITY
 
     def __post_init__(self) -> None:
+        # positive in any unit system; the API holds SI values to their physical ranges
+        # (planner.defaults.MIN_LENGTH, MIN_GRAVITY) and modes() refuses a degenerate mode
         for name in (
             "radius",
             "fill_height",
@@ -131,7 +142,7 @@ def damping_ratio(container: Container, xi: float = 1.8412) -> float:
         container.gravity,
     )
     x = xi * h / r
-    bracket = 1.0 + 0.318 / math.sinh(x) * (1.0 + (1.0 - h / r) / math.cosh(x))
+    bracket = 1.0 + 0.318 * _csch(x) * (1.0 + (1.0 - h / r) * _sech(x))
     return 0.92 * math.sqrt(nu / math.sqrt(g * r**3)) * bracket
 
 
@@ -148,6 +159,13 @@ def modes(container: Container, n_modes: int = 1) -> tuple[SloshMode, ...]:
         omega = natural_frequency(container, xi)
         zeta = damping_ratio(container, xi)
         frac = mass_fraction(container, xi)
+        if not (omega > 0.0 and math.isfinite(container.gravity / omega**2 + zeta + frac)):
+            raise InvalidInput(
+                f"the container (radius {container.radius} m, fill_height "
+                f"{container.fill_height} m, gravity {container.gravity} m/s^2) has no finite "
+                f"sloshing mode {i}: a value is outside its physical range",
+                field="container",
+            )
         m = frac * container.liquid_mass
         out.append(
             SloshMode(

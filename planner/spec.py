@@ -70,6 +70,7 @@ class PlanSpec:
     velocity_scale: float = 1.0
     floor: float = defaults.FLOOR_Z
     deadline: float = defaults.DEADLINE  # [s] wall time for the whole plan
+    spill_margin: float = defaults.SPILL_MARGIN  # [m] the wave keeps this far below the rim
 
     @property
     def container(self) -> ContainerGeometry:
@@ -96,7 +97,8 @@ class SloshModel:
 class Metrics:
     """motion_time [s]; motion_time_unshaped [s] of the NLP solution; sway angles [deg] of the
     simulated nonlinear spherical pendulum (residual: largest in the 5 s after the end);
-    min_clearance [m] on the dense grid; ratios: largest |q'| / limit and |q'''| / limit."""
+    min_clearance [m] on the dense grid; ratios: largest |q'| / limit and |q'''| / limit;
+    wave heights [m] at the container wall above rest (planner.spill), None for a pendulum."""
 
     motion_time: float
     motion_time_unshaped: float
@@ -107,6 +109,9 @@ class Metrics:
     max_velocity_ratio: float
     max_jerk_ratio: float
     max_tilt_deg: float
+    max_wave_height: float | None = None  # [m] at the wall in transit; None: no container
+    residual_wave_height: float | None = None  # [m] at the wall after the motion
+    freeboard: float | None = None  # [m] height - fill_height
 
 
 @dataclass(frozen=True)

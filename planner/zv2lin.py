@@ -151,13 +151,15 @@ def zv2lin(
     """ZV2lin for the pendulum (omega [rad/s], zeta) at ``radius`` [m] from the yaw axis, for a
     yaw of ``travel`` [rad] at ``angular_velocity`` [rad/s]. Designs are cached by the rounded
     parameters; the design time of an uncached call is in ``params["design_time_s"]``."""
-    for name, v, lo in (
-        ("omega", omega, 0.0),
-        ("angular_velocity", abs(angular_velocity), 0.0),
-        ("radius", radius, 0.0),
+    for name, v, lo, unit in (
+        ("omega", omega, defaults.MIN_OMEGA, "rad/s"),
+        ("angular_velocity", abs(angular_velocity), defaults.MIN_ANGULAR_VELOCITY, "rad/s"),
+        ("radius", radius, defaults.MIN_LENGTH, "m"),
     ):
-        if not (math.isfinite(v) and v > lo):
-            raise InvalidInput(f"{name} must be a positive finite number, got {v!r}", field=name)
+        if not (math.isfinite(v) and v >= lo):
+            raise InvalidInput(
+                f"{name} must be a finite number >= {lo} {unit}, got {v!r} {unit}", field=name
+            )
     if not (math.isfinite(zeta) and 0.0 <= zeta < 1.0):
         raise InvalidInput(f"zeta must be in [0, 1), got {zeta!r}", field="zeta")
     if not (math.isfinite(travel) and abs(travel) > 0.0):

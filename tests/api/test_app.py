@@ -99,7 +99,7 @@ def test_non_finite_and_malformed_bodies(client):
     r = client.post("/v1/plans", content=b"{not json", headers={"content-type": "application/json"})
     assert r.status_code == 422 and r.json()["error"]["code"] == "invalid_request"
     r = client.post(
-        "/v1/plans", content=b"x" * (1 << 20 + 1), headers={"content-type": "application/json"}
+        "/v1/plans", content=b"x" * ((1 << 20) + 1), headers={"content-type": "application/json"}
     )
     assert r.status_code == 413 and r.json()["error"]["code"] == "body_too_large"
 
@@ -205,3 +205,70 @@ def test_example_requests_are_valid(path):
     """The request files the README uses are accepted by the schema as they are."""
     req = schemas.PlanRequest.model_validate(json.loads(path.read_text()))
     assert req.robot == "pa10"
+
+
+@pytest.mark.parametrize(
+    ("path", "body", "field"),
+    [
+        # issue 21: each was a 500 or a 200 with null numbers
+        (
+            "/v1/slosh/modes",
+            {"container": {"radius": 0.075, "fill_height": 0.17, "gravity": 5e-324}},
+            "gravity",
+        ),
+        ("/v1/slosh/modes", {"container": {"radius": 4, "fill_height": 5e-324}}, "fill_height"),
+        (
+            "/v1/slosh/modes",
+            {"container": {"radius": 0.075, "fill_height": 0.17, "gravity": 1e-300}},
+            "gravity",
+        ),
+        ("/v1/shapers", {"type": "ei2", "omega": 7, "vibration": 1e-200}, "vibration"),
+        (
+            "/v1/shapers",
+            {"type": "zv2lin", "omega": 7, "angular_velocity": 1e-300, "radius": 0.5},
+            "angular_velocity",
+        ),
+        ("/v1/shapers", {"type": "ei", "omega": 5e-324}, "omega"),
+        ("/v1/shapers", {"type": "zv", "omega": 7, "zeta": False}, "zeta"),
+        ("/v1/plans", seed_reference_request(segments=True), "segments"),
+        (
+            "/v1/plans",
+            seed_reference_request(
+                liquid={"container": {"radius": 0.075, "fill_height": 0.17, "gravity": 1e-300}}
+            ),
+            "gravity",
+        ),
+    ],
+)
+def test_degenerate_numbers_are_422_naming_the_field(client, path, body, field):
+    r = client.post(path, json=body)
+    assert r.status_code == 422, r.text
+    err = r.json()["error"]
+    assert err["code"] == "invalid_request" and field in err["message"]
+
+
+def test_a_needle_deep_container_has_finite_modes(client):
+    """radius 1 mm, 0.4 m deep: sinh(1.84 h / R) overflowed (a 500); its limit is 0."""
+    r = client.post(
+        "/v1/slosh/modes", json={"container": {"radius": 0.001, "fill_height": 0.4}, "n_modes": 3}
+    )
+    assert r.status_code == 200, r.text
+    for m in r.json()["modes"]:
+        assert all(math.isfinite(v) and v > 0 for v in m.values())
+
+
+def test_chunked_bodies_are_read_and_still_bounded(client):
+    """Transfer-Encoding: chunked (no Content-Length): the body arrives whole, and the size
+    limit still holds."""
+    body = json.dumps({"type": "zvd", "omega": 7.0}).encode()
+
+    def chunks(data, size=5):
+        yield from (data[i : i + size] for i in range(0, len(data), size))
+
+    headers = {"content-type": "application/json"}
+    r = client.post("/v1/shapers", content=chunks(body), headers=headers)
+    assert r.status_code == 200, r.text
+    assert r.json()["amplitudes"] == pytest.approx([0.25, 0.5, 0.25])
+    big = b'{"type": "zvd", "omega": 7.0, "pad": "' + b"x" * (1 << 20) + b'"}'
+    r = client.post("/v1/shapers", content=chunks(big, 1 << 16), headers=headers)
+    assert r.status_code == 413 and r.json()["error"]["code"] == "body_too_large"

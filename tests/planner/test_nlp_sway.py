@@ -129,15 +129,18 @@ def test_nlp_beats_post_shaping_with_zvd(liquid):
 
 
 def test_sway_bound_keeps_a_container_wave_below_its_rim():
-    """seed 003 eq. 4: the default bound, unless the rim is nearer, and the request's own."""
+    """seed 003 eq. 4: the default bound, unless the rim less the spill margin is nearer, and
+    the request's own (never above the rim's)."""
     brim = Container(radius=0.075, fill_height=0.245, height=0.25)  # 5 mm below the rim
     pend = pipeline.pendulum_of(brim)
     bound = pipeline.sway_bound(seed_reference_spec(liquid=brim), pend)
     xi = slosh.modes(brim)[0].xi
     both = math.sqrt(2) * bound  # the sway angle when both components are at the bound
     wave = slosh.wave_height([[pend.length * math.sin(both)]], brim, [xi])[0]
-    assert wave == pytest.approx(brim.freeboard, rel=1e-9)
+    assert wave == pytest.approx(brim.freeboard - defaults.SPILL_MARGIN, rel=1e-9)
     assert bound < math.radians(defaults.SWAY_PEAK_DEG)
+    brave = seed_reference_spec(liquid=brim, suppression=Suppression("nlp", max_sway_deg=20.0))
+    assert pipeline.sway_bound(brave, pend) == pytest.approx(bound)
     roomy = pipeline.sway_bound(seed_reference_spec(liquid=SEED_CONTAINER), pend)
     assert roomy == pytest.approx(math.radians(defaults.SWAY_PEAK_DEG))
     asked = seed_reference_spec(suppression=Suppression("nlp", max_sway_deg=4.0))
