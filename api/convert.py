@@ -101,11 +101,15 @@ def plan_response(r: PlanResult) -> schemas.PlanResponse:
 
 
 def robot_out(robot: Robot) -> schemas.RobotOut:
+    info = robot.describe()
     return schemas.RobotOut(
         name=robot.name,
         joint_names=list(robot.joint_names),
         position_limits=np.stack([robot.position_lower, robot.position_upper], axis=1).tolist(),
         velocity_limits=robot.velocity_limits.tolist(),
+        acceleration_limits=[
+            None if math.isinf(a) else float(a) for a in robot.acceleration_limits
+        ],
         jerk_limits=robot.jerk_limits.tolist(),
         link_capsules=[
             {
@@ -115,6 +119,10 @@ def robot_out(robot: Robot) -> schemas.RobotOut:
             }
             for c in robot.link_capsules
         ],
+        base_frame=info["base_frame"],
+        tool_frame=info["tool_frame"],
+        mount={"xyz": list(info["mount"].xyz), "rpy": list(info["mount"].rpy)},
+        limit_sources=info["limit_sources"],
     )
 
 

@@ -348,6 +348,11 @@ class LinkCapsuleOut(BaseModel):
     radius: float = Field(description="[m]")
 
 
+class MountOut(BaseModel):
+    xyz: list[float] = Field(description="container frame origin in the tool frame [m]")
+    rpy: list[float] = Field(description="its roll, pitch, yaw in the tool frame [rad] (URDF)")
+
+
 class RobotOut(BaseModel):
     """A robot the service knows."""
 
@@ -355,10 +360,17 @@ class RobotOut(BaseModel):
     joint_names: list[str]
     position_limits: list[list[float]] = Field(description="[lower, upper] per joint [rad]")
     velocity_limits: list[float] = Field(description="per joint [rad/s]")
+    acceleration_limits: list[float | None] = Field(
+        description="per joint [rad/s^2]; null: none (the seed 000 PA10)"
+    )
     jerk_limits: list[float] = Field(description="per joint [rad/s^3]")
     link_capsules: list[LinkCapsuleOut] = Field(
         description="the robot's collision capsules (the container's comes from the request)"
     )
+    base_frame: str = Field(description="the frame positions are given in")
+    tool_frame: str = Field(description="the frame the container is mounted on")
+    mount: MountOut = Field(description="the default container frame in the tool frame")
+    limit_sources: dict[str, str] = Field(description="where each kind of limit comes from")
 
 
 class SloshModesRequest(_Strict):

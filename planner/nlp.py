@@ -62,7 +62,8 @@ class Shape:
 
 @dataclass(frozen=True)
 class Limits:
-    """Joint limits (n_joints,) [rad, rad/s, rad/s^3], clearance margin [m], tilt [rad]."""
+    """Joint limits (n_joints,) [rad, rad/s, rad/s^3, rad/s^2 (inf: none)], clearance margin
+    [m], tilt [rad]."""
 
     position_lower: np.ndarray
     position_upper: np.ndarray
@@ -70,6 +71,14 @@ class Limits:
     jerk: np.ndarray
     clearance_margin: float = defaults.CLEARANCE_MARGIN
     tilt_tolerance: float = math.radians(defaults.TILT_TOLERANCE_DEG)
+    acceleration: np.ndarray | None = None  # None: no limit
+
+    @property
+    def accel(self) -> np.ndarray:
+        """(n_joints,) [rad/s^2], inf where there is no limit."""
+        return (
+            np.full(self.velocity.shape, np.inf) if self.acceleration is None else self.acceleration
+        )
 
     @classmethod
     def of(cls, robot: Robot, velocity_scale: float = 1.0, **kw) -> Limits:
@@ -78,6 +87,7 @@ class Limits:
             robot.position_upper,
             robot.velocity_limits * velocity_scale,
             robot.jerk_limits,
+            acceleration=robot.acceleration_limits,
             **kw,
         )
 
@@ -336,8 +346,8 @@ class BuiltNLP:
             ends: list[list] = []
             for k in checked:
                 a_, b_, cr = caps[s + 1][k]
-                for end, z in (("a", a_[2]), ("b", b_[2])):
-                    if not ca.depends_on(z, lifted[s]):
+                for e_idx, (end, z) in enumerate((("a", a_[2]), ("b", b_[2]))):
+                    if not (robot.floor_ends[k, e_idx] and ca.depends_on(z, lifted[s])):
                         continue
                     same = next((e for e in ends if ca.is_equal(e[0], z)), None)
                     if same is None:
@@ -549,7 +559,8 @@ class BuiltNLP:
                 np.full(n, 1e-3),
                 np.tile(lim.position_lower, n - 1),
                 np.tile(-lim.velocity, n - 1),
-                np.full(nj * (n - 1), -np.inf),
+                # the acceleration is linear on a segment: bounded at the knots, it is bounded
+                np.tile(-lim.accel, n - 1),
                 np.tile(-lim.jerk, n),
                 np.tile(lim.position_lower, self.n_samples),
             ]

@@ -174,7 +174,7 @@ def check_clear(robot: Robot, q: np.ndarray, spec: PlanSpec, which: str) -> None
                 f"(margin {spec.clearance_margin * 1000:.1f} mm)",
                 field=f"obstacles[{o}]",
             )
-    low = np.minimum(a[0, :, 2], b[0, :, 2]) - radii
+    low = robot.lowest(a[0], b[0], radii)
     k = int(np.argmin(low))
     if low[k] < spec.floor:
         raise err(
@@ -389,7 +389,9 @@ def rotation_shaper(robot: Robot, spec: PlanSpec, pend: Pendulum, travel: float,
     name = spec.suppression.rotation_shaper
     if name != "zv2lin":
         return shaping.design(name, pend.omega, pend.damping_ratio)
-    if abs(travel) < 1e-3:  # no rotation to shape: the translation shaper's mode is enough
+    if abs(travel) < 1e-3 or robot.hand_length < defaults.MIN_LENGTH:
+        # no rotation to shape, or the container sits on the yaw axis (a yaw does not swing
+        # it): the translation shaper's mode is enough
         return shaping.design("zvd", pend.omega, pend.damping_ratio)
     return shaping.design(
         "zv2lin",
@@ -460,18 +462,25 @@ def post_shape(
 
 
 def _limit_ratio(final: verify.Samples, lim) -> np.ndarray:
-    """Per sample, the largest of |q'| / limit and (|jerk| / limit)^(1/3) over the joints: the
-    factor by which time must stretch there (a stretch c divides q' by c and the jerk by c^3)."""
-    return np.maximum(
-        np.max(np.abs(final.qd) / lim.velocity, axis=1),
-        np.max(np.abs(final.qddd) / lim.jerk, axis=1) ** (1 / 3),
+    """Per sample, the largest of |q'| / limit, (|q''| / limit)^(1/2) and (|jerk| / limit)^(1/3)
+    over the joints: the factor by which time must stretch there (a stretch c divides q' by c,
+    q'' by c^2 and the jerk by c^3)."""
+    return np.maximum.reduce(
+        [
+            np.max(np.abs(final.qd) / lim.velocity, axis=1),
+            np.max(np.abs(final.qdd) / lim.accel, axis=1) ** (1 / 2),
+            np.max(np.abs(final.qddd) / lim.jerk, axis=1) ** (1 / 3),
+        ]
     )
 
 
 def uniform_need(report: verify.Report) -> float:
     """The uniform slow-down that brings a motion within its velocity and jerk limits (a stretch
     c divides q' by c and the jerk by c^3), with 1 % to spare."""
-    return 1.01 * max(float(report.velocity_ratio.max()), float(report.jerk_ratio.max()) ** (1 / 3))
+    acc = 0.0 if report.acceleration_ratio is None else float(report.acceleration_ratio.max())
+    return 1.01 * max(
+        float(report.velocity_ratio.max()), acc**0.5, float(report.jerk_ratio.max()) ** (1 / 3)
+    )
 
 
 def _geometric(failures) -> bool:

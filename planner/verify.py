@@ -49,6 +49,7 @@ class Report:
     min_clearance_at: str
     max_tilt: float
     failures: tuple[str, ...]
+    acceleration_ratio: np.ndarray | None = None  # (n_joints,) max |q''| / limit (0: none)
 
     @property
     def ok(self) -> bool:
@@ -71,7 +72,8 @@ def check(
     failures = []
     vel = np.max(np.abs(s.qd), axis=0) / limits.velocity
     jerk = np.max(np.abs(s.qddd), axis=0) / limits.jerk
-    for what, ratio in (("velocity", vel), ("jerk", jerk)):
+    acc = np.max(np.abs(s.qdd), axis=0) / limits.accel
+    for what, ratio in (("velocity", vel), ("acceleration", acc), ("jerk", jerk)):
         for j in np.flatnonzero(ratio > 1.0 + defaults.LIMIT_TOL):
             failures.append(f"joint {names[j]} {what} reaches {ratio[j]:.4f} x its limit")
     excess = np.maximum(s.q - limits.position_upper, limits.position_lower - s.q)
@@ -88,7 +90,7 @@ def check(
         )
     a, b, radii = robot.capsules(s.q, container or ContainerGeometry())
     cap_names = robot.capsule_names
-    lowest = np.minimum(a[..., 2], b[..., 2]) - radii  # (m, k)
+    lowest = robot.lowest(a, b, radii)  # (m, k)
     if lowest.min() < floor - 1e-9:
         i, k = np.unravel_index(np.argmin(lowest), lowest.shape)
         failures.append(
@@ -105,4 +107,4 @@ def check(
                 where = f"{cap_names[idx[1]]} vs obstacle {o} at t = {s.times[idx[0]]:.3f} s"
         if min_clear < required_clearance - 1e-9:
             failures.append(f"clearance {min_clear * 1000:.1f} mm: {where}")
-    return Report(vel, jerk, worst_pos, min_clear, where, tilt, tuple(failures))
+    return Report(vel, jerk, worst_pos, min_clear, where, tilt, tuple(failures), acc)

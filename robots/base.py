@@ -8,6 +8,7 @@ through pinocchio) implements this protocol and nothing in planner/ changes.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import cached_property
 from typing import Protocol, runtime_checkable
 
 import casadi as ca
@@ -108,6 +109,7 @@ class Robot(Protocol):
     position_upper: np.ndarray  # (n_joints,) [rad]
     velocity_limits: np.ndarray  # (n_joints,) [rad/s]
     jerk_limits: np.ndarray  # (n_joints,) [rad/s^3]
+    acceleration_limits: np.ndarray  # (n_joints,) [rad/s^2], inf where none
     link_capsules: tuple[LinkCapsule, ...]
     hand_length: float  # [m] wrist centre to container centre, horizontal when upright
     reach_centre: np.ndarray  # (3,) [m] every robot capsule stays within reach(c) of it
@@ -136,6 +138,16 @@ class Robot(Protocol):
     def ik_path(self, positions: np.ndarray, yaws: np.ndarray, reference=None) -> np.ndarray:
         """IK of a path of upright poses (m, 3), (m,) -> (m, n_joints), on one branch."""
 
+    @property
+    def floor_ends(self) -> np.ndarray:
+        """(k, 2) bool: the capsule ends (a, b) that the floor is checked against."""
+
+    def describe(self) -> dict:
+        """base_frame, tool_frame, mount (robots.urdf.Mount), limit_sources {kind: text}."""
+
+    def lowest(self, a: np.ndarray, b: np.ndarray, radii: np.ndarray) -> np.ndarray:
+        """(..., k) lowest point [m] of each capsule over its floor-checked ends."""
+
     def capsules_casadi(self, q, radius, half) -> list[tuple]:
         """Every capsule for a symbolic q: [(a (3,), b (3,), radius [m]), ...], the same order
         as ``capsules``; the container's ``radius`` and ``half`` segment [m] may be symbols."""
@@ -157,6 +169,25 @@ class CapsuleArm:
     @property
     def capsule_names(self) -> tuple[str, ...]:
         return tuple(c.name for c in self.link_capsules) + ("container",)
+
+    @cached_property
+    def floor_ends(self) -> np.ndarray:
+        """(k, 2) which capsule ends (a, b; the container last) the floor is checked against:
+        those whose height moves by more than their capsule's radius over the joint ranges. An
+        end that stays at the base's height (the shoulder of an arm standing on its base, whose
+        collision geometry reaches the mounting plane) cannot be lowered by any motion, so the
+        NLP, the dense check and the start/goal check all leave it out."""
+        rng = np.random.default_rng(0)
+        q = rng.uniform(self.position_lower, self.position_upper, (64, len(self.joint_names)))
+        a, b, radii = self.capsules(q, ContainerGeometry())
+        return np.stack([np.ptp(a[..., 2], axis=0), np.ptp(b[..., 2], axis=0)], 1) > radii[:, None]
+
+    def lowest(self, a: np.ndarray, b: np.ndarray, radii: np.ndarray) -> np.ndarray:
+        """(..., k) lowest point [m] of each capsule over its floor-checked ends (inf: none)."""
+        ends = self.floor_ends
+        za = np.where(ends[:, 0], a[..., 2], np.inf)
+        zb = np.where(ends[:, 1], b[..., 2], np.inf)
+        return np.minimum(za, zb) - radii
 
     def capsules_casadi(self, q, radius, half) -> list[tuple]:
         frames, rot = self.fk_casadi()(q)

@@ -62,6 +62,7 @@ class PA10(CapsuleArm):
     position_lower = -position_upper
     velocity_limits = np.array([1.0, 1.0, 2.0, 2 * math.pi, 2 * math.pi, 2 * math.pi])
     jerk_limits = np.full(6, 15.0)  # seed 000: "15 m/s^3", i.e. rad/s^3 on every joint
+    acceleration_limits = np.full(6, np.inf)  # seed 000 bounds none
     hand_length = HAND
     reach_centre = np.array([0.0, 0.0, L1])  # the shoulder
     wrist_index = CAPSULE_FRAMES.index(5)
@@ -83,6 +84,21 @@ class PA10(CapsuleArm):
     @property
     def n_joints(self) -> int:
         return 6
+
+    def describe(self) -> dict:
+        from robots.urdf import Mount
+
+        return {
+            "base_frame": "dh0",
+            "tool_frame": "dh7",
+            "mount": Mount(rpy=(math.pi, -math.pi / 2, 0.0)),  # R7C: x_c = z7, y_c = -y7, z_c = x7
+            "limit_sources": {
+                "position": "seed 000 Table 1",
+                "velocity": "seed 000 Table 1",
+                "acceleration": "none (seed 000 bounds none)",
+                "jerk": "seed 000: 15 rad/s^3 on every joint",
+            },
+        }
 
     def reach(self, container: ContainerGeometry) -> float:
         """Shoulder to wrist, wrist to container centre (the hand is perpendicular to the

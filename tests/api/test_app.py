@@ -12,15 +12,21 @@ EXAMPLES = pathlib.Path(__file__).parents[2] / "examples"
 
 def test_healthz_and_robots(client):
     assert client.get("/healthz").json() == {"status": "ok"}
-    robots = client.get("/v1/robots").json()
-    assert [r["name"] for r in robots] == ["pa10"]
-    pa10 = robots[0]
+    robots = {r["name"]: r for r in client.get("/v1/robots").json()}
+    assert sorted(robots) == ["pa10", "panda", "ur5"]
+    pa10 = robots["pa10"]
     assert pa10["joint_names"] == ["S1", "S2", "E1", "E2", "W1", "W2"]
     assert pa10["velocity_limits"][0] == 1.0 and pa10["jerk_limits"] == [15.0] * 6
+    assert pa10["acceleration_limits"] == [None] * 6
     assert pa10["position_limits"][0][1] == pytest.approx(math.radians(177))
     # the container is the request's, not the robot's
     assert [c["name"] for c in pa10["link_capsules"]] == ["upper_arm", "forearm", "hand"]
     assert pa10["link_capsules"][2]["frames"] == ["dh5", "container"]
+    panda = robots["panda"]
+    assert len(panda["joint_names"]) == 7 and panda["tool_frame"] == "panda_hand_tcp"
+    assert panda["jerk_limits"][1] == 3750.0 and panda["acceleration_limits"][1] == 7.5
+    assert "Franka" in panda["limit_sources"]["jerk"]
+    assert robots["ur5"]["mount"]["xyz"] == [0.0, 0.0, 0.12]
 
 
 def test_slosh_modes(client):

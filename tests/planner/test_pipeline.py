@@ -82,8 +82,8 @@ def test_joint_targets_are_checked():
 def test_unknown_method_and_robot():
     with pytest.raises(errors.InvalidInput, match="method"):
         pipeline.plan(seed_reference_spec(suppression=Suppression("magic")))
-    with pytest.raises(errors.InvalidInput, match="known: pa10"):
-        pipeline.plan(seed_reference_spec(robot="ur5"))
+    with pytest.raises(errors.InvalidInput, match="known: pa10, panda, ur5"):
+        pipeline.plan(seed_reference_spec(robot="kuka"))
 
 
 def test_pendulum_of_container_is_the_first_mode():

@@ -13,11 +13,11 @@ ROBOT = robots.get("pa10")
 
 
 def test_registry():
-    assert robots.names() == ("pa10",)
+    assert robots.names() == ("pa10", "panda", "ur5")
     assert robots.get("pa10") is ROBOT
     assert isinstance(ROBOT, Robot)
-    with pytest.raises(KeyError, match="known: pa10"):
-        robots.get("ur5")
+    with pytest.raises(KeyError, match="known: pa10, panda, ur5"):
+        robots.get("kuka")
 
 
 def test_seed_joint_configurations_give_seed_wrist_positions():
@@ -145,3 +145,9 @@ def test_every_capsule_stays_within_the_reach_sphere():
     )
     assert far.max() <= ROBOT.reach(pot) + 1e-9
     assert far.max() > 0.95 * ROBOT.reach(pot)  # and it is not loose
+
+
+def test_described_mount_is_the_container_frame():
+    from robots.urdf import rpy_matrix
+
+    np.testing.assert_allclose(rpy_matrix(ROBOT.describe()["mount"].rpy), pa10.R7C, atol=1e-12)

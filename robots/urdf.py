@@ -1,0 +1,484 @@
+"""Any serial arm from its URDF, through pinocchio: CasADi and numpy FK, numerical upright IK.
+
+The chain runs from ``base_frame`` to ``tool_frame``; the URDF parser folds fixed joints into
+frames; every joint off that chain (fingers, a mobile base) and every ``locked_joints`` entry is
+locked by ``pinocchio.buildReducedModel``. Both FKs are generated from the reduced pinocchio
+model (joint placements, joint axes, frame placements), one homogeneous transform per joint:
+
+    T_k = T_{k-1} M_k exp(axis_k q_k),   point = T_{joint} p_local,
+
+and ``tests/robots/test_urdf.py`` checks them against ``pinocchio.framesForwardKinematics``.
+The container frame is the tool frame times the ``mount`` (xyz, rpy: URDF convention).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from robots.base import (
+    CapsuleArm,
+    ContainerGeometry,
+    ContainerPose,
+    Kinematics,
+    LinkCapsule,
+    UnreachableError,
+)
+
+REVOLUTE = {"JointModelRX": (1, 0, 0), "JointModelRY": (0, 1, 0), "JointModelRZ": (0, 0, 1)}
+IK_TOL = 1e-10  # [m, rad] residual of a converged IK
+IK_ITERATIONS = 60
+IK_SEEDS = 8  # random seeds besides the reference (then 4 x as many)
+IK_COARSE = 25  # ik_path solves every IK_COARSE-th pose in sequence, then all from them
+
+
+class RobotModelError(ValueError):
+    """A URDF or robot description that cannot be used; ``element`` names the part at fault."""
+
+    def __init__(self, message: str, element: str):
+        super().__init__(message)
+        self.element = element
+
+
+def rpy_matrix(rpy) -> np.ndarray:
+    """URDF's fixed-axis roll-pitch-yaw: Rz(yaw) Ry(pitch) Rx(roll)."""
+    r, p, y = (float(v) for v in rpy)
+    cr, sr, cp, sp, cy, sy = (
+        math.cos(r),
+        math.sin(r),
+        math.cos(p),
+        math.sin(p),
+        math.cos(y),
+        math.sin(y),
+    )
+    return np.array(
+        [
+            [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+            [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+            [-sp, cp * sr, cp * cr],
+        ]
+    )
+
+
+@dataclass(frozen=True)
+class Mount:
+    """The container frame in the tool frame: xyz [m], rpy [rad] (URDF convention)."""
+
+    xyz: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    rpy: tuple[float, float, float] = (0.0, 0.0, 0.0)
+
+    def matrix(self) -> np.ndarray:
+        t = np.eye(4)
+        t[:3, :3] = rpy_matrix(self.rpy)
+        t[:3, 3] = self.xyz
+        return t
+
+
+@dataclass(frozen=True)
+class CapsuleSpec:
+    """A link capsule: segment a-b [m] in the frame ``frame`` of the URDF, radius [m]."""
+
+    name: str
+    frame: str
+    a: tuple[float, float, float]
+    b: tuple[float, float, float]
+    radius: float
+
+
+@dataclass(frozen=True)
+class ArmDescription:
+    """Everything that makes a URDF a planning robot (robots/data/*.json hold the built-in ones).
+
+    jerk_limits, acceleration_limits: (n_joints,) [rad/s^3], [rad/s^2] (inf: none);
+    reference: (n_joints,) [rad] the posture IK resolves redundancy towards and seeds from;
+    limit_sources: where each limit comes from, for GET /v1/robots and the README.
+    """
+
+    name: str
+    urdf: str = field(repr=False)
+    base_frame: str
+    tool_frame: str
+    mount: Mount
+    capsules: tuple[CapsuleSpec, ...]
+    jerk_limits: tuple[float, ...]
+    acceleration_limits: tuple[float, ...] | None = None
+    reference: tuple[float, ...] | None = None
+    locked_joints: tuple[tuple[str, float], ...] = ()
+    limit_sources: tuple[tuple[str, str], ...] = ()
+
+    @property
+    def digest(self) -> str:
+        """A hash of the whole description: the NLP cache key of a custom robot."""
+        text = repr(
+            (
+                self.urdf,
+                self.base_frame,
+                self.tool_frame,
+                self.mount,
+                self.capsules,
+                self.jerk_limits,
+                self.acceleration_limits,
+                self.reference,
+                self.locked_joints,
+            )
+        )
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+def load_model(urdf: str):
+    """The pinocchio model of a URDF text; RobotModelError naming the problem."""
+    import pinocchio as pin
+
+    try:
+        return pin.buildModelFromXML(urdf)
+    except (RuntimeError, ValueError) as e:
+        raise RobotModelError(f"the URDF could not be parsed: {e}", "urdf") from None
+
+
+def _frame_id(model, name: str, what: str) -> int:
+    if not model.existFrame(name):
+        known = ", ".join(f.name for f in model.frames if f.name != "universe")
+        raise RobotModelError(f"{what} {name!r} is not a frame of the URDF; frames: {known}", what)
+    return model.getFrameId(name)
+
+
+def reduced_chain(model, base_frame: str, tool_frame: str, locked: dict[str, float]):
+    """The model with only the joints from the base frame to the tool frame free."""
+    import pinocchio as pin
+
+    base = model.frames[_frame_id(model, base_frame, "base_frame")].parentJoint
+    tool = model.frames[_frame_id(model, tool_frame, "tool_frame")].parentJoint
+    chain = set(model.supports[tool]) - set(model.supports[base])
+    for name in locked:
+        if not model.existJointName(name):
+            raise RobotModelError(
+                f"locked joint {name!r} is not a joint of the URDF", "locked_joints"
+            )
+    keep = [j for j in sorted(chain) if model.names[j] not in locked]
+    if not keep:
+        raise RobotModelError(
+            f"no joint moves the tool frame {tool_frame!r} relative to {base_frame!r}", "tool_frame"
+        )
+    q_lock = pin.neutral(model)
+    for name, value in locked.items():
+        j = model.getJointId(name)
+        q_lock[model.joints[j].idx_q] = value
+    lock = [j for j in range(1, model.njoints) if j not in keep]
+    return pin.buildReducedModel(model, lock, q_lock) if lock else model
+
+
+def _axis(joint) -> tuple[str, np.ndarray]:
+    name = joint.shortname()
+    if name in REVOLUTE:
+        return "R", np.array(REVOLUTE[name], dtype=float)
+    if name == "JointModelRevoluteUnaligned":
+        return "R", np.asarray(joint.axis, dtype=float)
+    if name in ("JointModelPX", "JointModelPY", "JointModelPZ"):
+        return "P", np.eye(3)["XYZ".index(name[-1])]
+    if name == "JointModelPrismaticUnaligned":
+        return "P", np.asarray(joint.axis, dtype=float)
+    raise RobotModelError(
+        f"joint type {name} is not supported (revolute or prismatic with limits only; a "
+        "continuous joint needs <limit lower upper>, i.e. type revolute)",
+        "urdf",
+    )
+
+
+def _skew_exp(axis: np.ndarray, c, s):
+    """Rotation about a unit axis by an angle with cosine c, sine s (Rodrigues), numpy/casadi."""
+    x, y, z = axis
+    v = 1 - c
+    return [
+        [c + x * x * v, x * y * v - z * s, x * z * v + y * s],
+        [y * x * v + z * s, c + y * y * v, y * z * v - x * s],
+        [z * x * v - y * s, z * y * v + x * s, c + z * z * v],
+    ]
+
+
+class URDFArm(CapsuleArm):
+    """A serial arm from an ArmDescription; implements robots.base.Robot."""
+
+    def __init__(self, desc: ArmDescription):
+        import pinocchio as pin
+
+        self.desc = desc
+        self.name = desc.name
+        full = load_model(desc.urdf)
+        self.model = reduced_chain(full, desc.base_frame, desc.tool_frame, dict(desc.locked_joints))
+        m = self.model
+        nj = m.nq
+        if m.nv != nj:
+            raise RobotModelError("every joint of the chain must have one coordinate", "urdf")
+        self.joint_names = tuple(m.names[1:])
+        self.kinds, self.axes, self.placements = [], [], []
+        for j in range(1, m.njoints):
+            kind, axis = _axis(m.joints[j])
+            self.kinds.append(kind)
+            self.axes.append(axis / np.linalg.norm(axis))
+            self.placements.append(np.asarray(m.jointPlacements[j].homogeneous))
+            if m.parents[j] != j - 1:
+                raise RobotModelError("the chain must be serial", "urdf")
+        self._axes = np.array(self.axes)
+        self._revolute = np.array([k == "R" for k in self.kinds])
+        self.position_lower = np.asarray(m.lowerPositionLimit, dtype=float).copy()
+        self.position_upper = np.asarray(m.upperPositionLimit, dtype=float).copy()
+        self.velocity_limits = np.asarray(m.velocityLimit, dtype=float).copy()
+        for k, name in enumerate(self.joint_names):
+            lo, hi, v = self.position_lower[k], self.position_upper[k], self.velocity_limits[k]
+            if not (np.isfinite(lo) and np.isfinite(hi) and lo < hi):
+                raise RobotModelError(f"joint {name}: no finite position limits in the URDF", name)
+            if not (np.isfinite(v) and v > 0):
+                raise RobotModelError(f"joint {name}: no positive velocity limit in the URDF", name)
+        self.jerk_limits = self._per_joint(desc.jerk_limits, "jerk_limits")
+        acc = desc.acceleration_limits
+        self.acceleration_limits = (
+            np.full(nj, np.inf) if acc is None else self._per_joint(acc, "acceleration_limits")
+        )
+        data = m.createData()
+        pin.framesForwardKinematics(m, data, pin.neutral(m))
+        self._base_inv = np.linalg.inv(data.oMf[m.getFrameId(desc.base_frame)].homogeneous)
+        tool = m.frames[m.getFrameId(desc.tool_frame)]
+        # points: capsule ends, then the wrist (last joint's origin), then the container centre
+        points, capsules = [], []
+        for c in desc.capsules:
+            f = m.frames[_frame_id(m, c.frame, f"capsule {c.name} frame")]
+            for end in (c.a, c.b):
+                local = f.placement.homogeneous @ np.array([*end, 1.0])
+                points.append((f.parentJoint, local[:3]))
+            capsules.append(LinkCapsule(c.name, len(points) - 2, len(points) - 1, c.radius))
+        self.link_capsules = tuple(capsules)
+        points.append((nj, np.zeros(3)))
+        self.wrist_index = len(points) - 1
+        self._container_joint = tool.parentJoint
+        self._container_local = tool.placement.homogeneous @ desc.mount.matrix()
+        points.append((self._container_joint, self._container_local[:3, 3]))
+        self._points = points
+        self.frame_names = tuple(f"{c.name}.{e}" for c in desc.capsules for e in "ab") + (
+            "wrist",
+            "container",
+        )
+        self.reference = (
+            np.zeros(nj)
+            if desc.reference is None
+            else self._per_joint(desc.reference, "reference", positive=False)
+        )
+        self.reach_centre = self._transforms(np.zeros((1, nj)))[0, 1, :3, 3]  # first joint
+        self._fk = self._build_casadi()
+        kin = self.fk(self.reference)
+        self.hand_length = float(np.hypot(*(kin.container_position[0] - kin.frames[0, -2])[:2]))
+        self._arm_reach = self._reach_bound()
+
+    def _per_joint(self, values, what: str, positive: bool = True) -> np.ndarray:
+        arr = np.asarray(values, dtype=float)
+        if (
+            arr.shape != (len(self.joint_names),)
+            or not np.all(np.isfinite(arr))
+            or (positive and not np.all(arr > 0))
+        ):
+            kind = "positive" if positive else "finite"
+            raise RobotModelError(
+                f"{what} needs {len(self.joint_names)} {kind} values "
+                f"({', '.join(self.joint_names)}), got {np.atleast_1d(arr).tolist()}",
+                what,
+            )
+        return arr
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joint_names)
+
+    def describe(self) -> dict:
+        d = self.desc
+        return {
+            "base_frame": d.base_frame,
+            "tool_frame": d.tool_frame,
+            "mount": d.mount,
+            "limit_sources": dict(d.limit_sources),
+        }
+
+    # --- forward kinematics ---------------------------------------------------------------
+    def _transforms(self, q: np.ndarray) -> np.ndarray:
+        """(m, n_joints + 1, 4, 4): the universe (the base frame) and every joint frame."""
+        q = np.atleast_2d(np.asarray(q, dtype=float))
+        m = q.shape[0]
+        out = np.empty((m, self.n_joints + 1, 4, 4))
+        out[:, 0] = self._base_inv
+        for k in range(self.n_joints):
+            motion = np.zeros((m, 4, 4))
+            motion[:, 3, 3] = 1.0
+            if self.kinds[k] == "R":
+                c, s = np.cos(q[:, k]), np.sin(q[:, k])
+                motion[:, :3, :3] = np.moveaxis(np.array(_skew_exp(self.axes[k], c, s)), -1, 0)
+            else:
+                motion[:, :3, :3] = np.eye(3)
+                motion[:, :3, 3] = q[:, k, None] * self.axes[k]
+            out[:, k + 1] = out[:, k] @ self.placements[k] @ motion
+        return out
+
+    def fk(self, q: np.ndarray) -> Kinematics:
+        t = self._transforms(q)
+        pts = np.stack([t[:, j, :3, :3] @ p + t[:, j, :3, 3] for j, p in self._points], axis=1)
+        rot = t[:, self._container_joint, :3, :3] @ self._container_local[:3, :3]
+        return Kinematics(frames=pts, container_rotation=rot)
+
+    def _build_casadi(self) -> ca.Function:
+        q = ca.SX.sym("q", self.n_joints)
+        frames = [ca.SX(self._base_inv)]
+        for k in range(self.n_joints):
+            if self.kinds[k] == "R":
+                rows = _skew_exp(self.axes[k], ca.cos(q[k]), ca.sin(q[k]))
+                rot = ca.vertcat(*[ca.horzcat(*row) for row in rows])
+                motion = ca.vertcat(ca.horzcat(rot, ca.SX.zeros(3, 1)), ca.SX([[0, 0, 0, 1]]))
+            else:
+                motion = ca.SX.eye(4)
+                motion[:3, 3] = q[k] * ca.DM(self.axes[k])
+            frames.append(frames[-1] @ ca.DM(self.placements[k]) @ motion)
+        pts = ca.horzcat(
+            *[frames[j][:3, :3] @ ca.DM(p) + frames[j][:3, 3] for j, p in self._points]
+        )
+        rot = frames[self._container_joint][:3, :3] @ ca.DM(self._container_local[:3, :3])
+        return ca.Function(
+            f"{self.name}_fk", [q], [pts, rot], ["q"], ["frames", "container_rotation"]
+        )
+
+    def fk_casadi(self) -> ca.Function:
+        return self._fk
+
+    def _reach_bound(self) -> float:
+        """Largest distance of any point (capsule ends, container centre) from reach_centre:
+        the sum of the lengths of the chain from the first joint on, a sound bound."""
+        lengths = [np.linalg.norm(self.placements[k][:3, 3]) for k in range(1, self.n_joints)]
+        per_point = []
+        for j, p in self._points:
+            per_point.append(sum(lengths[: max(j - 1, 0)]) + np.linalg.norm(p))
+        radii = max((c.radius for c in self.link_capsules), default=0.0)
+        return float(max(per_point)) + radii
+
+    def reach(self, container: ContainerGeometry) -> float:
+        return self._arm_reach + container.extent
+
+    # --- inverse kinematics ---------------------------------------------------------------
+    def _residual(self, q: np.ndarray, pos: np.ndarray, yaw: np.ndarray):
+        """Batched residual e (m, 6) of an upright pose [position error, container axis x and y
+        components, yaw error] and its Jacobian (m, 6, n_joints) (geometric, exact for the
+        position and tilt rows; the yaw row is exact at upright)."""
+        t = self._transforms(q)
+        tc = t[:, self._container_joint] @ self._container_local
+        p, rot = tc[:, :3, 3], tc[:, :3, :3]
+        z = rot[:, :, 2]
+        c, s = np.cos(yaw), np.sin(yaw)
+        x0, x1 = rot[:, 0, 0], rot[:, 1, 0]
+        yaw_err = np.arctan2(x1 * c - x0 * s, x0 * c + x1 * s)
+        e = np.concatenate([p - pos, z[:, :2], yaw_err[:, None]], axis=1)
+        frames = t[:, 1:]  # (m, n, 4, 4) joint frames
+        axes = np.einsum("mnij,nj->mni", frames[:, :, :3, :3], self._axes)  # world joint axes
+        rev = self._revolute[None, :, None]
+        lin = np.where(rev, np.cross(axes, p[:, None] - frames[:, :, :3, 3]), axes)
+        tilt = np.where(rev, np.cross(axes, z[:, None]), 0.0)[..., :2]
+        ang = np.where(rev[..., 0], axes[..., 2], 0.0)
+        jac = np.concatenate([lin, tilt, ang[..., None]], axis=2).transpose(0, 2, 1)
+        return e, jac
+
+    def _newton(self, q, pos, yaw, reference, iterations=IK_ITERATIONS, first=False):
+        """Damped Gauss-Newton on a batch, within the joint limits (a joint at a limit that the
+        step would push out is taken out of that step, so the others make up for it); a
+        redundant arm's null space pulls towards ``reference``. With ``first`` it stops once any
+        member has converged. Returns q (m, n) and the final residual norms (m,)."""
+        q = np.array(q, dtype=float)
+        lo, hi = self.position_lower, self.position_upper
+        eye = np.eye(6)
+        for it in range(iterations):
+            e, jac = self._residual(q, pos, yaw)
+            err = np.linalg.norm(e, axis=1)
+            done = err < IK_TOL
+            if np.all(done) or (first and np.any(done)):
+                break
+            damp = (1e-6 + np.minimum(err, 1.0) ** 2 * 1e-2)[:, None, None] * eye
+            for _ in range(2):  # the second pass without the joints blocked by a limit
+                jt = np.swapaxes(jac, 1, 2)
+                jjt = jac @ jt + damp
+                step = -(jt @ np.linalg.solve(jjt, e[..., None]))[..., 0]
+                blocked = ((q <= lo) & (step < 0)) | ((q >= hi) & (step > 0))
+                if not np.any(blocked):
+                    break
+                jac = jac * ~blocked[:, None, :]
+            if self.n_joints > 6 and it < iterations - 10:  # then pure Gauss-Newton
+                null = np.eye(self.n_joints) - jt @ np.linalg.solve(jjt, jac)
+                pull = 0.2 * (err > 1e-7)  # near the pose: converge (the pull has worked)
+                step += pull[:, None] * (null @ (reference - q)[..., None])[..., 0]
+            scale = np.minimum(1.0, 0.5 / np.maximum(np.abs(step).max(axis=1), 1e-12))
+            q = np.clip(q + scale[:, None] * step, lo, hi)
+        e, _ = self._residual(q, pos, yaw)
+        return q, np.linalg.norm(e, axis=1)
+
+    def _seeds(self, reference: np.ndarray, count: int, salt: int) -> np.ndarray:
+        rng = np.random.default_rng(salt)
+        lo, hi = self.position_lower, self.position_upper
+        span = np.minimum(hi - lo, 2 * math.pi)
+        mid = np.clip(reference, lo, hi)
+        rand = np.clip(mid + (rng.random((count, self.n_joints)) - 0.5) * span, lo, hi)
+        return np.vstack([mid, np.clip(self.reference, lo, hi), rand])
+
+    def ik(self, pose: ContainerPose, reference: np.ndarray | None = None) -> np.ndarray:
+        """Numerical IK of one upright container pose: damped Gauss-Newton from the reference
+        and IK_SEEDS random seeds, then, if none converged, from 4 x as many for twice as long;
+        the solution nearest ``reference`` (default: the robot's reference posture)."""
+        pos = np.asarray(pose.position, dtype=float)
+        if pos.shape != (3,) or not (np.all(np.isfinite(pos)) and math.isfinite(pose.yaw)):
+            raise UnreachableError("container pose must be 3 finite coordinates and a finite yaw")
+        ref = self.reference if reference is None else np.asarray(reference, dtype=float)
+        for count, iterations, salt in (
+            (IK_SEEDS, IK_ITERATIONS, 0),
+            (4 * IK_SEEDS, 2 * IK_ITERATIONS, 1),
+        ):
+            seeds = self._seeds(ref, count, salt)
+            m = seeds.shape[0]
+            q, err = self._newton(
+                seeds, np.tile(pos, (m, 1)), np.full(m, pose.yaw), ref, iterations, first=True
+            )
+            ok = err < 1e-8
+            if np.any(ok):
+                cand = q[ok]
+                q_best = cand[np.argmin(np.sum((cand - ref) ** 2, axis=1))]
+                return self._newton(q_best[None], pos[None], np.array([pose.yaw]), ref, 5)[0][0]
+        best = int(np.argmin(err))
+        e, _ = self._residual(q[best : best + 1], pos[None], np.array([pose.yaw]))
+        raise UnreachableError(
+            f"no configuration within the joint limits holds the container upright there: the "
+            f"closest found is {np.linalg.norm(e[0, :3]) * 1000:.1f} mm away and tilts "
+            f"{math.degrees(math.asin(min(np.linalg.norm(e[0, 3:5]), 1.0))):.1f} deg"
+        )
+
+    def ik_path(self, positions: np.ndarray, yaws: np.ndarray, reference=None) -> np.ndarray:
+        """IK of a path of upright poses on one branch: every IK_COARSE-th pose in sequence,
+        each from the one before (the first nearest ``reference``), then every pose from the
+        interpolation of those."""
+        pos = np.atleast_2d(np.asarray(positions, dtype=float))
+        yaw = np.atleast_1d(np.asarray(yaws, dtype=float))
+        if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(yaw))):
+            raise UnreachableError("container pose must be finite")
+        n = pos.shape[0]
+        idx = np.unique(np.r_[np.arange(0, n, IK_COARSE), n - 1])
+        q = [self.ik(ContainerPose(pos[idx[0]], float(yaw[idx[0]])), reference)]
+        for i in idx[1:]:
+            qi, err = self._newton(q[-1][None], pos[i][None], yaw[i : i + 1], q[-1])
+            if err[0] > 1e-8:
+                raise UnreachableError(
+                    f"pose {i} of the path ({', '.join(f'{v:.3f}' for v in pos[i])}) m is not "
+                    f"reached on the branch of the path ({err[0]:.1e} residual)"
+                )
+            q.append(qi[0])
+        coarse = np.array(q)
+        seed = np.stack(
+            [np.interp(np.arange(n), idx, coarse[:, k]) for k in range(self.n_joints)], 1
+        )
+        out, err = self._newton(seed, pos, yaw, seed)
+        bad = np.flatnonzero(err > 1e-8)
+        if bad.size:
+            i = int(bad[0])
+            raise UnreachableError(f"pose {i} of the path is not reached ({err[i]:.1e} residual)")
+        return out
