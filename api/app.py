@@ -13,6 +13,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.responses import JSONResponse
 
 import robots
+import robots.registry
 from api import convert, schemas
 from planner import defaults, nlp, pipeline, slosh, workers
 from planner.errors import DeadlineExceeded, PlannerError
@@ -25,7 +26,8 @@ WARMUP_SHAPES = ((defaults.SEGMENTS, 0), (defaults.SEGMENTS, 1))
 
 class Settings:
     """From the environment: SLOSH_DEADLINE [s], SLOSH_WORKERS, SLOSH_QUEUE, SLOSH_WARMUP (0/1),
-    SLOSH_GUESS_PROCESSES (the processes that solve a plan's guesses side by side)."""
+    SLOSH_GUESS_PROCESSES (the processes that solve a plan's guesses side by side),
+    SLOSH_ROBOTS_DIR (a folder of robot descriptions NAME.json added at start)."""
 
     def __init__(self) -> None:
         self.deadline = float(os.environ.get("SLOSH_DEADLINE", defaults.DEADLINE))
@@ -35,6 +37,7 @@ class Settings:
         self.guess_processes = int(
             os.environ.get("SLOSH_GUESS_PROCESSES", defaults.GUESS_PROCESSES)
         )
+        self.robots_dir = os.environ.get("SLOSH_ROBOTS_DIR") or None
 
 
 class _State:
@@ -65,8 +68,13 @@ def _warm_up() -> None:
 async def lifespan(app: FastAPI):
     state = _State(Settings())
     app.state.planner = state
+    if state.settings.robots_dir:
+        added = robots.registry.load_directory(state.settings.robots_dir)
+        log.info("robots from %s: %s", state.settings.robots_dir, ", ".join(added) or "none")
     warm = _warm_shapes() if state.settings.warmup else ()
-    workers.configure(state.settings.guess_processes, warm=warm)
+    workers.configure(
+        state.settings.guess_processes, warm=warm, robots_dir=state.settings.robots_dir
+    )
     loop = asyncio.get_running_loop()
 
     async def warm():

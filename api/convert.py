@@ -14,6 +14,7 @@ from planner.pendulum import Pendulum
 from planner.slosh import Container, SloshMode
 from planner.spec import JointTarget, PlanResult, PlanSpec, Suppression
 from robots.base import ContainerPose, Robot
+from robots.urdf import ArmDescription, CapsuleSpec, Mount
 
 
 def _endpoint(e: schemas.Pose | schemas.Joints):
@@ -37,9 +38,34 @@ def _liquid(liq: schemas.ContainerLiquid | schemas.PendulumLiquid):
     return container(liq.container)
 
 
+def robot_description(r: schemas.CustomRobotIn) -> ArmDescription:
+    """A request's own robot as the planner's ArmDescription."""
+    n_active = None if r.jerk_limits is None else len(r.jerk_limits)
+    return ArmDescription(
+        name=r.name,
+        urdf=r.urdf,
+        base_frame=r.base_frame,
+        tool_frame=r.tool_frame,
+        mount=Mount(tuple(r.mount.xyz), tuple(r.mount.rpy)),
+        capsules=tuple(
+            CapsuleSpec(c.name, c.frame, tuple(c.a), tuple(c.b), c.radius)
+            for c in (r.capsules or ())
+        ),
+        jerk_limits=tuple(r.jerk_limits) if n_active else (defaults.CUSTOM_JERK_LIMIT,),
+        acceleration_limits=None if r.acceleration_limits is None else tuple(r.acceleration_limits),
+        reference=None if r.reference is None else tuple(r.reference),
+        locked_joints=tuple(r.locked_joints.items()),
+        limit_sources=(
+            ("position", "the request's URDF"),
+            ("velocity", "the request's URDF"),
+            ("jerk", "the request" if n_active else f"default {defaults.CUSTOM_JERK_LIMIT}"),
+        ),
+    )
+
+
 def plan_spec(req: schemas.PlanRequest, default_deadline: float = defaults.DEADLINE) -> PlanSpec:
     return PlanSpec(
-        robot=req.robot,
+        robot=req.robot if isinstance(req.robot, str) else robot_description(req.robot),
         start=_endpoint(req.start),
         goal=_endpoint(req.goal),
         obstacles=tuple(

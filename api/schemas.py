@@ -158,6 +158,66 @@ class SuppressionIn(_Strict):
     ) = None
 
 
+class MountIn(_Strict):
+    """The container frame in the tool frame (URDF convention)."""
+
+    xyz: Vec3 = Field([0.0, 0.0, 0.0], description="origin in the tool frame [m]; default 0")
+    rpy: Vec3 = Field(
+        [0.0, 0.0, 0.0], description="roll, pitch, yaw about the tool frame's fixed axes [rad]"
+    )
+
+
+class CapsuleIn(_Strict):
+    """A link capsule: segment a-b in a URDF frame, and its radius."""
+
+    name: Annotated[str, Field(min_length=1, max_length=64)]
+    frame: Annotated[str, Field(min_length=1, max_length=128)] = Field(
+        description="the URDF link (or frame) the ends are given in"
+    )
+    a: Vec3 = Field(description="one end in that frame [m]")
+    b: Vec3 = Field(description="the other end [m]")
+    radius: Number("[m]", gt=0, le=2)
+
+
+class CustomRobotIn(_Strict):
+    """The request's own serial arm, from its URDF (GET /v1/robots lists the built-in ones).
+    Its NLPs are built on first use and kept for the next request of the same description."""
+
+    urdf: Annotated[str, Field(min_length=1, max_length=900_000)] = Field(
+        description="the URDF XML text; every joint of the chain needs <limit lower upper velocity>"
+    )
+    name: Annotated[str, Field(min_length=1, max_length=32, pattern=r"^[A-Za-z0-9_.-]+$")] = Field(
+        "custom", description='a name for notes and logs; default "custom"'
+    )
+    base_frame: Annotated[str, Field(min_length=1, max_length=128)] = Field(
+        description="the frame positions are given in (usually the base link)"
+    )
+    tool_frame: Annotated[str, Field(min_length=1, max_length=128)] = Field(
+        description="the frame the container is mounted on"
+    )
+    mount: MountIn = Field(MountIn(), description="the container frame in the tool frame")
+    capsules: Annotated[list[CapsuleIn], Field(max_length=32)] | None = Field(
+        None,
+        description="link capsules; default: fitted to the URDF's collision primitives (a mesh "
+        "cannot come with a request)",
+    )
+    jerk_limits: Annotated[list[Finite], Field(min_length=1, max_length=16)] | None = Field(
+        None,
+        description=f"per joint [rad/s^3]; default {defaults.CUSTOM_JERK_LIMIT} on every joint",
+    )
+    acceleration_limits: Annotated[list[Finite], Field(min_length=1, max_length=16)] | None = Field(
+        None, description="per joint [rad/s^2]; default none"
+    )
+    locked_joints: dict[str, Finite] = Field(
+        {}, description="joints held fixed at the given position [rad or m]; default none"
+    )
+    reference: Annotated[list[Finite], Field(min_length=1, max_length=16)] | None = Field(
+        None,
+        description="posture the IK starts from and resolves redundancy towards [rad]; "
+        "default all zero",
+    )
+
+
 PLAN_EXAMPLE = {
     "robot": "pa10",
     "start": {"position": [0.3, -1.0, 0.2], "yaw": -1.5708},
@@ -175,8 +235,10 @@ class PlanRequest(_Strict):
 
     model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [PLAN_EXAMPLE]})
 
-    robot: Annotated[str, Field(min_length=1, max_length=64)] = Field(
-        "pa10", description='a built-in robot (GET /v1/robots); default "pa10"'
+    robot: Annotated[str, Field(min_length=1, max_length=64)] | CustomRobotIn = Field(
+        "pa10",
+        description="a built-in robot (GET /v1/robots) or the request's own URDF arm; default "
+        '"pa10"',
     )
     start: Pose | Joints = Field(description="start: a container pose or joint positions")
     goal: Pose | Joints = Field(description="goal: a container pose or joint positions")
@@ -189,9 +251,15 @@ class PlanRequest(_Strict):
         "0.25 m high) or a pendulum",
     )
     suppression: SuppressionIn = Field(SuppressionIn(), description="the suppression method")
-    segments: Integer(
-        f"cubic-spline segments of the NLP; default {defaults.SEGMENTS}", ge=3, le=24
-    ) = defaults.SEGMENTS
+    segments: (
+        Integer(
+            "cubic-spline segments of the NLP; default the robot's (6; 8 for a robot with "
+            "acceleration limits)",
+            ge=3,
+            le=24,
+        )
+        | None
+    ) = None
     sample_period: Number(
         f"time step of the returned trajectory [s]; default {defaults.SAMPLE_PERIOD}",
         ge=0.001,

@@ -17,6 +17,7 @@ from dataclasses import replace
 
 import numpy as np
 
+import robots
 from planner import defaults, nlp, pipeline, verify
 from planner.geometry import Capsule
 from planner.pendulum import Pendulum, simulate
@@ -94,7 +95,7 @@ def warm_solves() -> None:
     (target for the warm-started solve: 2 s on a 2-core machine)."""
     n = defaults.SWAY_SEGMENTS
     base = spec(Pendulum(0.2), Suppression("nlp"))
-    robot = pipeline.robot_of("pa10")
+    robot = robots.get("pa10")
     lim = pipeline.limits_of(robot, base)
     q0, qf = pipeline.endpoints(robot, base, lim)
     prob = nlp.Problem(q0, qf, base.obstacles, lim)
@@ -145,7 +146,7 @@ def shaped_retimings() -> None:
     print("|---|---|---|---|---|---|")
     for case, liquid in CASES.items():
         base = spec(liquid, Suppression("shape"))
-        robot, pend = pipeline.robot_of("pa10"), pipeline.pendulum_of(liquid)
+        robot, pend = robots.get("pa10"), pipeline.pendulum_of(liquid)
         lim = pipeline.limits_of(robot, base)
         q0, qf = pipeline.endpoints(robot, base, lim)
         traj = pipeline.solve_nlp(robot, q0, qf, base, lim, math.inf)[0].solution.trajectory

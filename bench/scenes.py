@@ -20,6 +20,7 @@ import time
 
 import numpy as np
 
+import robots
 from planner import pipeline
 from planner.errors import PlannerError
 from planner.geometry import Capsule
@@ -60,7 +61,7 @@ def solve(s: PlanSpec, robot, q0, qf, lim):
 def main() -> None:
     rng = np.random.default_rng(7)
     ref = spec([post(0.5, -0.3, 0.05)])
-    robot = pipeline.robot_of("pa10")
+    robot = robots.get("pa10")
     lim = pipeline.limits_of(robot, ref)
     q0, qf = pipeline.endpoints(robot, ref, lim)
     solve(ref, robot, q0, qf, lim)  # builds the one-post NLPs

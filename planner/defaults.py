@@ -12,6 +12,7 @@ MIN_GRAVITY = 0.1  # [m/s^2] (Pluto's surface: 0.62)
 MIN_OMEGA = 0.01  # [rad/s] slowest mode a shaper is designed for (a 628 s period)
 MIN_VIBRATION = 1e-3  # smallest tolerable vibration of an EI shaper (use ZVD/ZVDD below it)
 MIN_ANGULAR_VELOCITY = 1e-3  # [rad/s] slowest yaw rate ZV2lin is designed for
+CUSTOM_JERK_LIMIT = 50.0  # [rad/s^3] of a request's own robot that gives none
 CONTAINER_HEIGHT = 0.25  # [m] wall height of a container whose request gives none (seed 000 cup)
 
 RESIDUAL_WINDOW = 5.0  # [s] residual sway: largest angle in this window after the motion ends
@@ -33,6 +34,8 @@ COARSE_SAMPLES_PER_SEGMENT = 2  # the same in the NLP solved first from a guess 
 SAME_OPTIMUM_TOL = 1e-6  # two NLP solutions this close (scaled variables) are one optimum
 VELOCITY_PIECES = 2  # Bernstein subdivisions of each segment's velocity (sound bound)
 SEGMENTS = 6
+NLP_CACHE_SIZE = 12  # built NLPs kept per process (server and each worker), LRU evicted;
+# bench/nlp_memory.py: 25-280 MB each (6 segments, 1 post: 106 MB; the pendulum NLP 283 MB)
 IPOPT_MAX_ITER = 300
 APPROX_HESSIAN_MAX_ITER = 60  # then the exact Hessian finishes (BuiltNLP.solve)
 IPOPT_TOL = 1e-6

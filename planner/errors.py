@@ -24,6 +24,12 @@ class InvalidInput(PlannerError):
     code = "invalid_input"
 
 
+class InvalidRobot(PlannerError):
+    """A custom robot's URDF or description cannot be used (the message names the element)."""
+
+    code = "invalid_robot"
+
+
 class UnreachablePose(PlannerError):
     """No joint configuration within the limits reaches the requested container pose."""
 

@@ -31,6 +31,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections import OrderedDict
 from dataclasses import dataclass, field, replace
 from enum import Enum
 
@@ -800,8 +801,9 @@ def _polynomial_hold() -> ca.Function:
     )
 
 
-_CACHE: dict[tuple, BuiltNLP] = {}
-_CACHE_LOCK = threading.Lock()
+_CACHE: OrderedDict[tuple, BuiltNLP] = OrderedDict()  # least recently used first
+_CACHE_LOCK = threading.Lock()  # guards _CACHE and _BUILDING, never held during a build
+_BUILDING: dict[tuple, threading.Lock] = {}
 
 
 def coarse(shape: Shape) -> Shape:
@@ -874,12 +876,32 @@ def same_optimum(a: Solution, b: Solution) -> bool:
 
 
 def get(robot: Robot, shape: Shape) -> tuple[BuiltNLP, bool]:
-    """The NLP of ``shape``, built on first use; returns (nlp, cache_hit)."""
+    """The NLP of ``shape`` for ``robot``, built on first use; returns (nlp, cache_hit).
+
+    One bounded cache (NLP_CACHE_SIZE entries, the least recently used evicted) keyed by the
+    robot instance and the shape; a build holds only its own key's lock, so a long build never
+    blocks the lookups of other shapes, and two requests of one new shape build it once."""
     key = (robot.name, id(robot), shape)
     with _CACHE_LOCK:
         built = _CACHE.get(key)
         if built is not None:
+            _CACHE.move_to_end(key)
+            return built, True
+        lock = _BUILDING.setdefault(key, threading.Lock())
+    with lock:
+        with _CACHE_LOCK:
+            built = _CACHE.get(key)
+        if built is not None:  # built meanwhile by the request that held the lock
             return built, True
         built = BuiltNLP(robot, shape)
-        _CACHE[key] = built
+        with _CACHE_LOCK:
+            _CACHE[key] = built
+            _BUILDING.pop(key, None)
+            while len(_CACHE) > defaults.NLP_CACHE_SIZE:
+                _CACHE.popitem(last=False)
         return built, False
+
+
+def cache_size() -> int:
+    """How many NLPs this process holds (GET /metrics)."""
+    return len(_CACHE)

@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 import robots
+import robots.registry
 from planner import (
     defaults,
     guess,
@@ -39,6 +40,7 @@ from planner.errors import (
     GoalInCollision,
     Infeasible,
     InvalidInput,
+    InvalidRobot,
     PlannerError,
     SolverFailed,
     StartInCollision,
@@ -59,16 +61,27 @@ from planner.spec import (
     SloshModel,
 )
 from robots.base import Robot, UnreachableError
+from robots.urdf import ArmDescription, RobotModelError
 
 REPAIR_ATTEMPTS = 4
 
 
-def robot_of(name: str) -> Robot:
+def robot_of(which) -> tuple[Robot, str]:
+    """The robot of a request: a registry name, or its own URDF description (loaded once per
+    description, robots.registry.custom); returns (robot, a note for a newly loaded one)."""
+    if isinstance(which, ArmDescription):
+        t0 = time.perf_counter()
+        try:
+            robot, cached = robots.registry.custom(which)
+        except RobotModelError as e:
+            raise InvalidRobot(f"robot.{e.element}: {e}", field=f"robot.{e.element}") from None
+        took = time.perf_counter() - t0
+        return robot, "" if cached else f"robot {robot.name} loaded from its URDF in {took:.2f} s"
     try:
-        return robots.get(name)
+        return robots.get(which), ""
     except KeyError:
         raise InvalidInput(
-            f"unknown robot {name!r}; known: {', '.join(robots.names())}", field="robot"
+            f"unknown robot {which!r}; known: {', '.join(robots.names())}", field="robot"
         ) from None
 
 
@@ -1070,7 +1083,9 @@ def plan(spec: PlanSpec) -> PlanResult:
             f"use one of {METHODS}",
             field="suppression.method",
         )
-    robot = robot_of(spec.robot)
+    robot, loaded = robot_of(spec.robot)
+    if spec.segments is None:
+        spec = replace(spec, segments=robot.default_segments)
     lim = limits_of(robot, spec)
     pend = pendulum_of(spec.liquid)
     check_freeboard(spec)
@@ -1085,7 +1100,9 @@ def plan(spec: PlanSpec) -> PlanResult:
     candidates = solve_nlp(robot, q0, qf, spec, lim, deadline)
     outcome, wave, spill_notes = keep_in(robot, q0, qf, spec, lim, pend, candidates, dt, deadline)
     best, final, unshaped, report, notes, sway = outcome
-    notes = [*notes, *spill_notes]
+    notes = [*([loaded] if loaded else []), *notes, *spill_notes]
+    if not best.solution.stats.cache_hit:
+        notes.append("the NLP of this problem shape was built for this request")
     if wave is None:
         notes.append("pendulum only: no container rim was given, so no wave height was checked")
     # without suppression (and no repair) the final motion is the unshaped one: simulated once

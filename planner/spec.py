@@ -16,6 +16,7 @@ from planner.nlp import SolveStats
 from planner.pendulum import Pendulum
 from planner.slosh import Container
 from robots.base import ContainerGeometry, ContainerPose
+from robots.urdf import ArmDescription
 
 
 @dataclass(frozen=True)
@@ -57,13 +58,13 @@ class Suppression:
 
 @dataclass(frozen=True)
 class PlanSpec:
-    robot: str
+    robot: str | ArmDescription  # a registry name, or a request's own URDF arm
     start: Endpoint
     goal: Endpoint
     obstacles: tuple[Capsule, ...] = ()
     liquid: Liquid = field(default_factory=lambda: Pendulum(length=0.2))
     suppression: Suppression = field(default_factory=Suppression)
-    segments: int = defaults.SEGMENTS
+    segments: int | None = None  # cubic segments of the NLP; None: the robot's default
     sample_period: float = defaults.SAMPLE_PERIOD
     clearance_margin: float = defaults.CLEARANCE_MARGIN
     tilt_tolerance: float = math.radians(defaults.TILT_TOLERANCE_DEG)

@@ -19,22 +19,25 @@ import time
 from collections.abc import Callable, Sequence
 
 import robots
+import robots.registry
 from planner import defaults, nlp
 from planner.errors import SolverFailed
 
 _LOCK = threading.Lock()
-_settings = {"processes": defaults.GUESS_PROCESSES, "warm": ()}
+_settings = {"processes": defaults.GUESS_PROCESSES, "warm": (), "robots_dir": None}
 _pool: cf.ProcessPoolExecutor | None = None
 
 
-def configure(processes: int, warm: Sequence = ()) -> None:
+def configure(processes: int, warm: Sequence = (), robots_dir: str | None = None) -> None:
     """Use ``processes`` worker processes (1: every solve in this process); ``warm``: the
-    (robot name, nlp.Shape) pairs each worker builds when it starts. Ends the current pool."""
+    (robot name, nlp.Shape) pairs each worker builds when it starts; ``robots_dir``: a folder
+    of robot descriptions each worker adds to its registry (robots.registry.load_directory),
+    as the server did. Ends the current pool."""
     if processes < 1:
         raise ValueError(f"processes must be at least 1, got {processes}")
     shutdown()
     with _LOCK:
-        _settings.update(processes=processes, warm=tuple(warm))
+        _settings.update(processes=processes, warm=tuple(warm), robots_dir=robots_dir)
 
 
 def processes() -> int:
@@ -93,7 +96,7 @@ def _get_pool() -> cf.ProcessPoolExecutor | None:
                 _settings["processes"],
                 mp_context=mp.get_context("forkserver"),
                 initializer=_build,
-                initargs=(_settings["warm"],),
+                initargs=(_settings["warm"], _settings["robots_dir"]),
             )
         return _pool
 
@@ -106,6 +109,8 @@ def _drop(pool: cf.ProcessPoolExecutor) -> None:
     pool.shutdown(wait=False, cancel_futures=True)
 
 
-def _build(warm) -> None:
+def _build(warm, robots_dir=None) -> None:
+    if robots_dir:
+        robots.registry.load_directory(robots_dir)
     for robot_name, shape in warm:
         nlp.get(robots.get(robot_name), shape)

@@ -110,6 +110,7 @@ class Robot(Protocol):
     velocity_limits: np.ndarray  # (n_joints,) [rad/s]
     jerk_limits: np.ndarray  # (n_joints,) [rad/s^3]
     acceleration_limits: np.ndarray  # (n_joints,) [rad/s^2], inf where none
+    default_segments: int  # cubic segments of the NLP when the request gives none
     link_capsules: tuple[LinkCapsule, ...]
     hand_length: float  # [m] wrist centre to container centre, horizontal when upright
     reach_centre: np.ndarray  # (3,) [m] every robot capsule stays within reach(c) of it

@@ -101,28 +101,52 @@ def _primitive_points(geom, placement) -> tuple[np.ndarray, np.ndarray]:
     return local @ rot.T + pos, np.zeros(len(local))
 
 
-def link_geometry(
-    urdf_path: str, package_dirs: list[str]
-) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Every link's collision geometry as balls in its frame: {frame name: (points, radii)}."""
+def link_geometry(urdf: str, package_dirs: list[str]) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Every link's collision geometry as balls in its frame: {frame name: (points, radii)}.
+    ``urdf``: the URDF text; meshes are looked up under ``package_dirs``."""
     import pinocchio as pin
 
-    model = pin.buildModelFromUrdf(urdf_path)
-    geom = pin.buildGeomFromUrdf(
-        model, urdf_path, pin.GeometryType.COLLISION, package_dirs=package_dirs
+    model = pin.buildModelFromXML(urdf)
+    geom = pin.buildGeomFromUrdfString(
+        model, urdf, pin.GeometryType.COLLISION, package_dirs=package_dirs
     )
     out: dict[str, list] = {}
     for obj in geom.geometryObjects:
         frame = model.frames[obj.parentFrame]
-        # obj.placement is in its parent joint's frame; the capsule is kept in the link's frame
-        in_frame = frame.placement.inverse() * obj.placement
         if obj.parentJoint != frame.parentJoint:
             raise ValueError(f"{obj.name}: geometry and frame on different joints")
-        pts, rho = _primitive_points(obj.geometry, in_frame)
+        # obj.placement is in its parent joint's frame; the capsule is kept in the link's frame
+        pts, rho = _primitive_points(obj.geometry, frame.placement.inverse() * obj.placement)
         out.setdefault(frame.name, []).append((pts, rho))
     return {
         k: (np.vstack([p for p, _ in v]), np.concatenate([r for _, r in v])) for k, v in out.items()
     }
+
+
+def fitted(urdf: str, links: list[str], package_dirs: list[str] | None = None) -> list[dict]:
+    """A capsule per link of ``links`` that has collision geometry: [{name, frame, a, b,
+    radius}] in the link's frame [m]; ValueError names a link whose mesh cannot be loaded."""
+    try:
+        geometry = link_geometry(urdf, package_dirs or [])
+    except (RuntimeError, ValueError) as e:
+        raise ValueError(f"the collision geometry could not be loaded ({e}); give capsules") from e
+    out = []
+    for link in links:
+        if link not in geometry:
+            continue
+        pts, rho = geometry[link]
+        a, b, r = fit(pts, rho)
+        out.append(
+            {
+                "name": link,
+                "frame": link,
+                "a": np.round(a, 6).tolist(),
+                "b": np.round(b, 6).tolist(),
+                "radius": round(r + 1e-6, 6),
+                "protrusion": protrusion(pts, rho, a, b, r),
+            }
+        )
+    return out
 
 
 def refit(name: str) -> list[dict]:
@@ -132,25 +156,13 @@ def refit(name: str) -> list[dict]:
     path = DATA / f"{name}.json"
     cfg = json.loads(path.read_text())
     root = example_robot_data()
-    urdf = str(root / "robots" / cfg["collision_urdf"])
-    geometry = link_geometry(urdf, [str(root.parent)])
-    capsules = []
-    for link in cfg["capsule_links"]:
-        pts, rho = geometry[link]
-        a, b, r = fit(pts, rho)
-        worst = protrusion(pts, rho, a, b, r)
-        capsules.append(
-            {
-                "name": link,
-                "frame": link,
-                "a": np.round(a, 6).tolist(),
-                "b": np.round(b, 6).tolist(),
-                "radius": round(r + 1e-6, 6),
-            }
-        )
+    urdf = (root / "robots" / cfg["collision_urdf"]).read_text()
+    capsules = fitted(urdf, cfg["capsule_links"], [str(root.parent)])
+    for c in capsules:
+        length = np.linalg.norm(np.subtract(c["b"], c["a"]))
         print(
-            f"{name:6s} {link:22s} length {np.linalg.norm(b - a):.3f} m radius {r:.3f} m "
-            f"largest protrusion {worst * 1000:+.3f} mm"
+            f"{name:6s} {c['name']:22s} length {length:.3f} m radius {c['radius']:.3f} m "
+            f"largest protrusion {c.pop('protrusion') * 1000:+.3f} mm"
         )
     cfg["capsules"] = capsules
     path.write_text(json.dumps(cfg, indent=2) + "\n")

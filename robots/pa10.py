@@ -63,6 +63,7 @@ class PA10(CapsuleArm):
     velocity_limits = np.array([1.0, 1.0, 2.0, 2 * math.pi, 2 * math.pi, 2 * math.pi])
     jerk_limits = np.full(6, 15.0)  # seed 000: "15 m/s^3", i.e. rad/s^3 on every joint
     acceleration_limits = np.full(6, np.inf)  # seed 000 bounds none
+    default_segments = 6  # seed 000
     hand_length = HAND
     reach_centre = np.array([0.0, 0.0, L1])  # the shoulder
     wrist_index = CAPSULE_FRAMES.index(5)

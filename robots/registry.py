@@ -11,7 +11,10 @@ from __future__ import annotations
 import importlib.metadata
 import json
 import pathlib
+import threading
+from collections import OrderedDict
 from collections.abc import Callable
+from dataclasses import replace
 from functools import cache
 
 from robots.base import Robot
@@ -50,6 +53,7 @@ def description_of(name: str, cfg: dict, urdf_root: pathlib.Path) -> ArmDescript
             reference=tuple(cfg["reference"]) if cfg.get("reference") else None,
             locked_joints=tuple(cfg.get("locked_joints", {}).items()),
             limit_sources=tuple(cfg.get("limit_sources", {}).items()),
+            segments=cfg.get("segments"),
         )
     except (KeyError, TypeError, OSError) as e:
         raise RobotModelError(f"robot {name}: {type(e).__name__}: {e}", "robot") from None
@@ -81,6 +85,28 @@ def load_directory(folder: str | pathlib.Path) -> tuple[str, ...]:
         added.append(path.stem)
     get.cache_clear()
     return tuple(added)
+
+
+_CUSTOM: OrderedDict[str, Robot] = OrderedDict()
+_CUSTOM_LOCK = threading.Lock()
+CUSTOM_ROBOTS = 8  # custom robot models kept (each with its NLPs), least recently used evicted
+
+
+def custom(desc: ArmDescription) -> tuple[Robot, bool]:
+    """The robot of a request's own description, one instance per description hash (so that
+    its NLP shapes are built once); returns (robot, cached). RobotModelError names the fault."""
+    key = desc.digest
+    with _CUSTOM_LOCK:
+        robot = _CUSTOM.get(key)
+        if robot is not None:
+            _CUSTOM.move_to_end(key)
+            return robot, True
+    robot = URDFArm(replace(desc, name=f"{desc.name}-{key[:8]}"))
+    with _CUSTOM_LOCK:
+        robot = _CUSTOM.setdefault(key, robot)
+        while len(_CUSTOM) > CUSTOM_ROBOTS:
+            _CUSTOM.popitem(last=False)
+    return robot, False
 
 
 def names() -> tuple[str, ...]:

@@ -15,7 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import casadi as ca
 import numpy as np
@@ -109,6 +109,7 @@ class ArmDescription:
     reference: tuple[float, ...] | None = None
     locked_joints: tuple[tuple[str, float], ...] = ()
     limit_sources: tuple[tuple[str, str], ...] = ()
+    segments: int | None = None  # the NLP's default; None: 6, or 8 with acceleration limits
 
     @property
     def digest(self) -> str:
@@ -176,11 +177,11 @@ def _axis(joint) -> tuple[str, np.ndarray]:
     if name in REVOLUTE:
         return "R", np.array(REVOLUTE[name], dtype=float)
     if name == "JointModelRevoluteUnaligned":
-        return "R", np.asarray(joint.axis, dtype=float)
+        return "R", np.asarray(joint.extract().axis, dtype=float)
     if name in ("JointModelPX", "JointModelPY", "JointModelPZ"):
         return "P", np.eye(3)["XYZ".index(name[-1])]
     if name == "JointModelPrismaticUnaligned":
-        return "P", np.asarray(joint.axis, dtype=float)
+        return "P", np.asarray(joint.extract().axis, dtype=float)
     raise RobotModelError(
         f"joint type {name} is not supported (revolute or prismatic with limits only; a "
         "continuous joint needs <limit lower upper>, i.e. type revolute)",
@@ -197,6 +198,28 @@ def _skew_exp(axis: np.ndarray, c, s):
         [y * x * v + z * s, c + y * y * v, y * z * v - x * s],
         [z * x * v - y * s, z * y * v + x * s, c + z * z * v],
     ]
+
+
+def _fitted_capsules(urdf: str, model) -> tuple[CapsuleSpec, ...]:
+    """A capsule per link that the chain moves, fitted to its collision geometry of the URDF
+    (primitives; meshes need files a request cannot carry)."""
+    import pinocchio as pin
+
+    from robots import capsules
+
+    links = [f.name for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint > 0]
+    try:
+        fitted = capsules.fitted(urdf, links)
+    except ValueError as e:
+        raise RobotModelError(str(e), "capsules") from None
+    if not fitted:
+        raise RobotModelError(
+            "no link moved by the chain has collision geometry: give capsules", "capsules"
+        )
+    return tuple(
+        CapsuleSpec(c["name"], c["frame"], tuple(c["a"]), tuple(c["b"]), c["radius"])
+        for c in fitted
+    )
 
 
 class URDFArm(CapsuleArm):
@@ -233,11 +256,18 @@ class URDFArm(CapsuleArm):
                 raise RobotModelError(f"joint {name}: no finite position limits in the URDF", name)
             if not (np.isfinite(v) and v > 0):
                 raise RobotModelError(f"joint {name}: no positive velocity limit in the URDF", name)
-        self.jerk_limits = self._per_joint(desc.jerk_limits, "jerk_limits")
+        if not desc.capsules:
+            desc = replace(desc, capsules=_fitted_capsules(desc.urdf, m))
+            self.desc = desc
+        jerk = desc.jerk_limits * nj if len(desc.jerk_limits) == 1 else desc.jerk_limits
+        self.jerk_limits = self._per_joint(jerk, "jerk_limits")
         acc = desc.acceleration_limits
         self.acceleration_limits = (
             np.full(nj, np.inf) if acc is None else self._per_joint(acc, "acceleration_limits")
         )
+        # bench/optimality.py: with acceleration limits 6 segments end 3.5-4.7 % above the
+        # time optimum (Ruckig) on the Panda's moves, 8 segments within 0.1 %
+        self.default_segments = desc.segments or (6 if acc is None else 8)
         data = m.createData()
         pin.framesForwardKinematics(m, data, pin.neutral(m))
         self._base_inv = np.linalg.inv(data.oMf[m.getFrameId(desc.base_frame)].homogeneous)
@@ -341,9 +371,7 @@ class URDFArm(CapsuleArm):
             *[frames[j][:3, :3] @ ca.DM(p) + frames[j][:3, 3] for j, p in self._points]
         )
         rot = frames[self._container_joint][:3, :3] @ ca.DM(self._container_local[:3, :3])
-        return ca.Function(
-            f"{self.name}_fk", [q], [pts, rot], ["q"], ["frames", "container_rotation"]
-        )
+        return ca.Function("arm_fk", [q], [pts, rot], ["q"], ["frames", "container_rotation"])
 
     def fk_casadi(self) -> ca.Function:
         return self._fk

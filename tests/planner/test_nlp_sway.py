@@ -9,6 +9,7 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 
+import robots
 from planner import defaults, nlp, pipeline, slosh
 from planner.errors import DeadlineExceeded
 from planner.nlp import _polynomial_hold
@@ -51,7 +52,7 @@ def test_polynomial_hold_is_the_exact_step(delta, w2, sigma):
 def plain_ten():
     """The plain NLP solution of the reference case on the "nlp" method's 10 segments."""
     spec = seed_reference_spec(segments=defaults.SWAY_SEGMENTS)
-    robot = pipeline.robot_of("pa10")
+    robot = robots.get("pa10")
     lim = pipeline.limits_of(robot, spec)
     q0, qf = pipeline.endpoints(robot, spec, lim)
     best = pipeline.solve_nlp(robot, q0, qf, spec, lim, deadline=math.inf)[0]

@@ -4,6 +4,7 @@ import math
 import numpy as np
 import pytest
 
+import robots
 from planner import errors, pipeline
 from planner.geometry import Capsule
 from planner.slosh import Container
@@ -119,7 +120,7 @@ def test_retiming_for_shaping_holds_the_limits_and_still_cancels_the_sway():
     from planner import verify
 
     spec = seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd"))
-    robot, pend = pipeline.robot_of("pa10"), pipeline.pendulum_of(spec.liquid)
+    robot, pend = robots.get("pa10"), pipeline.pendulum_of(spec.liquid)
     lim = pipeline.limits_of(robot, spec)
     q0, qf = pipeline.endpoints(robot, spec, lim)
     cand = pipeline.solve_nlp(robot, q0, qf, spec, lim, math.inf)[0]

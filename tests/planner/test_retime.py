@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+import robots
 from planner import defaults, pipeline, retime, verify
 from planner.pendulum import simulate
 from planner.spec import Suppression
@@ -66,7 +67,7 @@ def test_backward_recursion_equals_brute_force(seed):
 @pytest.fixture(scope="module")
 def reference_nlp():
     spec = seed_reference_spec()
-    robot = pipeline.robot_of("pa10")
+    robot = robots.get("pa10")
     lim = pipeline.limits_of(robot, spec)
     q0, qf = pipeline.endpoints(robot, spec, lim)
     best = pipeline.solve_nlp(robot, q0, qf, spec, lim, deadline=math.inf)[0]

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+import robots
 from planner import pipeline, shapetime, shaping, verify
 from planner.nlp import SolveStatus
 from planner.spec import Suppression
@@ -44,7 +45,7 @@ def test_the_grid_carries_the_zv_family_impulses_exactly():
 @pytest.fixture(scope="module")
 def reference_timing():
     spec = seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd"))
-    robot, pend = pipeline.robot_of("pa10"), pipeline.pendulum_of(spec.liquid)
+    robot, pend = robots.get("pa10"), pipeline.pendulum_of(spec.liquid)
     lim = pipeline.limits_of(robot, spec)
     q0, qf = pipeline.endpoints(robot, spec, lim)
     traj = pipeline.solve_nlp(robot, q0, qf, spec, lim, math.inf)[0].solution.trajectory

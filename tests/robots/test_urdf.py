@@ -65,7 +65,7 @@ def test_capsules_enclose_the_collision_geometry(name):
     cfg = __import__("json").loads((registry.DATA / f"{name}.json").read_text())
     root = registry.example_robot_data()
     geometry = capsules.link_geometry(
-        str(root / "robots" / cfg["collision_urdf"]), [str(root.parent)]
+        (root / "robots" / cfg["collision_urdf"]).read_text(), [str(root.parent)]
     )
     worst = -math.inf
     for spec in arm.desc.capsules:

@@ -1,0 +1,49 @@
+"""Memory and build time of one cached NLP per shape (the basis of NLP_CACHE_SIZE).
+
+Prints the resident-set growth of this process when each shape is built: the NLP cache holds
+at most NLP_CACHE_SIZE of them, in the server and in each guess worker.
+
+    python bench/nlp_memory.py
+"""
+
+from __future__ import annotations
+
+import os
+import time
+
+import robots
+from planner import defaults, nlp
+
+
+def rss_mb() -> float:
+    return int(open("/proc/self/statm").read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+
+
+def main() -> None:
+    cases = [
+        ("pa10", nlp.Shape("pa10", 6, 0)),
+        ("pa10", nlp.Shape("pa10", 6, 1)),
+        ("pa10", nlp.coarse(nlp.Shape("pa10", 6, 1))),
+        ("pa10", nlp.Shape("pa10", 6, 2)),
+        ("pa10", nlp.Shape("pa10", defaults.SWAY_SEGMENTS, 1, sway=True)),
+        ("ur5", nlp.Shape("ur5", 6, 1)),
+        ("panda", nlp.Shape("panda", 6, 1)),
+    ]
+    print(
+        f"{'robot':6s} {'segments':>8s} {'obstacles':>9s} {'samples':>7s} {'sway':>5s} "
+        f"{'RSS +MB':>8s} {'build s':>8s}"
+    )
+    for name, shape in cases:
+        robot = robots.get(name)
+        before, t0 = rss_mb(), time.perf_counter()
+        nlp.get(robot, shape)
+        print(
+            f"{name:6s} {shape.n_segments:8d} {shape.n_obstacles:9d} "
+            f"{shape.samples_per_segment:7d} {str(shape.sway):>5s} {rss_mb() - before:8.0f} "
+            f"{time.perf_counter() - t0:8.1f}"
+        )
+    print(f"cache bound: {defaults.NLP_CACHE_SIZE} NLPs per process")
+
+
+if __name__ == "__main__":
+    main()
