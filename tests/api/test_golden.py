@@ -3,6 +3,9 @@
 Regenerate only on purpose: ``pytest tests/api/test_golden.py --snapshot-update``.
 """
 
+import json
+import pathlib
+
 import pytest
 from syrupy.extensions.json import JSONSnapshotExtension
 
@@ -24,6 +27,8 @@ CASES = {
         "suppression": {"method": "shape", "shaper": "zvd", "rotation_shaper": "zvd"},
     },
 }
+EXAMPLES = pathlib.Path(__file__).parents[2] / "examples"
+ROBOT_EXAMPLES = ("ur5_transfer", "panda_transfer")  # issue 16: the seed-like transfer per robot
 UNSTABLE = {"solve_time_s", "cache_hit"}  # wall time; depends on which test built the NLP first
 
 
@@ -37,6 +42,11 @@ def _stable(x):
     return x
 
 
+def _without_build_note(body: dict) -> dict:
+    """Whether this request built its NLP depends on the tests before it."""
+    return {**body, "notes": [n for n in body["notes"] if "built for this request" not in n]}
+
+
 @pytest.fixture
 def snapshot_json(snapshot):
     return snapshot.use_extension(JSONSnapshotExtension)
@@ -47,4 +57,13 @@ def snapshot_json(snapshot):
 def test_golden_plan(client, snapshot_json, name):
     r = client.post("/v1/plans", json=seed_reference_request(deadline=60.0, **CASES[name]))
     assert r.status_code == 200, r.text
-    assert _stable(r.json()) == snapshot_json
+    assert _stable(_without_build_note(r.json())) == snapshot_json
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ROBOT_EXAMPLES)
+def test_golden_robot_example(client, snapshot_json, name):
+    req = json.loads((EXAMPLES / f"{name}.json").read_text())
+    r = client.post("/v1/plans", json={**req, "deadline": 60.0})
+    assert r.status_code == 200, r.text
+    assert _stable(_without_build_note(r.json())) == snapshot_json
