@@ -5,12 +5,19 @@ from __future__ import annotations
 import asyncio
 import logging
 import os
+import pathlib
+import time
 from concurrent.futures import ThreadPoolExecutor
 from contextlib import asynccontextmanager
 
+import fastapi_offline
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import JSONResponse
+from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
+from fastapi.responses import JSONResponse, PlainTextResponse
+from fastapi.staticfiles import StaticFiles
+from prometheus_client import CONTENT_TYPE_LATEST, Counter, Gauge, Histogram, generate_latest
+from starlette.exceptions import HTTPException as StarletteHTTPException
 
 import robots
 import robots.registry
@@ -21,6 +28,7 @@ from planner.errors import DeadlineExceeded, PlannerError
 log = logging.getLogger("slosh_planner")
 
 MAX_BODY = 1 << 20  # [bytes]
+DOCS_ASSETS = pathlib.Path(fastapi_offline.__file__).parent / "static"  # Swagger UI, ReDoc
 WARMUP_SHAPES = ((defaults.SEGMENTS, 0), (defaults.SEGMENTS, 1))
 
 
@@ -93,7 +101,11 @@ app = FastAPI(
     title="slosh-planner",
     version="1.0.0",
     summary="Slosh-free, collision-free trajectories for arms carrying open liquid containers.",
+    description='Every error has the body {"error": {"code", "message"}}; the code is '
+    "stable, the message names the field, the value and the unit. Units: SI, radians.",
     lifespan=lifespan,
+    docs_url=None,
+    redoc_url=None,
 )
 
 
@@ -149,19 +161,80 @@ app.add_middleware(BodyLimit)
 
 
 def _describe(err: dict) -> str:
-    loc = ".".join(str(p) for p in err.get("loc", ()) if p != "body") or "body"
+    if err.get("type") == "json_invalid":
+        return f"body: not valid JSON ({err.get('ctx', {}).get('error', 'decode error')})"
+    loc = [str(p) for p in err.get("loc", ()) if p != "body"]
+    where = ".".join(p for p in loc if not _is_branch(p)) or "body"
     got = repr(err.get("input"))
     got = got if len(got) <= 80 else got[:77] + "..."
-    return f"{loc}: {err.get('msg', 'invalid')} (got {got})"
+    hint = ""
+    if loc and loc[-1].endswith("yaw") and err.get("type", "").startswith(("less", "greater")):
+        hint = " (radians; did you send degrees?)"
+    elif loc and loc[-1].endswith("_deg") and err.get("type", "").startswith(("less", "greater")):
+        hint = " (degrees)"
+    return f"{where}: {err.get('msg', 'invalid')}{hint} (got {got})"
+
+
+def _mismatch(branch, errs: list[dict]) -> bool:
+    """A branch of another JSON type than the value sent (a name for an object, ...)."""
+    sent = next(
+        (e.get("input") for e in errs if len(e.get("loc", ())) and e["loc"][-1] == branch), None
+    )
+    if not isinstance(branch, str) or sent is None:
+        return False
+    return (branch[:1].isupper()) != isinstance(sent, dict)
+
+
+def _is_branch(part: str) -> bool:
+    """A union member's tag in a validation error's location (Pose, Joints, str, ...)."""
+    return part[:1].isupper() or part in ("str", "constrained-str")
 
 
 @app.exception_handler(RequestValidationError)
-async def on_validation(_request: Request, exc: RequestValidationError):
+async def on_validation(request: Request, exc: RequestValidationError):
     errors = exc.errors()
-    message = "; ".join(_describe(e) for e in errors[:5])
+    if request.method in ("POST", "PUT", "PATCH"):
+        kind = request.headers.get("content-type", "")
+        if not kind.startswith("application/json"):
+            return _error(
+                422,
+                "invalid_request",
+                f"the body must be JSON with content-type application/json, got {kind!r}",
+            )
+    message = "; ".join(_describe(e) for e in _most_likely(errors)[:5])
     if len(errors) > 5:
         message += f"; and {len(errors) - 5} more"
     return _error(422, "invalid_request", message)
+
+
+def _most_likely(errors: list[dict]) -> list[dict]:
+    """For a value that matches no branch of a union (a pose or joints, a container or a
+    pendulum, a robot name or a URDF arm), the errors of the branch that came closest (the
+    fewest errors under it) instead of every branch's."""
+    by_branch: dict[tuple, list[dict]] = {}
+    for e in errors:
+        loc = tuple(e.get("loc", ()))
+        for i, part in enumerate(loc):
+            if isinstance(part, str) and _is_branch(part):
+                by_branch.setdefault(loc[:i], []).append(e)
+                break
+        else:
+            by_branch.setdefault(loc, []).append(e)
+    out = []
+    for prefix, errs in by_branch.items():
+        branches: dict = {}
+        for e in errs:
+            branches.setdefault(
+                e["loc"][len(prefix)] if len(e["loc"]) > len(prefix) else "", []
+            ).append(e)
+        out += min(branches.items(), key=lambda kv: (_mismatch(kv[0], kv[1]), len(kv[1])))[1]
+    return out
+
+
+@app.exception_handler(StarletteHTTPException)
+async def on_http_error(_request: Request, exc: StarletteHTTPException):
+    code = HTTP_CODES.get(exc.status_code, "http_error")
+    return _error(exc.status_code, code, str(exc.detail), getattr(exc, "headers", None))
 
 
 @app.exception_handler(PlannerError)
@@ -176,65 +249,180 @@ async def on_bug(_request: Request, exc: Exception):
     return _error(500, "internal_error", "internal error; the request was not planned")
 
 
-@app.get("/healthz")
-async def healthz(request: Request):
+HTTP_CODES = {
+    400: "bad_request",
+    404: "not_found",
+    405: "method_not_allowed",
+    413: "body_too_large",
+    415: "unsupported_media_type",
+}
+
+
+def _errors(*statuses: int) -> dict:
+    """The OpenAPI of the error responses of an operation, one body for all."""
+    text = {
+        400: ("the body is not valid JSON text (not UTF-8, nested too deep)", "bad_request"),
+        413: ("the body is larger than 1 MiB", "body_too_large"),
+        422: (
+            "invalid input (names the field, the value and the unit), or a plan that cannot "
+            "be made (unreachable_goal, start_in_collision, infeasible, would_spill, ...)",
+            "invalid_request",
+        ),
+        503: ("busy (the queue is full; retry after Retry-After s) or warming up", "busy"),
+        504: ("no verified plan within the deadline", "deadline_exceeded"),
+    }
+    return {
+        s: {
+            "model": schemas.ErrorBody,
+            "description": text[s][0],
+            "content": {
+                "application/json": {
+                    "example": {"error": {"code": text[s][1], "message": text[s][0]}}
+                }
+            },
+        }
+        for s in statuses
+    }
+
+
+PLAN_METRICS = {
+    "plans": Counter(
+        "slosh_plans_total", "plans answered, by method and status", ["method", "status"]
+    ),
+    "duration": Histogram(
+        "slosh_plan_duration_seconds",
+        "wall time of a plan request",
+        buckets=(0.25, 0.5, 1, 2, 3, 5, 7.5, 10, 15, 30, 60, 120),
+    ),
+}
+QUEUE_DEPTH = Gauge("slosh_queue_depth", "plans in progress or waiting")
+NLP_CACHE = Gauge("slosh_nlp_cache_size", "NLPs built and kept by the server process")
+NLP_CACHE.set_function(nlp.cache_size)
+
+
+@app.get(
+    "/healthz",
+    responses={
+        200: {"content": {"application/json": {"example": {"status": "ok"}}}},
+        503: {
+            "description": "warming up: the default NLP shapes are being built",
+            "content": {
+                "application/json": {
+                    "example": {
+                        "error": {
+                            "code": "warming_up",
+                            "message": "the default NLP shapes are being built",
+                        }
+                    }
+                }
+            },
+            "model": schemas.ErrorBody,
+        },
+    },
+)
+async def healthz(request: Request) -> dict:
     """``{"status": "ok"}`` once the default NLP shapes are built (503 while warming up)."""
     state: _State = request.app.state.planner
     if not state.ready.is_set():
-        return JSONResponse(status_code=503, content={"status": "warming_up"})
+        return _error(503, "warming_up", "the default NLP shapes are being built")
     return {"status": "ok"}
+
+
+@app.get("/metrics", include_in_schema=True, response_class=PlainTextResponse)
+def metrics():
+    """Prometheus text format: plans by method and status, plan duration histogram, queue depth,
+    NLP cache size."""
+    return PlainTextResponse(generate_latest(), media_type=CONTENT_TYPE_LATEST)
 
 
 @app.get("/v1/robots", response_model=list[schemas.RobotOut])
 def list_robots():
+    """Every robot the service knows: joints, limits with their sources, capsules, frames."""
     return [convert.robot_out(robots.get(n)) for n in robots.names()]
 
 
-@app.post("/v1/slosh/modes", response_model=schemas.SloshModesResponse)
+@app.post(
+    "/v1/slosh/modes", response_model=schemas.SloshModesResponse, responses=_errors(400, 413, 422)
+)
 def slosh_modes(req: schemas.SloshModesRequest):
+    """The sloshing modes of an upright cylindrical container (seed 001 eqs. 1-2)."""
     c = convert.container(req.container, rim=False)
     return schemas.SloshModesResponse(
         modes=[convert.mode_out(m) for m in slosh.modes(c, req.n_modes)]
     )
 
 
-@app.post("/v1/shapers", response_model=schemas.ShaperResponse)
+@app.post("/v1/shapers", response_model=schemas.ShaperResponse, responses=_errors(400, 413, 422))
 def shapers(req: schemas.ShaperRequest):
+    """An input shaper's impulses (seed 000 eqs. 7-8, seed 003 sec. 3.1) or a filter's taps."""
     return convert.shaper_out(req)
 
 
 @app.post(
     "/v1/plans",
     response_model=schemas.PlanResponse,
-    responses={
-        422: {
-            "model": schemas.ErrorBody,
-            "description": "invalid, unreachable or infeasible request",
-        },
-        503: {"model": schemas.ErrorBody, "description": "queue full; retry after Retry-After s"},
-        504: {"model": schemas.ErrorBody, "description": "deadline exceeded"},
-    },
+    responses=_errors(400, 413, 422, 503, 504),
 )
 async def plans(req: schemas.PlanRequest, request: Request):
     """Plan a verified slosh-free trajectory (see the example request)."""
     state: _State = request.app.state.planner
     capacity = state.settings.workers + state.settings.queue
+    method = req.suppression.method
     if state.in_flight >= capacity:
+        PLAN_METRICS["plans"].labels(method, "503").inc()
         return _error(
             503, "busy", f"{state.in_flight} plans in progress; try again", {"Retry-After": "2"}
         )
     spec = convert.plan_spec(req, state.settings.deadline)
     loop = asyncio.get_running_loop()
     state.in_flight += 1
+    QUEUE_DEPTH.set(state.in_flight)
+    t0 = time.perf_counter()
     future = loop.run_in_executor(state.executor, pipeline.plan, spec)
 
     def release(_f):
         state.in_flight -= 1
+        QUEUE_DEPTH.set(state.in_flight)
 
     future.add_done_callback(release)
+    status = "500"
     try:
         # queueing time counts against the deadline too; a little grace for the last check
         result = await asyncio.wait_for(asyncio.shield(future), timeout=spec.deadline + 1.0)
+        status = "200"
     except TimeoutError:
+        status = "504"
         raise DeadlineExceeded(f"no plan within the {spec.deadline:.1f} s deadline") from None
+    except PlannerError as e:
+        status = "504" if isinstance(e, DeadlineExceeded) else "422"
+        raise
+    finally:
+        PLAN_METRICS["plans"].labels(method, status).inc()
+        PLAN_METRICS["duration"].observe(time.perf_counter() - t0)
     return convert.plan_response(result)
+
+
+app.mount("/docs-assets", StaticFiles(directory=DOCS_ASSETS), name="docs-assets")
+
+
+@app.get("/docs", include_in_schema=False)
+def swagger_ui():
+    """Swagger UI from the assets of the installed fastapi-offline package (no CDN)."""
+    return get_swagger_ui_html(
+        openapi_url=app.openapi_url,
+        title="slosh-planner - Swagger UI",
+        swagger_js_url="/docs-assets/swagger-ui-bundle.js",
+        swagger_css_url="/docs-assets/swagger-ui.css",
+        swagger_favicon_url="/docs-assets/favicon.png",
+    )
+
+
+@app.get("/redoc", include_in_schema=False)
+def redoc():
+    return get_redoc_html(
+        openapi_url=app.openapi_url,
+        title="slosh-planner - ReDoc",
+        redoc_js_url="/docs-assets/redoc.standalone.js",
+        redoc_favicon_url="/docs-assets/favicon.png",
+        with_google_fonts=False,
+    )

@@ -25,12 +25,19 @@ def _not_bool(value: Any) -> Any:
 NoBool = BeforeValidator(_not_bool)
 
 
-def Number(description: str, **kw) -> Any:  # noqa: N802 (reads as a type)
-    """A finite float (never a boolean) with its description and bounds."""
+def Number(description: str, optional: bool = False, **kw) -> Any:  # noqa: N802 (a type)
+    """A finite float (never a boolean) with its description and bounds; ``optional``: or
+    null (the description then stands on the field, not inside its anyOf)."""
+    if optional:
+        inner = Annotated[float, NoBool, Field(allow_inf_nan=False, **kw)]
+        return Annotated[inner | None, Field(description=description)]
     return Annotated[float, NoBool, Field(description=description, allow_inf_nan=False, **kw)]
 
 
-def Integer(description: str, **kw) -> Any:  # noqa: N802
+def Integer(description: str, optional: bool = False, **kw) -> Any:  # noqa: N802
+    if optional:
+        inner = Annotated[int, NoBool, Field(**kw)]
+        return Annotated[inner | None, Field(description=description)]
     return Annotated[int, NoBool, Field(description=description, **kw)]
 
 
@@ -80,31 +87,25 @@ class ContainerIn(_Strict):
 
     radius: Number("inner radius R [m]", ge=defaults.MIN_LENGTH, le=5)
     fill_height: Number("liquid depth at rest h [m]", ge=defaults.MIN_LENGTH, le=10)
-    height: (
-        Number(
-            f"wall height [m]; default {defaults.CONTAINER_HEIGHT} m. A fill_height above it is "
-            "refused (422)",
-            ge=defaults.MIN_LENGTH,
-            le=10,
-        )
-        | None
+    height: Number(
+        f"wall height [m]; default {defaults.CONTAINER_HEIGHT} m. A fill_height above it is "
+        "refused (422)",
+        ge=defaults.MIN_LENGTH,
+        le=10,
+        optional=True,
     ) = None
-    kinematic_viscosity: (
-        Number(
-            f"liquid's kinematic viscosity [m^2/s]; default water at 20 degC "
-            f"({defaults.WATER_KINEMATIC_VISCOSITY})",
-            gt=0,
-            le=1,
-        )
-        | None
+    kinematic_viscosity: Number(
+        f"liquid's kinematic viscosity [m^2/s]; default water at 20 degC "
+        f"({defaults.WATER_KINEMATIC_VISCOSITY})",
+        gt=0,
+        le=1,
+        optional=True,
     ) = None
-    gravity: (
-        Number(
-            f"gravitational acceleration [m/s^2]; default {defaults.GRAVITY}",
-            ge=defaults.MIN_GRAVITY,
-            le=100,
-        )
-        | None
+    gravity: Number(
+        f"gravitational acceleration [m/s^2]; default {defaults.GRAVITY}",
+        ge=defaults.MIN_GRAVITY,
+        le=100,
+        optional=True,
     ) = None
 
 
@@ -147,14 +148,12 @@ class SuppressionIn(_Strict):
         gt=0.0,
         le=10.0,
     ) = defaults.RESIDUAL_TOLERANCE_DEG
-    max_sway_deg: (
-        Number(
-            f'"nlp": bound on each horizontal sway component in transit [deg]; default '
-            f"{defaults.SWAY_PEAK_DEG}, lower for a container where the wave would reach the rim",
-            gt=0.0,
-            le=30.0,
-        )
-        | None
+    max_sway_deg: Number(
+        f'"nlp": bound on each horizontal sway component in transit [deg]; default '
+        f"{defaults.SWAY_PEAK_DEG}, lower for a container where the wave would reach the rim",
+        gt=0.0,
+        le=30.0,
+        optional=True,
     ) = None
 
 
@@ -170,7 +169,7 @@ class MountIn(_Strict):
 class CapsuleIn(_Strict):
     """A link capsule: segment a-b in a URDF frame, and its radius."""
 
-    name: Annotated[str, Field(min_length=1, max_length=64)]
+    name: Annotated[str, Field(min_length=1, max_length=64)] = Field(description="its name")
     frame: Annotated[str, Field(min_length=1, max_length=128)] = Field(
         description="the URDF link (or frame) the ends are given in"
     )
@@ -251,14 +250,12 @@ class PlanRequest(_Strict):
         "0.25 m high) or a pendulum",
     )
     suppression: SuppressionIn = Field(SuppressionIn(), description="the suppression method")
-    segments: (
-        Integer(
-            "cubic-spline segments of the NLP; default the robot's (6; 8 for a robot with "
-            "acceleration limits)",
-            ge=3,
-            le=24,
-        )
-        | None
+    segments: Integer(
+        "cubic-spline segments of the NLP; default the robot's (6; 8 for a robot with "
+        "acceleration limits)",
+        ge=3,
+        le=24,
+        optional=True,
     ) = None
     sample_period: Number(
         f"time step of the returned trajectory [s]; default {defaults.SAMPLE_PERIOD}",
@@ -280,23 +277,19 @@ class PlanRequest(_Strict):
     velocity_scale: Number(
         "fraction of every joint velocity limit the motion may use [-]; default 1", gt=0, le=1
     ) = 1.0
-    floor: (
-        Number(
-            f"height of the floor plane no capsule may go below [m]; default "
-            f"{defaults.FLOOR_Z}; null: no floor",
-            ge=-10,
-            le=10,
-        )
-        | None
+    floor: Number(
+        f"height of the floor plane no capsule may go below [m]; default "
+        f"{defaults.FLOOR_Z}; null: no floor",
+        ge=-10,
+        le=10,
+        optional=True,
     ) = defaults.FLOOR_Z
-    deadline: (
-        Number(
-            f"wall time for the whole plan [s]; default the server's (SLOSH_DEADLINE, "
-            f"{defaults.DEADLINE})",
-            gt=0,
-            le=120,
-        )
-        | None
+    deadline: Number(
+        f"wall time for the whole plan [s]; default the server's (SLOSH_DEADLINE, "
+        f"{defaults.DEADLINE})",
+        gt=0,
+        le=120,
+        optional=True,
     ) = None
     spill_margin: Number(
         f"how far the wave at the wall stays below the rim [m]; default {defaults.SPILL_MARGIN}",
@@ -381,8 +374,8 @@ class SolverOut(BaseModel):
     """IPOPT's outcome for the NLP that the returned motion comes from."""
 
     status: str = Field(description="IPOPT's return status")
-    success: bool
-    iterations: int
+    success: bool = Field(description="IPOPT converged")
+    iterations: int = Field(description="IPOPT iterations, every stage")
     solve_time_s: float = Field(description="[s]")
     cache_hit: bool = Field(description="the NLP was built before this request")
 
@@ -411,7 +404,7 @@ class ErrorBody(BaseModel):
 
 
 class LinkCapsuleOut(BaseModel):
-    name: str
+    name: str = Field(description="the link")
     frames: list[str] = Field(description="the two frames whose origins the segment joins")
     radius: float = Field(description="[m]")
 
@@ -424,8 +417,8 @@ class MountOut(BaseModel):
 class RobotOut(BaseModel):
     """A robot the service knows."""
 
-    name: str
-    joint_names: list[str]
+    name: str = Field(description='the value of "robot" in a plan request')
+    joint_names: list[str] = Field(description="the active joints, in trajectory order")
     position_limits: list[list[float]] = Field(description="[lower, upper] per joint [rad]")
     velocity_limits: list[float] = Field(description="per joint [rad/s]")
     acceleration_limits: list[float | None] = Field(
@@ -462,7 +455,7 @@ class SloshModeOut(BaseModel):
 
 
 class SloshModesResponse(BaseModel):
-    modes: list[SloshModeOut]
+    modes: list[SloshModeOut] = Field(description="the asymmetric modes, lowest first")
 
 
 class ShaperRequest(_Strict):
@@ -473,27 +466,27 @@ class ShaperRequest(_Strict):
     type: RotationShaperName = Field(description="the shaper")
     omega: Number("natural frequency [rad/s]", ge=defaults.MIN_OMEGA, le=1e4)
     zeta: Number("damping ratio [-]; default 0", ge=0, lt=1) = 0.0
-    vibration: (
-        Number(
-            f"ei, ei2: tolerable residual vibration [-]; default {defaults.EI_VIBRATION}",
-            ge=defaults.MIN_VIBRATION,
-            lt=0.5,
-        )
-        | None
+    vibration: Number(
+        f"ei, ei2: tolerable residual vibration [-]; default {defaults.EI_VIBRATION}",
+        ge=defaults.MIN_VIBRATION,
+        lt=0.5,
+        optional=True,
     ) = None
-    angular_velocity: (
-        Number("zv2lin (required): yaw rate [rad/s]", ge=defaults.MIN_ANGULAR_VELOCITY, le=10)
-        | None
+    angular_velocity: Number(
+        "zv2lin (required): yaw rate [rad/s]",
+        ge=defaults.MIN_ANGULAR_VELOCITY,
+        le=10,
+        optional=True,
     ) = None
-    radius: (
-        Number(
-            "zv2lin (required): pendulum distance from the yaw axis [m]",
-            ge=defaults.MIN_LENGTH,
-            le=5,
-        )
-        | None
+    radius: Number(
+        "zv2lin (required): pendulum distance from the yaw axis [m]",
+        ge=defaults.MIN_LENGTH,
+        le=5,
+        optional=True,
     ) = None
-    travel: Number("zv2lin: yaw travel [rad]; default pi/2", gt=0, le=4 * math.pi) | None = None
+    travel: Number(
+        "zv2lin: yaw travel [rad]; default pi/2", gt=0, le=4 * math.pi, optional=True
+    ) = None
 
 
 class ShaperResponse(BaseModel):

@@ -210,7 +210,7 @@ def test_nlp_method_over_http(client):
 def test_example_requests_are_valid(path):
     """The request files the README uses are accepted by the schema as they are."""
     req = schemas.PlanRequest.model_validate(json.loads(path.read_text()))
-    assert req.robot == "pa10"
+    assert req.robot in ("pa10", "ur5", "panda") and path.name.startswith(("reference", req.robot))
 
 
 @pytest.mark.parametrize(

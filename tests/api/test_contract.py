@@ -1,0 +1,105 @@
+"""The API as a contract (issue 21): one error body for every status, offline docs, metrics,
+and schemathesis over the OpenAPI (positive and negative data, every operation)."""
+
+import pytest
+
+from tests.factories import seed_reference_request
+
+
+@pytest.mark.parametrize(
+    ("method", "path", "status", "code"),
+    [("get", "/nope", 404, "not_found"), ("delete", "/v1/plans", 405, "method_not_allowed")],
+)
+def test_routing_errors_have_the_error_body(client, method, path, status, code):
+    r = getattr(client, method)(path)
+    assert r.status_code == status
+    assert r.json()["error"]["code"] == code
+
+
+def test_bodies_that_are_not_json_text(client):
+    r = client.post(
+        "/v1/plans",
+        content=b"[" * 10000 + b"]" * 10000,
+        headers={"content-type": "application/json"},
+    )
+    assert r.status_code in (400, 422) and "error" in r.json()
+    r = client.post("/v1/plans", content=b"{not json", headers={"content-type": "application/json"})
+    assert r.status_code == 422 and r.json()["error"]["message"].startswith("body: not valid JSON")
+    r = client.post("/v1/plans", content=b"robot=pa10", headers={"content-type": "text/plain"})
+    assert r.status_code == 422 and "content-type application/json" in r.json()["error"]["message"]
+
+
+def test_messages_name_the_likely_branch_and_the_unit(client):
+    r = client.post(
+        "/v1/plans", json=seed_reference_request(start={"position": [0.3, -1.0, 0.2], "yaw": 90})
+    )
+    msg = r.json()["error"]["message"]
+    assert msg.startswith("start.yaw:") and "did you send degrees?" in msg
+    assert "joints" not in msg  # not the other branch of the union
+    r = client.post("/v1/plans", json=seed_reference_request(robot={"urdf": "<robot/>"}))
+    msg = r.json()["error"]["message"]
+    assert "robot.base_frame: Field required" in msg and "valid string" not in msg
+
+
+def test_docs_are_served_without_the_internet(client):
+    for page, asset in (("/docs", "swagger-ui-bundle.js"), ("/redoc", "redoc.standalone.js")):
+        html = client.get(page).text
+        assert f"/docs-assets/{asset}" in html and "cdn" not in html.lower()
+        assert client.get(f"/docs-assets/{asset}").status_code == 200
+
+
+def test_every_field_and_status_is_documented(client):
+    spec = client.get("/openapi.json").json()
+    undocumented = []
+    for name, schema in spec["components"]["schemas"].items():
+        if name in ("ValidationError", "HTTPValidationError"):
+            continue
+        for field, prop in schema.get("properties", {}).items():
+            if "description" not in prop and "$ref" not in prop and "allOf" not in prop:
+                undocumented.append(f"{name}.{field}")
+    assert not undocumented
+    plans = spec["paths"]["/v1/plans"]["post"]["responses"]
+    assert {"200", "400", "413", "422", "503", "504"} <= set(plans)
+    assert plans["422"]["content"]["application/json"]["schema"]["$ref"].endswith("ErrorBody")
+
+
+def test_metrics_in_the_prometheus_text_format(client):
+    client.post("/v1/plans", json=seed_reference_request(segments=2))  # a 422 before planning
+    text = client.get("/metrics").text
+    for name in (
+        "slosh_plans_total",
+        "slosh_plan_duration_seconds",
+        "slosh_queue_depth",
+        "slosh_nlp_cache_size",
+    ):
+        assert f"# TYPE {name}" in text
+    assert client.get("/metrics").headers["content-type"].startswith("text/plain")
+
+
+@pytest.mark.slow
+def test_schemathesis_finds_no_server_error_or_contract_violation():
+    """Every operation, positive and negative data, bounded; plans get a 0.5 s deadline so
+    that the fuzzing stays within minutes (their answer is then a plan, a 422 or a 504)."""
+    import schemathesis
+    from hypothesis import HealthCheck, settings
+
+    from api.app import app
+
+    schema = schemathesis.openapi.from_asgi("/openapi.json", app)
+    failures = []
+
+    @settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
+    def run(case):
+        if isinstance(case.body, dict) and case.path == "/v1/plans":
+            case.body["deadline"] = 0.5
+        case.call_and_validate()
+
+    for result in schema.get_all_operations():
+        op = result.ok()
+        try:
+            from hypothesis import given
+
+            given(op.as_strategy())(run)()
+        except Exception as e:  # collect every operation's failure, then report all
+            failures.append(f"{op.method.upper()} {op.path}: {e}")
+    assert not failures, "\n".join(failures)
