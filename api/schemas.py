@@ -22,26 +22,26 @@ def _not_bool(value: Any) -> Any:
     return value
 
 
-NoBool = BeforeValidator(_not_bool)
+NoBool = BeforeValidator(_not_bool)  # after Field(...): runs first, keeps the JSON schema
 
 
 def Number(description: str, optional: bool = False, **kw) -> Any:  # noqa: N802 (a type)
     """A finite float (never a boolean) with its description and bounds; ``optional``: or
     null (the description then stands on the field, not inside its anyOf)."""
     if optional:
-        inner = Annotated[float, NoBool, Field(allow_inf_nan=False, **kw)]
+        inner = Annotated[float, Field(allow_inf_nan=False, **kw), NoBool]
         return Annotated[inner | None, Field(description=description)]
-    return Annotated[float, NoBool, Field(description=description, allow_inf_nan=False, **kw)]
+    return Annotated[float, Field(description=description, allow_inf_nan=False, **kw), NoBool]
 
 
 def Integer(description: str, optional: bool = False, **kw) -> Any:  # noqa: N802
     if optional:
-        inner = Annotated[int, NoBool, Field(**kw)]
+        inner = Annotated[int, Field(**kw), NoBool]
         return Annotated[inner | None, Field(description=description)]
-    return Annotated[int, NoBool, Field(description=description, **kw)]
+    return Annotated[int, Field(description=description, **kw), NoBool]
 
 
-Finite = Annotated[float, NoBool, Field(allow_inf_nan=False)]
+Finite = Annotated[float, Field(allow_inf_nan=False), NoBool]
 Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 ShaperName = Literal["zv", "zvd", "zvdd", "ei", "ei2", "exp"]
 RotationShaperName = Literal["zv", "zvd", "zvdd", "ei", "ei2", "exp", "zv2lin"]

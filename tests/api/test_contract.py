@@ -76,30 +76,56 @@ def test_metrics_in_the_prometheus_text_format(client):
     assert client.get("/metrics").headers["content-type"].startswith("text/plain")
 
 
+def _by_design(code: str, response) -> bool:
+    if code == "ST101":
+        return response.status_code in (503, 504)
+    if code == "ST202" and response.status_code == 422:
+        return response.json()["error"]["code"] != "invalid_request"
+    return False
+
+
 @pytest.mark.slow
 def test_schemathesis_finds_no_server_error_or_contract_violation():
-    """Every operation, positive and negative data, bounded; plans get a 0.5 s deadline so
-    that the fuzzing stays within minutes (their answer is then a plan, a 422 or a 504)."""
+    """Schemathesis against a real server: every operation, positive and negative data,
+    bounded. A plan gets a 1 s deadline so that the run stays within minutes. Allowed, as
+    documented answers: 503 (busy) and 504 (deadline) of a loaded planner, and a 422 with a
+    domain code (unreachable_goal, invalid_input, ...) for schema-valid input that no JSON
+    schema can refuse (a fill_height above the height, an unreachable pose). Every other
+    failure (a 500, an undocumented status, a body off its schema, a schema-valid request
+    refused as invalid_request) fails the test."""
+    import sys
+    import threading
+
     import schemathesis
-    from hypothesis import HealthCheck, settings
+    from hypothesis import HealthCheck, given, settings
+    from schemathesis.errors import FailureGroup
 
-    from api.app import app
+    from tests.api.test_server import ROOT, start_server, stop
 
-    schema = schemathesis.openapi.from_asgi("/openapi.json", app)
-    failures = []
+    proc, url = start_server(sys.executable, ROOT, {"SLOSH_QUEUE": "2"})
+    threading.Thread(target=proc.stdout.read, daemon=True).start()  # never block on its log
+    try:
+        schema = schemathesis.openapi.from_url(f"{url}/openapi.json")
+        failures: list[str] = []
 
-    @settings(max_examples=25, deadline=None, suppress_health_check=list(HealthCheck))
-    def run(case):
-        if isinstance(case.body, dict) and case.path == "/v1/plans":
-            case.body["deadline"] = 0.5
-        case.call_and_validate()
+        @settings(max_examples=60, deadline=None, suppress_health_check=list(HealthCheck))
+        def check(case):
+            if case.path == "/v1/plans" and isinstance(case.body, dict):
+                case.body["deadline"] = 1.0
+            response = case.call(timeout=30)
+            try:
+                case.validate_response(response)
+            except FailureGroup as group:
+                real = [f for f in group.exceptions if not _by_design(f.code, response)]
+                if real:
+                    raise FailureGroup(real, group.message) from None
 
-    for result in schema.get_all_operations():
-        op = result.ok()
-        try:
-            from hypothesis import given
-
-            given(op.as_strategy())(run)()
-        except Exception as e:  # collect every operation's failure, then report all
-            failures.append(f"{op.method.upper()} {op.path}: {e}")
-    assert not failures, "\n".join(failures)
+        for result in schema.get_all_operations():
+            op = result.ok()
+            try:
+                given(op.as_strategy())(check)()
+            except Exception as e:  # every operation's failure, then all of them at once
+                failures.append(f"{op.method.upper()} {op.path}: {e}")
+        assert not failures, "\n".join(failures)
+    finally:
+        stop(proc)
