@@ -45,18 +45,34 @@ def _plan(args) -> int:
 
 
 def main(argv: list[str] | None = None) -> int:
-    p = argparse.ArgumentParser(prog="slosh-planner", description=__doc__)
+    from planner import defaults
+
+    fmt = argparse.ArgumentDefaultsHelpFormatter
+    p = argparse.ArgumentParser(prog="slosh-planner", description=__doc__, formatter_class=fmt)
     sub = p.add_subparsers(dest="command", required=True)
-    s = sub.add_parser("serve", help="run the HTTP API")
-    s.add_argument("--host", default="127.0.0.1")
-    s.add_argument("--port", type=int, default=8000)
+    s = sub.add_parser("serve", help="run the HTTP API", formatter_class=fmt)
+    s.add_argument("--host", default="127.0.0.1", help="address to listen on")
+    s.add_argument("--port", type=int, default=8000, help="port to listen on")
     s.add_argument("--workers", type=int, default=1, help="server processes")
-    s.add_argument("--deadline", type=float, default=10.0, help="per-request deadline [s]")
+    s.add_argument(
+        "--deadline",
+        type=float,
+        default=defaults.DEADLINE,
+        help="default per-request deadline [s] (SLOSH_DEADLINE); a request's own wins",
+    )
     s.set_defaults(func=_serve)
-    pl = sub.add_parser("plan", help="plan one request and print the response JSON")
+    pl = sub.add_parser(
+        "plan", help="plan one request and print the response JSON", formatter_class=fmt
+    )
     pl.add_argument("request", help="request JSON file, or - for standard input")
-    pl.add_argument("--deadline", type=float, default=60.0)
-    pl.add_argument("--indent", type=int, default=None)
+    pl.add_argument(
+        "--deadline",
+        type=float,
+        default=defaults.DEADLINE,
+        help="deadline [s] when the request has none (the server's default too); this "
+        "process builds every NLP it needs, so a first plan may want more",
+    )
+    pl.add_argument("--indent", type=int, default=None, help="indent the JSON by this many")
     pl.set_defaults(func=_plan)
     args = p.parse_args(argv)
     return args.func(args)

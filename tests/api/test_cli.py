@@ -1,0 +1,43 @@
+"""The command line: ``slosh-planner plan`` prints the response JSON or an error body."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from planner import defaults
+from tests.factories import seed_reference_request
+
+
+def _cli(*args, stdin: str | None = None):
+    return subprocess.run(
+        [sys.executable, "-m", "api", *args],
+        input=stdin,
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
+
+
+def test_help_shows_the_defaults_the_server_uses():
+    out = _cli("plan", "--help").stdout
+    assert f"(default: {defaults.DEADLINE})" in out
+
+
+def test_a_bad_request_prints_the_error_body_and_exits_2():
+    r = _cli("plan", "-", stdin=json.dumps(seed_reference_request(segments=2)))
+    assert r.returncode == 2
+    err = json.loads(r.stdout)["error"]
+    assert err["code"] == "invalid_request" and err["message"].startswith("segments")
+
+
+@pytest.mark.slow
+def test_a_plan_prints_the_response():
+    req = seed_reference_request(obstacles=[], suppression={"method": "none"}, deadline=60)
+    r = _cli("plan", "-", stdin=json.dumps(req))
+    assert r.returncode == 0, r.stdout + r.stderr
+    body = json.loads(r.stdout)
+    assert list(body)[:4] == ["metrics", "slosh_model", "solver", "notes"]  # figures first
+    # Ruckig's time optimum is 2.514 s (bench/optimality.py), rounded up to the 10 ms grid
+    assert body["metrics"]["motion_time"] == pytest.approx(2.52)
