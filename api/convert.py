@@ -122,6 +122,7 @@ def plan_response(r: PlanResult) -> schemas.PlanResponse:
             solve_time_s=r.solver.solve_time,
             cache_hit=r.solver.cache_hit,
         ),
+        timings=schemas.TimingsOut(**r.timings),
         notes=list(r.notes),
     )
 

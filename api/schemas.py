@@ -380,12 +380,27 @@ class SolverOut(BaseModel):
     cache_hit: bool = Field(description="the NLP was built before this request")
 
 
+class TimingsOut(BaseModel):
+    """Where the plan's wall time went [s]."""
+
+    ik: float = Field(description="start and goal to joints, and their collision check [s]")
+    nlp: float = Field(
+        description="the trajectory NLP from every initial guess, each with its dense check [s]"
+    )
+    suppression: float = Field(
+        description="the method, its repairs and dense checks, and the rim rule [s]"
+    )
+    simulation: float = Field(description="the pendulum simulations of the metrics [s]")
+    total: float = Field(description="the whole plan, queueing left out [s]")
+
+
 class PlanResponse(BaseModel):
     """A verified plan: the figures first, then the trajectory."""
 
     metrics: MetricsOut
     slosh_model: SloshModelOut
     solver: SolverOut
+    timings: TimingsOut
     notes: list[str] = Field(description="what the planner did beyond the plain solve")
     trajectory: Trajectory
     container: ContainerPath

@@ -1092,13 +1092,16 @@ def plan(spec: PlanSpec) -> PlanResult:
     q0, qf = endpoints(robot, spec, lim)
     check_clear(robot, q0, spec, "start")
     check_clear(robot, qf, spec, "goal")
+    t_ik = time.perf_counter()
     if np.allclose(q0, qf, atol=1e-9):
         raise InvalidInput(
             "start and goal are the same configuration: nothing to plan", field="goal"
         )
     dt, k = _fine_dt(spec.sample_period)
     candidates = solve_nlp(robot, q0, qf, spec, lim, deadline)
+    t_nlp = time.perf_counter()
     outcome, wave, spill_notes = keep_in(robot, q0, qf, spec, lim, pend, candidates, dt, deadline)
+    t_suppression = time.perf_counter()
     best, final, unshaped, report, notes, sway = outcome
     notes = [*([loaded] if loaded else []), *notes, *spill_notes]
     if not best.solution.stats.cache_hit:
@@ -1110,6 +1113,14 @@ def plan(spec: PlanSpec) -> PlanResult:
     kin = robot.fk(final.q)  # once, on the dense grid; the response takes every k-th sample
     z_acc = np.gradient(np.gradient(kin.container_position[:, 2], dt), dt)
     w_lo, w_hi = slosh.frequency_band(pend.omega, z_acc, pend.gravity)
+    t_end = time.perf_counter()
+    timings = {
+        "ik": t_ik - t_begin,
+        "nlp": t_nlp - t_ik,
+        "suppression": t_suppression - t_nlp,
+        "simulation": t_end - t_suppression,
+        "total": t_end - t_begin,
+    }
     metrics = Metrics(
         motion_time=float(final.times[-1]),
         motion_time_unshaped=float(unshaped.times[-1]),
@@ -1142,6 +1153,7 @@ def plan(spec: PlanSpec) -> PlanResult:
         metrics=metrics,
         solver=best.solution.stats,
         notes=tuple(notes),
+        timings=timings,
     )
 
 

@@ -134,3 +134,7 @@ class PlanResult:
     metrics: Metrics
     solver: SolveStats
     notes: tuple[str, ...] = ()
+    # [s] per stage: ik (start and goal), nlp (every guess, with its dense check),
+    # suppression (the method with its repairs, dense checks and the rim rule), simulation
+    # (the metrics' pendulum runs), total
+    timings: dict[str, float] = field(default_factory=dict)

@@ -38,6 +38,8 @@ def test_a_plan_prints_the_response():
     r = _cli("plan", "-", stdin=json.dumps(req))
     assert r.returncode == 0, r.stdout + r.stderr
     body = json.loads(r.stdout)
-    assert list(body)[:4] == ["metrics", "slosh_model", "solver", "notes"]  # figures first
+    assert list(body)[:5] == ["metrics", "slosh_model", "solver", "timings", "notes"]
+    t = body["timings"]
+    assert t["total"] >= t["ik"] + t["nlp"] + t["suppression"] + t["simulation"] - 1e-9
     # Ruckig's time optimum is 2.514 s (bench/optimality.py), rounded up to the 10 ms grid
     assert body["metrics"]["motion_time"] == pytest.approx(2.52)

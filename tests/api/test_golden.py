@@ -29,7 +29,7 @@ CASES = {
 }
 EXAMPLES = pathlib.Path(__file__).parents[2] / "examples"
 ROBOT_EXAMPLES = ("ur5_transfer", "panda_transfer")  # issue 16: the seed-like transfer per robot
-UNSTABLE = {"solve_time_s", "cache_hit"}  # wall time; depends on which test built the NLP first
+UNSTABLE = {"solve_time_s", "cache_hit", "timings"}  # wall time; which test built the NLP first
 
 
 def _stable(x):
