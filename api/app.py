@@ -399,7 +399,7 @@ async def plans(req: schemas.PlanRequest, request: Request):
     finally:
         PLAN_METRICS["plans"].labels(method, status).inc()
         PLAN_METRICS["duration"].observe(time.perf_counter() - t0)
-    return convert.plan_response(result)
+    return convert.plan_response(result, req.include)
 
 
 app.mount("/docs-assets", StaticFiles(directory=DOCS_ASSETS), name="docs-assets")

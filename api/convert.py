@@ -92,7 +92,9 @@ def plan_spec(req: schemas.PlanRequest, default_deadline: float = defaults.DEADL
     )
 
 
-def plan_response(r: PlanResult) -> schemas.PlanResponse:
+def plan_response(r: PlanResult, include: schemas.IncludeIn | None = None) -> schemas.PlanResponse:
+    """The response; ``include`` may leave out the container path and the knots."""
+    include = include or schemas.IncludeIn()
     points = [
         schemas.TrajectoryPoint(
             positions=r.q[i].tolist(),
@@ -109,8 +111,12 @@ def plan_response(r: PlanResult) -> schemas.PlanResponse:
             times=r.times.tolist(),
             positions=r.container_positions.tolist(),
             yaw=r.container_yaw.tolist(),
-        ),
-        knots=schemas.Knots(times=r.knot_times.tolist(), positions=r.knot_positions.tolist()),
+        )
+        if include.container_path
+        else None,
+        knots=schemas.Knots(times=r.knot_times.tolist(), positions=r.knot_positions.tolist())
+        if include.knots
+        else None,
         slosh_model=schemas.SloshModelOut(**vars(r.slosh_model)),
         metrics=schemas.MetricsOut(
             **{**vars(m), "min_clearance": None if math.isinf(m.min_clearance) else m.min_clearance}

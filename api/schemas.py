@@ -217,6 +217,13 @@ class CustomRobotIn(_Strict):
     )
 
 
+class IncludeIn(_Strict):
+    """What the response carries beyond the figures and the trajectory."""
+
+    container_path: bool = Field(True, description="the container centre along the motion")
+    knots: bool = Field(True, description="the NLP spline's knots")
+
+
 PLAN_EXAMPLE = {
     "robot": "pa10",
     "start": {"position": [0.3, -1.0, 0.2], "yaw": -1.5708},
@@ -291,6 +298,9 @@ class PlanRequest(_Strict):
         le=120,
         optional=True,
     ) = None
+    include: IncludeIn = Field(
+        IncludeIn(), description="leave out the container path or the knots for a small response"
+    )
     spill_margin: Number(
         f"how far the wave at the wall stays below the rim [m]; default {defaults.SPILL_MARGIN}",
         ge=0,
@@ -403,8 +413,8 @@ class PlanResponse(BaseModel):
     timings: TimingsOut
     notes: list[str] = Field(description="what the planner did beyond the plain solve")
     trajectory: Trajectory
-    container: ContainerPath
-    knots: Knots
+    container: ContainerPath | None = Field(description="null when include.container_path is false")
+    knots: Knots | None = Field(description="null when include.knots is false")
 
 
 class ErrorDetail(BaseModel):

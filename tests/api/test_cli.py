@@ -34,11 +34,14 @@ def test_a_bad_request_prints_the_error_body_and_exits_2():
 
 @pytest.mark.slow
 def test_a_plan_prints_the_response():
-    req = seed_reference_request(obstacles=[], suppression={"method": "none"}, deadline=60)
+    req = seed_reference_request(
+        obstacles=[], suppression={"method": "none"}, deadline=60, include={"knots": False}
+    )
     r = _cli("plan", "-", stdin=json.dumps(req))
     assert r.returncode == 0, r.stdout + r.stderr
     body = json.loads(r.stdout)
     assert list(body)[:5] == ["metrics", "slosh_model", "solver", "timings", "notes"]
+    assert body["knots"] is None and len(body["container"]["times"]) == 253  # 0 .. 2.52 s
     t = body["timings"]
     assert t["total"] >= t["ik"] + t["nlp"] + t["suppression"] + t["simulation"] - 1e-9
     # Ruckig's time optimum is 2.514 s (bench/optimality.py), rounded up to the 10 ms grid
