@@ -82,8 +82,8 @@ def load_directory(folder: str | pathlib.Path) -> tuple[str, ...]:
             return URDFArm(description_of(name, cfg, root))
 
         _FACTORIES[path.stem] = make
+        _INSTANCES.pop(path.stem, None)
         added.append(path.stem)
-    get.cache_clear()
     return tuple(added)
 
 
@@ -113,11 +113,17 @@ def names() -> tuple[str, ...]:
     return tuple(sorted(_FACTORIES))
 
 
-@cache
+_INSTANCES: dict[str, Robot] = {}
+
+
 def get(name: str) -> Robot:
     """The robot ``name`` (one shared instance); KeyError lists the known names."""
+    robot = _INSTANCES.get(name)
+    if robot is not None:
+        return robot
     try:
         factory = _FACTORIES[name]
     except KeyError:
         raise KeyError(f"unknown robot {name!r}; known: {', '.join(names())}") from None
-    return factory()
+    with _CUSTOM_LOCK:
+        return _INSTANCES.setdefault(name, factory())

@@ -1,6 +1,7 @@
 """robots.urdf: URDF arms through pinocchio (FK, IK, capsules, validation)."""
 
 import math
+import pathlib
 
 import casadi as ca
 import numpy as np
@@ -185,3 +186,29 @@ def test_bad_urdfs_name_the_element(edit, tool, element):
     with pytest.raises(RobotModelError) as e:
         URDFArm(desc)
     assert e.value.element == element
+
+
+def test_a_directory_of_robots_joins_the_registry(tmp_path):
+    """SLOSH_ROBOTS_DIR: NAME.json with its URDF relative to the folder becomes robot NAME."""
+    import json
+    import shutil
+
+    here = pathlib.Path(__file__).parents[1] / "data" / "scara.urdf"
+    shutil.copy(here, tmp_path / "scara.urdf")
+    cfg = {
+        "urdf": "scara.urdf",
+        "base_frame": "base_link",
+        "tool_frame": "flange",
+        "mount": {"xyz": [0, 0, -0.15]},
+        "jerk_limits": [40.0],
+        "reference": [0.3, 0.6, 0.1, 0.0],
+    }
+    (tmp_path / "myscara.json").write_text(json.dumps(cfg))
+    try:
+        assert registry.load_directory(tmp_path) == ("myscara",)
+        arm = robots.get("myscara")
+        assert arm.joint_names == ("shoulder", "elbow", "slide", "wrist")
+        assert list(arm.jerk_limits) == [40.0] * 4 and len(arm.link_capsules) == 3
+    finally:
+        registry._FACTORIES.pop("myscara", None)
+        registry._INSTANCES.pop("myscara", None)
