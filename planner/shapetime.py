@@ -34,6 +34,7 @@ import concurrent.futures
 import math
 import threading
 import time
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import casadi as ca
@@ -262,16 +263,20 @@ class _Built:
         return lbx, ubx, lbg, ubg
 
 
-_BUILT: dict[tuple, _Built] = {}
+_BUILT: OrderedDict[tuple, _Built] = OrderedDict()  # least recently used first
 _BUILD_LOCK = threading.Lock()
 
 
 def built(robot: Robot, n_segments: int, n_steps: int, trans_steps, rot_steps) -> _Built:
-    """The NLP of this structure, built on first use and cached."""
+    """The NLP of this structure, built on first use and cached (SHAPE_TIMING_CACHE_SIZE of
+    them, the least recently used evicted: bench/soak.py's server grew without the bound)."""
     key = (robot.name, n_segments, n_steps, trans_steps, rot_steps)
     with _BUILD_LOCK:
         if key not in _BUILT:
             _BUILT[key] = _Built(robot, n_segments, n_steps, trans_steps, rot_steps)
+            while len(_BUILT) > defaults.SHAPE_TIMING_CACHE_SIZE:
+                _BUILT.popitem(last=False)
+        _BUILT.move_to_end(key)
         return _BUILT[key]
 
 
