@@ -199,6 +199,7 @@ class SolveStats:
     worst: Violation | None
     eval_time: float = 0.0  # [s] of solve_time in CasADi's functions (f, g, their derivatives,
     # the Hessian); the rest is IPOPT's own (linear algebra, line search)
+    build_time: float = 0.0  # [s] spent building this NLP for this solve (0 on a cache hit)
 
     @property
     def success(self) -> bool:
@@ -760,6 +761,7 @@ class BuiltNLP:
             max_violation=0.0 if worst is None else worst.amount,
             worst=worst,
             eval_time=evals,
+            build_time=0.0 if cache_hit else self.build_time,
         )
         lam_g, lam_x = (np.asarray(res[k]).ravel() for k in ("lam_g", "lam_x"))
         return Solution(self.unpack(x, prob), stats, x, lam_g, lam_x)
@@ -860,6 +862,7 @@ def full_stage(
         solve_time=pre.stats.solve_time + sol.stats.solve_time,
         eval_time=pre.stats.eval_time + sol.stats.eval_time,
         cache_hit=hit and pre.stats.cache_hit,
+        build_time=pre.stats.build_time + sol.stats.build_time,
     )
     return replace(sol, stats=stats)
 

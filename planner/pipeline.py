@@ -1105,7 +1105,8 @@ def plan(spec: PlanSpec) -> PlanResult:
     best, final, unshaped, report, notes, sway = outcome
     notes = [*([loaded] if loaded else []), *notes, *spill_notes]
     if not best.solution.stats.cache_hit:
-        notes.append("the NLP of this problem shape was built for this request")
+        took = best.solution.stats.build_time
+        notes.append(f"the NLP of this problem shape was built for this request ({took:.1f} s)")
     if wave is None:
         notes.append("pendulum only: no container rim was given, so no wave height was checked")
     # without suppression (and no repair) the final motion is the unshaped one: simulated once

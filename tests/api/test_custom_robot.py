@@ -37,6 +37,8 @@ def test_a_scara_from_its_urdf_plans_and_its_nlp_is_kept(client):
     body = first.json()
     assert body["trajectory"]["joint_names"] == ["shoulder", "elbow", "slide", "wrist"]
     assert any("loaded from its URDF" in n for n in body["notes"])
+    built = [n for n in body["notes"] if "built for this request" in n]
+    assert built and float(built[0].split("(")[1].split(" s)")[0]) > 0  # its build time
     m = body["metrics"]
     assert m["max_velocity_ratio"] <= 1 + 1e-6 and m["max_tilt_deg"] < 1e-6
     assert m["residual_sway_deg"] < 0.05 * m["residual_sway_unshaped_deg"]
