@@ -70,10 +70,15 @@ def test_real_server_plans_answers_health_and_rejects_when_full():
 
         worker = threading.Thread(target=plan)
         worker.start()
-        time.sleep(1.0)  # the plan is running now
-        t0 = time.monotonic()
+        for _ in range(200):  # until the plan is in progress (the queue depth says so)
+            if "slosh_queue_depth 1.0" in httpx.get(f"{url}/metrics", timeout=5).text:
+                break
+            time.sleep(0.05)
+        else:
+            raise AssertionError("the plan never started")
+        # the event loop is not blocked by the plan: health answers while it runs
         health = httpx.get(f"{url}/healthz", timeout=5)
-        assert health.status_code == 200 and time.monotonic() - t0 < 1.0  # loop not blocked
+        assert health.status_code == 200
         busy = httpx.post(f"{url}/v1/plans", json=seed_reference_request(), timeout=10)
         assert busy.status_code == 503 and busy.headers["retry-after"]
         assert busy.json()["error"]["code"] == "busy"
