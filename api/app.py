@@ -380,9 +380,11 @@ async def plans(req: schemas.PlanRequest, request: Request):
     t0 = time.perf_counter()
     future = loop.run_in_executor(state.executor, pipeline.plan, spec)
 
-    def release(_f):
+    def release(done):
         state.in_flight -= 1
         QUEUE_DEPTH.set(state.in_flight)
+        if not done.cancelled():
+            done.exception()  # retrieved: a plan that outlived its 504 is not logged as a bug
 
     future.add_done_callback(release)
     status = "500"
