@@ -801,12 +801,17 @@ def sway_bound(spec: PlanSpec, pend: Pendulum) -> float:
     SWAY_PEAK_DEG), and for a container at most the rim rule's (planner.spill.allowed_sway: the
     pendulum's wave keeps the spill margin below the rim), divided by sqrt 2 since both
     components together reach up to sqrt 2 times the bound."""
-    requested = spec.suppression.max_sway_deg
-    bound = math.radians(defaults.SWAY_PEAK_DEG if requested is None else requested)
+    bound = _requested_sway(spec)
     if isinstance(spec.liquid, slosh.Container):
         rim = spill.allowed_sway(spec.liquid, spec.spill_margin) / math.sqrt(2)
         bound = min(bound, rim)
     return bound
+
+
+def _requested_sway(spec: PlanSpec) -> float:
+    """The "nlp" sway bound [rad] the request asks for, else SWAY_PEAK_DEG (before the rim)."""
+    requested = spec.suppression.max_sway_deg
+    return math.radians(defaults.SWAY_PEAK_DEG if requested is None else requested)
 
 
 def _sway_end_state(robot: Robot, traj: spline.SplineTrajectory, pend: Pendulum) -> np.ndarray:
@@ -1002,10 +1007,8 @@ def _rim_bound(spec: PlanSpec, pend: Pendulum) -> float | None:
     """The "nlp" sway bound [rad] when the rim rule, not the request or the default, sets it."""
     if spec.suppression.method != "nlp" or not isinstance(spec.liquid, slosh.Container):
         return None
-    requested = spec.suppression.max_sway_deg
-    loose = math.radians(defaults.SWAY_PEAK_DEG if requested is None else requested)
     bound = sway_bound(spec, pend)
-    return bound if bound < loose else None
+    return bound if bound < _requested_sway(spec) else None
 
 
 def check_freeboard(spec: PlanSpec) -> None:
