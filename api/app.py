@@ -136,7 +136,7 @@ class BodyLimit:
             return await self.app(scope, receive, send)
         if scope["method"] not in ("POST", "PUT", "PATCH"):
             return await self.app(scope, receive, send)
-        body, more = b"", True
+        body, more = bytearray(), True  # grows in place: a chunked body is never re-copied
         while more:
             message = await receive()
             if message["type"] == "http.disconnect":
@@ -152,7 +152,7 @@ class BodyLimit:
             if replayed:
                 return await receive()
             replayed = True
-            return {"type": "http.request", "body": body, "more_body": False}
+            return {"type": "http.request", "body": bytes(body), "more_body": False}
 
         return await self.app(scope, replay, send)
 
