@@ -80,6 +80,7 @@ def plan_spec(req: schemas.PlanRequest, default_deadline: float = defaults.DEADL
             req.suppression.decomposition,
             req.suppression.residual_tolerance_deg,
             req.suppression.max_sway_deg,
+            req.suppression.tilt,
         ),
         segments=req.segments,
         sample_period=req.sample_period,
@@ -111,6 +112,7 @@ def plan_response(r: PlanResult, include: schemas.IncludeIn | None = None) -> sc
             times=r.times.tolist(),
             positions=r.container_positions.tolist(),
             yaw=r.container_yaw.tolist(),
+            axes=r.container_axes.tolist(),
         )
         if include.container_path
         else None,

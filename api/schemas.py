@@ -155,6 +155,14 @@ class SuppressionIn(_Strict):
         le=30.0,
         optional=True,
     ) = None
+    tilt: bool = Field(
+        False,
+        description="tilting compensation (seed 001 sec. 3.2): in transit the container's axis "
+        "follows its liquid (the first mode's pendulum), so the liquid barely moves relative to "
+        "the container; upright at rest. Works with every method; the joints then move the "
+        "wrist at the liquid's frequency, and the plan is slowed until every joint limit holds "
+        "(see notes); default false",
+    )
 
 
 class MountIn(_Strict):
@@ -328,6 +336,10 @@ class ContainerPath(BaseModel):
     times: list[float] = Field(description="[s], the trajectory's")
     positions: list[list[float]] = Field(description="container centre [m] per time")
     yaw: list[float] = Field(description="container heading [rad], unwrapped")
+    axes: list[list[float]] = Field(
+        description="container axis per time (unit vector in the world; [0, 0, 1] upright, "
+        "tilted by suppression.tilt)"
+    )
 
 
 class Knots(BaseModel):
@@ -361,12 +373,20 @@ class MetricsOut(BaseModel):
     )
     residual_sway_unshaped_deg: float = Field(description="the same for the NLP motion [deg]")
     max_sway_deg: float = Field(description="largest sway while moving [deg]")
+    max_relative_sway_deg: float = Field(
+        description="largest sway while moving, measured from the container axis [deg]: the "
+        "liquid's motion relative to the container (equal to max_sway_deg within the tilt "
+        "tolerance when the container stays upright; much lower with suppression.tilt)"
+    )
     min_clearance: float | None = Field(
         description="smallest distance of any capsule to any obstacle [m]; null: no obstacle"
     )
     max_velocity_ratio: float = Field(description="largest |joint velocity| / limit [-]")
     max_jerk_ratio: float = Field(description="largest |joint jerk| / limit [-]")
-    max_tilt_deg: float = Field(description="largest tilt of the container axis [deg]")
+    max_tilt_deg: float = Field(
+        description="largest tilt of the container axis off the world z axis [deg] (within "
+        "tilt_tolerance_deg, or the compensating tilt with suppression.tilt)"
+    )
     max_wave_height: float | None = Field(
         None,
         description="highest free surface at the wall above rest while moving [m] (the larger "

@@ -100,3 +100,8 @@ MAX_UNIFORM_STRETCH = 2.0  # a shaped motion that needs a larger uniform slow-do
 SPILL_MARGIN = 0.003  # [m] the wave at the wall keeps this far below the rim
 SPILL_MODES = 3  # sloshing modes of the multi-mode wave model (the 4th adds < 0.5 % of wave)
 SPILL_ATTEMPTS = 3  # slower re-runs of a method whose motion would spill
+
+# tilting compensation (suppression.tilt, planner/tilt.py)
+TILT_COMPENSATION_MAX_DEG = 30.0  # [deg] the compensating tilt saturates (smoothly) at this
+TILT_ATTEMPTS = 4  # re-plans, each slower, of a tilted motion that breaks a joint limit
+TILT_MAX_SLOWDOWN = 1.5  # ... each at most this much slower than the one before

@@ -32,6 +32,7 @@ from planner import (
     slosh,
     spill,
     spline,
+    tilt,
     verify,
     workers,
 )
@@ -208,9 +209,12 @@ class _Best:
     notes: tuple[str, ...] = ()
 
 
-def dense_check(robot: Robot, s: verify.Samples, spec: PlanSpec, lim: nlp.Limits):
-    """verify.check of a motion against the request's obstacles, floor and container."""
-    return verify.check(robot, s, spec.obstacles, lim, floor=spec.floor, container=spec.container)
+def dense_check(robot: Robot, s: verify.Samples, spec: PlanSpec, lim: nlp.Limits, axes=None):
+    """verify.check of a motion against the request's obstacles, floor and container (its axis
+    against ``axes`` (m, 3) when a tilting compensation commands them)."""
+    return verify.check(
+        robot, s, spec.obstacles, lim, floor=spec.floor, container=spec.container, axes=axes
+    )
 
 
 def problem(robot: Robot, q0, qf, spec: PlanSpec, lim: nlp.Limits, **kw) -> nlp.Problem:
@@ -533,7 +537,11 @@ def retime_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, window: int
     sigma = np.ones(n)
     width = max(int(round(defaults.SHAPE_RETIME_SMOOTHING / dt)), 1)
     margin = 1.0 + defaults.SHAPE_RETIME_MARGIN
-    impulses = list(zip(trans.amplitudes, trans.times, strict=True))
+    if isinstance(trans, shaping.Shaper):
+        impulses = list(zip(trans.amplitudes, trans.times, strict=True))
+    else:  # a filter (the exponential one): its taps on the grid are its impulses
+        taps = trans.kernel(dt)
+        impulses = [(a, i * dt) for i, a in enumerate(taps) if a > 0.0]
     found = []  # verified motions, each faster than the one before
 
     def shaped(stretch):
@@ -927,14 +935,18 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
     return best, final, original, report, notes + tried, sway
 
 
-def _sway_grid(robot: Robot, q: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+def _sway_grid(robot: Robot, q: np.ndarray, dt: float, axes: bool = False) -> tuple:
     """The container path of a dense motion on a grid of at most 10 ms: times (m,) [s],
-    positions (m, 3) [m]."""
+    positions (m, 3) [m] (and with ``axes`` the container axes (m, 3))."""
     step = max(int(round(0.01 / dt)), 1)
     qs = q[::step]
     if (q.shape[0] - 1) % step:
         qs = np.vstack([qs, q[-1:]])
-    return dt * step * np.arange(qs.shape[0]), robot.fk(qs).container_position
+    kin = robot.fk(qs)
+    t = dt * step * np.arange(qs.shape[0])
+    if axes:
+        return t, kin.container_position, kin.container_rotation[:, :, 2]
+    return t, kin.container_position
 
 
 def _sway(robot: Robot, q: np.ndarray, dt: float, pend: Pendulum):
@@ -948,8 +960,9 @@ def liquid_check(robot: Robot, q: np.ndarray, dt: float, spec: PlanSpec, sway):
     to check)."""
     if not isinstance(spec.liquid, slosh.Container):
         return None
-    t, pos = _sway_grid(robot, q, dt)
-    return spill.check(spill.wave(t, pos, sway, spec.liquid), spec.liquid, spec.spill_margin)
+    t, pos, axes = _sway_grid(robot, q, dt, axes=True)
+    wave = spill.wave(t, pos, sway, spec.liquid, axes=axes if spec.suppression.tilt else None)
+    return spill.check(wave, spec.liquid, spec.spill_margin)
 
 
 def run_method(robot, q0, qf, spec: PlanSpec, lim, pend, candidates, dt, deadline):
@@ -989,14 +1002,76 @@ def run_method(robot, q0, qf, spec: PlanSpec, lim, pend, candidates, dt, deadlin
     return outcome
 
 
+def _slowed(candidates, slow: float) -> list:
+    """The NLP candidates, each motion ``slow`` times slower (accelerations 1 / slow^2)."""
+    return [
+        replace(c, solution=replace(c.solution, trajectory=c.solution.trajectory.time_scaled(slow)))
+        for c in candidates
+    ]
+
+
+def tilted(robot: Robot, spec: PlanSpec, lim, pend: Pendulum, outcome, dt: float):
+    """Tilting compensation of a method's verified motion (seed 001 sec. 3.2, planner/tilt.py):
+    the same container path, its axis following the liquid's linear pendulum; mapped to joints
+    by IK on the motion's branch and verified on the dense grid against the commanded axes.
+    The pivot's path is unchanged, so the simulated sway (in the world) is too. Returns (the
+    tilted outcome, its dense report)."""
+    cand, final, unshaped, _, notes, sway = outcome
+    kin = robot.fk(final.q)
+    axes = tilt.compensation_axes(final.times, kin.container_position, pend)
+    try:
+        q = robot.ik_path(
+            kin.container_position, np.unwrap(kin.yaw), reference=final.q[0], axes=axes
+        )
+    except UnreachableError as e:
+        raise VerificationFailed(f"tilt: the tilted path leaves the workspace: {e}") from None
+    motion = _derivatives(q, dt)
+    report = dense_check(robot, motion, spec, lim, axes=axes)
+    peak = math.degrees(float(np.arccos(np.clip(axes[:, 2], -1.0, 1.0)).max()))
+    note = f"tilt: the container follows its liquid, up to {peak:.1f} deg off upright"
+    return (cand, motion, unshaped, report, [*notes, note], sway), report
+
+
+def run_tilted(robot, q0, qf, spec: PlanSpec, lim, pend, candidates, dt, deadline):
+    """run_method, then the tilting compensation when the request asks for it. A tilt makes
+    the wrist follow the liquid, whose joint jerk may pass the limits: then the method runs
+    again on the NLP motion slowed by 1.02 x the uniform stretch that would hold them (the
+    tilt's jerk falls about as the cube of the slow-down, bench/tilt.py), by at most
+    TILT_MAX_SLOWDOWN a time and at most TILT_ATTEMPTS times. Returns (outcome, notes)."""
+    outcome = run_method(robot, q0, qf, spec, lim, pend, candidates, dt, deadline)
+    if not spec.suppression.tilt:
+        return outcome, []
+    slow, notes = 1.0, []
+    for attempt in range(defaults.TILT_ATTEMPTS + 1):
+        result, report = tilted(robot, spec, lim, pend, outcome, dt)
+        if report.ok:
+            return result, notes
+        if (
+            attempt == defaults.TILT_ATTEMPTS
+            or _geometric(report.failures)
+            or spec.suppression.method == "nlp"  # its timing is its own: a slower NLP
+            # motion does not slow it
+            or time.perf_counter() > deadline
+        ):
+            break
+        slow *= min(max(1.02 * uniform_need(report), 1.05), defaults.TILT_MAX_SLOWDOWN)
+        notes.append(
+            f"tilt: {'; '.join(report.failures)}; planned again from the NLP motion "
+            f"{slow:.2f} x slower"
+        )
+        outcome = run_method(
+            robot, q0, qf, spec, lim, pend, _slowed(candidates, slow), dt, deadline
+        )
+    raise VerificationFailed(
+        f"tilt: no tilted motion passed the dense check ({'; '.join(report.failures)})"
+    )
+
+
 def _gentler(spec: PlanSpec, pend: Pendulum, candidates, slow: float, sway_scale: float):
     """The request and NLP candidates of a run that raises a lower wave: each candidate's
     motion ``slow`` times slower (accelerations 1 / slow^2: what "shape", "dp" and "none"
     start from), and "nlp"'s bound on the sway in transit scaled by ``sway_scale``."""
-    cands = [
-        replace(c, solution=replace(c.solution, trajectory=c.solution.trajectory.time_scaled(slow)))
-        for c in candidates
-    ]
+    cands = _slowed(candidates, slow)
     if spec.suppression.method == "nlp":
         bound = math.degrees(sway_bound(spec, pend) * sway_scale)
         spec = replace(spec, suppression=replace(spec.suppression, max_sway_deg=bound))
@@ -1034,7 +1109,7 @@ def keep_in(robot, q0, qf, spec: PlanSpec, lim, pend, candidates, dt, deadline):
     1.05 wave / allowed), at most SPILL_ATTEMPTS times. Returns (outcome, spill report or None,
     notes); raises WouldSpill when no verified motion keeps the liquid in."""
     try:
-        outcome = run_method(robot, q0, qf, spec, lim, pend, candidates, dt, deadline)
+        outcome, notes = run_tilted(robot, q0, qf, spec, lim, pend, candidates, dt, deadline)
     except VerificationFailed as e:
         rim = _rim_bound(spec, pend)
         if rim is None:
@@ -1044,7 +1119,7 @@ def keep_in(robot, q0, qf, spec: PlanSpec, lim, pend, candidates, dt, deadline):
             f"the wave {spec.spill_margin * 1000:.1f} mm below the rim ({e})"
         ) from None
     report = liquid_check(robot, outcome[1].q, dt, spec, outcome[5])
-    slow, scale, notes = 1.0, 1.0, []
+    slow, scale = 1.0, 1.0
     for attempt in range(defaults.SPILL_ATTEMPTS + 1):
         if report is None or report.ok:
             return outcome, report, notes
@@ -1063,7 +1138,8 @@ def keep_in(robot, q0, qf, spec: PlanSpec, lim, pend, candidates, dt, deadline):
         notes.append(f"spill: {report.message()}; planned again {how}")
         gentle_spec, cands = _gentler(spec, pend, candidates, slow, scale)
         try:
-            outcome = run_method(robot, q0, qf, gentle_spec, lim, pend, cands, dt, deadline)
+            outcome, more = run_tilted(robot, q0, qf, gentle_spec, lim, pend, cands, dt, deadline)
+            notes += more
         except (VerificationFailed, SolverFailed, DeadlineExceeded) as e:
             raise WouldSpill(f"{report.message()}; a gentler motion failed: {e}") from None
         report = liquid_check(robot, outcome[1].q, dt, spec, outcome[5])
@@ -1115,6 +1191,12 @@ def plan(spec: PlanSpec) -> PlanResult:
     # without suppression (and no repair) the final motion is the unshaped one: simulated once
     sway_unshaped = sway if unshaped is final else _sway(robot, unshaped.q, dt, pend)
     kin = robot.fk(final.q)  # once, on the dense grid; the response takes every k-th sample
+    axes = kin.container_rotation[:, :, 2]
+    moving = sway.times <= sway.motion_end + 1e-12
+    relative = tilt.relative_angles(
+        sway.directions[moving],
+        np.column_stack([np.interp(sway.times[moving], final.times, a) for a in axes.T]),
+    )
     z_acc = np.gradient(np.gradient(kin.container_position[:, 2], dt), dt)
     w_lo, w_hi = slosh.frequency_band(pend.omega, z_acc, pend.gravity)
     t_end = time.perf_counter()
@@ -1134,10 +1216,11 @@ def plan(spec: PlanSpec) -> PlanResult:
         min_clearance=report.min_clearance,
         max_velocity_ratio=float(report.velocity_ratio.max()),
         max_jerk_ratio=float(report.jerk_ratio.max()),
-        max_tilt_deg=math.degrees(report.max_tilt),
+        max_tilt_deg=math.degrees(float(kin.tilt.max())),
         max_wave_height=None if wave is None else wave.wave.peak,
         residual_wave_height=None if wave is None else wave.wave.residual,
         freeboard=None if wave is None else wave.freeboard,
+        max_relative_sway_deg=math.degrees(float(relative.max())),
     )
     return PlanResult(
         joint_names=robot.joint_names,
@@ -1147,6 +1230,7 @@ def plan(spec: PlanSpec) -> PlanResult:
         qdd=final.qdd[::k],
         container_positions=kin.container_position[::k],
         container_yaw=np.unwrap(kin.yaw)[::k],
+        container_axes=axes[::k],
         knot_times=(
             best.solution.trajectory
             if spec.suppression.method == "nlp"

@@ -46,7 +46,9 @@ class Suppression:
     over the unshaped time (eq. 21), shaped with the rotation shaper;
     residual_tolerance_deg: largest simulated residual sway "dp" and "nlp" return [deg];
     max_sway_deg: "nlp" holds each horizontal sway component below this in transit [deg] (None:
-    the default, lowered for a container to what keeps the wave below the rim)."""
+    the default, lowered for a container to what keeps the wave below the rim);
+    tilt: tilting compensation (seed 001 sec. 3.2, planner/tilt.py): the container's axis
+    follows its liquid's pendulum in transit, upright at rest."""
 
     method: str = "shape"
     shaper: str = "zvd"
@@ -54,6 +56,7 @@ class Suppression:
     decomposition: str = "container"
     residual_tolerance_deg: float = defaults.RESIDUAL_TOLERANCE_DEG
     max_sway_deg: float | None = None
+    tilt: bool = False
 
 
 @dataclass(frozen=True)
@@ -113,12 +116,14 @@ class Metrics:
     max_wave_height: float | None = None  # [m] at the wall in transit; None: no container
     residual_wave_height: float | None = None  # [m] at the wall after the motion
     freeboard: float | None = None  # [m] height - fill_height
+    max_relative_sway_deg: float = 0.0  # [deg] in transit, off the container axis (tilted or not)
 
 
 @dataclass(frozen=True)
 class PlanResult:
     """times (m,) uniform with the sample period from 0; q, qd, qdd (m, n_joints);
-    container_positions (m, 3) [m] and container_yaw (m,) [rad] on the same grid;
+    container_positions (m, 3) [m], container_yaw (m,) [rad] and container_axes (m, 3) (unit,
+    the world z axis unless tilted) on the same grid;
     knot_times (n + 1,), knot_positions (n + 1, n_joints) of the NLP spline."""
 
     joint_names: tuple[str, ...]
@@ -128,6 +133,7 @@ class PlanResult:
     qdd: np.ndarray
     container_positions: np.ndarray
     container_yaw: np.ndarray
+    container_axes: np.ndarray
     knot_times: np.ndarray
     knot_positions: np.ndarray
     slosh_model: SloshModel

@@ -27,6 +27,8 @@ from scipy.interpolate import CubicSpline
 from planner import defaults
 from planner.pendulum import SwayHistory
 from planner.slosh import Container, SloshMode, modes
+from planner.tilt import relative_angles
+from robots.base import container_rotations
 
 
 @dataclass(frozen=True)
@@ -108,11 +110,12 @@ def modal_displacements(
     x_n'' + 2 zeta_n omega_n x_n' + omega_n^2 x_n = -a (acceleration piecewise linear between
     samples, discretised exactly by scipy's lsim).
 
-    times: (m,) uniform [s]; acc_xy: (m, 2) [m/s^2]; returns (m, n_modes, 2) [m].
+    times: (m,) uniform [s]; acc_xy: (m, 2) [m/s^2], or (m, n_modes, 2) a drive per mode;
+    returns (m, n_modes, 2) [m].
     """
     k = len(slosh_modes)
     a_mat = np.zeros((4 * k, 4 * k))
-    b_mat = np.zeros((4 * k, 2))
+    b_mat = np.zeros((4 * k, 2 * k))
     c_mat = np.zeros((2 * k, 4 * k))
     for n, mode in enumerate(slosh_modes):
         for axis in range(2):
@@ -120,11 +123,32 @@ def modal_displacements(
             a_mat[i, i + 1] = 1.0
             a_mat[i + 1, i] = -(mode.omega**2)
             a_mat[i + 1, i + 1] = -2.0 * mode.zeta * mode.omega
-            b_mat[i + 1, axis] = -1.0
+            b_mat[i + 1, 2 * n + axis] = -1.0
             c_mat[2 * n + axis, i] = 1.0
-    sys = signal.StateSpace(a_mat, b_mat, c_mat, np.zeros((2 * k, 2)))
-    _, y, _ = signal.lsim(sys, acc_xy, times, interp=True)
+    acc = np.asarray(acc_xy, dtype=float)
+    if acc.ndim == 2:
+        acc = np.repeat(acc[:, None, :], k, axis=1)
+    sys = signal.StateSpace(a_mat, b_mat, c_mat, np.zeros((2 * k, 2 * k)))
+    _, y, _ = signal.lsim(sys, acc.reshape(len(times), 2 * k), times, interp=True)
     return np.asarray(y).reshape(len(times), k, 2)
+
+
+def tilted_drive(
+    times: np.ndarray,
+    acc: np.ndarray,
+    axes: np.ndarray,
+    gravity: float,
+    slosh_modes: tuple[SloshMode, ...],
+) -> np.ndarray:
+    """(m, n_modes, 2) [m/s^2] the drive of each mode of a tilting container, in its frame:
+    f_lat - L_n u_xy'' (see :func:`wave`). times: (m,) [s]; acc: (m, 3) the container centre's
+    acceleration [m/s^2]; axes: (m, 3) its unit axis u; gravity [m/s^2]."""
+    force = acc + np.array([0.0, 0.0, gravity])
+    frames = container_rotations(np.zeros(len(times)), axes)
+    lateral = np.einsum("mji,mj->mi", frames, force)[:, :2]
+    turn = CubicSpline(times, axes[:, :2], bc_type="clamped")(times, 2)  # u_xy'' [1/s^2]
+    lengths = np.array([m.pendulum_length for m in slosh_modes])
+    return lateral[:, None, :] - lengths[None, :, None] * turn[:, None, :]
 
 
 def wave(
@@ -134,24 +158,42 @@ def wave(
     container: Container,
     n_modes: int = defaults.SPILL_MODES,
     residual_window: float = defaults.RESIDUAL_WINDOW,
+    axes: np.ndarray | None = None,
 ) -> WaveHistory:
     """Wall height along a container motion and its rest window.
 
     times: (m,) uniform [s]; positions: (m, 3) container centre [m] (at rest at both ends);
     sway: the simulated pendulum of the same motion (planner.pendulum.simulate). The
     acceleration is that of the same clamped cubic spline the pendulum simulation follows.
+
+    axes: (m, 3) the container's axis u when it tilts (default upright). Each mode is then
+    taken as a pendulum of length L_n = g / omega_n^2 hung from the container centre (the first
+    one is the simulated pendulum), whose offset from the container axis obeys, linearised,
+    x_n'' + 2 zeta_n omega_n x_n' + omega_n^2 x_n = -(f_lat - L_n u_xy''): f_lat is the
+    lateral part of the specific force a + g e_z in the container's frame (a_xy upright, zero
+    along the apparent gravity) and L_n u_xy'' the turning of the axis (derived here: seed 003's
+    model is for translation; tests/planner/test_tilt.py checks it against the simulated
+    pendulum). The pendulum's angle is taken from the container axis.
     """
     t = np.asarray(times, dtype=float)
     dt = float(t[1] - t[0])
-    acc = CubicSpline(t, np.asarray(positions, dtype=float)[:, :2], bc_type="clamped")(t, 2)
+    spline = CubicSpline(t, np.asarray(positions, dtype=float), bc_type="clamped")
+    acc = spline(t, 2)
+    ms = modes(container, n_modes)
+    if axes is None:
+        drive = acc[:, :2]
+        angle = np.interp(t, sway.times, sway.angles)
+    else:
+        drive = tilted_drive(t, acc, np.asarray(axes, dtype=float), container.gravity, ms)
+        directions = np.column_stack([np.interp(t, sway.times, d) for d in sway.directions.T])
+        angle = relative_angles(directions, axes)
     n_rest = max(int(round(residual_window / dt)), 1)
     all_t = np.concatenate([t, t[-1] + dt * np.arange(1, n_rest + 1)])
-    acc = np.vstack([acc, np.zeros((n_rest, 2))])
-    ms = modes(container, n_modes)
-    x = modal_displacements(all_t, acc, ms)  # (n, k, 2)
+    drive = np.concatenate([drive, np.zeros((n_rest, *drive.shape[1:]))])
+    angle = np.concatenate([angle, np.interp(all_t[t.size :], sway.times, sway.angles)])
+    x = modal_displacements(all_t, drive, ms)  # (n, k, 2)
     model = np.linalg.norm(np.einsum("nka,k->na", x, wall_gains(container, ms)), axis=1)
     gain_1 = wall_gains(container, ms[:1])[0] * ms[0].pendulum_length
-    angle = np.interp(all_t, sway.times, sway.angles)
     return WaveHistory(all_t, model, gain_1 * np.sin(np.minimum(angle, 0.5 * math.pi)), t[-1])
 
 

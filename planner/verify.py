@@ -64,10 +64,12 @@ def check(
     required_clearance: float = 0.0,
     floor: float = defaults.FLOOR_Z,
     container: ContainerGeometry | None = None,
+    axes: np.ndarray | None = None,
 ) -> Report:
     """Check joint position, velocity and jerk limits, clearance >= ``required_clearance`` of every
     robot capsule and of the ``container``'s (default: the seed 000 cup) to every obstacle and
-    to the floor, and the container tilt."""
+    to the floor, and the container tilt: its axis off ``axes`` (m, 3), the axis commanded by a
+    tilting compensation (default: upright, the world z axis)."""
     names = robot.joint_names
     failures = []
     vel = np.max(np.abs(s.qd), axis=0) / limits.velocity
@@ -82,11 +84,16 @@ def check(
         j = int(np.argmax(excess.max(axis=0)))
         failures.append(f"joint {names[j]} leaves its position limits by {worst_pos:.2e} rad")
     kin = robot.fk(s.q)
-    tilt = float(kin.tilt.max())
+    if axes is None:
+        off = kin.tilt
+    else:
+        cos = np.einsum("mi,mi->m", kin.container_rotation[:, :, 2], axes)
+        off = np.arccos(np.clip(cos, -1.0, 1.0))
+    tilt = float(off.max())
     if tilt > limits.tilt_tolerance + math.radians(defaults.TILT_VERIFY_SLACK_DEG):
+        what = "tilts" if axes is None else "is off its compensating tilt by"
         failures.append(
-            f"container tilts {math.degrees(tilt):.3f} deg "
-            f"at t = {s.times[np.argmax(kin.tilt)]:.3f} s"
+            f"container {what} {math.degrees(tilt):.3f} deg at t = {s.times[np.argmax(off)]:.3f} s"
         )
     a, b, radii = robot.capsules(s.q, container or ContainerGeometry())
     cap_names = robot.capsule_names

@@ -1,8 +1,9 @@
 """The robot protocol that planner/ relies on, and the small types it speaks in.
 
-A robot carries an upright container. Its kinematics are exposed twice: as CasADi functions
-(symbolic, for the NLP) and as batched numpy (for dense verification); a new robot (e.g. a URDF
-through pinocchio) implements this protocol and nothing in planner/ changes.
+A robot carries a container, upright unless a tilt is asked for. Its kinematics are exposed
+twice: as CasADi functions (symbolic, for the NLP) and as batched numpy (for dense
+verification); a new robot (e.g. a URDF through pinocchio) implements this protocol and nothing
+in planner/ changes.
 """
 
 from __future__ import annotations
@@ -94,6 +95,31 @@ class Kinematics:
         return np.arctan2(self.container_rotation[:, 1, 0], self.container_rotation[:, 0, 0])
 
 
+def container_rotations(yaws: np.ndarray, axes: np.ndarray | None = None) -> np.ndarray:
+    """(m, 3, 3) container frames of a heading ``yaws`` (m,) [rad] whose axis is tilted to the
+    unit vectors ``axes`` (m, 3) (default upright) by the smallest rotation, about the horizontal
+    line normal to both: R = Rot(z -> u) Rz(yaw).
+
+    Rot(z -> u) is seed 001 eq. 15, Rz(phi) Ry(-theta) Rz(-phi) with theta the tilt and phi the
+    azimuth of eq. 14 (tests/robots/test_tilt_ik.py checks that they agree); written with
+    Rodrigues' formula, I c + [s k]x + (s k)(s k)^T / (1 + c) with s k = (-u_y, u_x, 0), which
+    has no singularity at upright (theta = 0, phi undefined) as eq. 15's Rz(-phi) intends."""
+    yaw = np.atleast_1d(np.asarray(yaws, dtype=float))
+    c, s = np.cos(yaw), np.sin(yaw)
+    rz = np.zeros((yaw.size, 3, 3))
+    rz[:, 0, 0], rz[:, 0, 1], rz[:, 1, 0], rz[:, 1, 1], rz[:, 2, 2] = c, -s, s, c, 1.0
+    if axes is None:
+        return rz
+    u = np.asarray(axes, dtype=float).reshape(-1, 3)
+    ux, uy, uz = u[:, 0], u[:, 1], u[:, 2]
+    tilt = np.zeros((u.shape[0], 3, 3))
+    w = 1.0 / (1.0 + uz)
+    tilt[:, 0, 0], tilt[:, 0, 1], tilt[:, 0, 2] = uz + w * uy**2, -w * ux * uy, ux
+    tilt[:, 1, 0], tilt[:, 1, 1], tilt[:, 1, 2] = -w * ux * uy, uz + w * ux**2, uy
+    tilt[:, 2, 0], tilt[:, 2, 1], tilt[:, 2, 2] = -ux, -uy, uz
+    return tilt @ rz
+
+
 @runtime_checkable
 class Robot(Protocol):
     """What planner/ needs of a robot arm (all arrays over the active joints).
@@ -136,8 +162,12 @@ class Robot(Protocol):
         """Joint configuration (n_joints,) [rad] of an upright container pose, on the branch
         nearest ``reference``; raises UnreachableError naming what is wrong."""
 
-    def ik_path(self, positions: np.ndarray, yaws: np.ndarray, reference=None) -> np.ndarray:
-        """IK of a path of upright poses (m, 3), (m,) -> (m, n_joints), on one branch."""
+    def ik_path(
+        self, positions: np.ndarray, yaws: np.ndarray, reference=None, axes=None
+    ) -> np.ndarray:
+        """IK of a path of container poses (m, 3), (m,) -> (m, n_joints), on one branch; the
+        container axis is ``axes`` (m, 3) (unit vectors, default upright: the world z axis),
+        reached by the smallest rotation from upright (:func:`container_rotations`)."""
 
     @property
     def floor_ends(self) -> np.ndarray:

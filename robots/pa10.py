@@ -22,6 +22,7 @@ from robots.base import (
     Kinematics,
     LinkCapsule,
     UnreachableError,
+    container_rotations,
 )
 
 DH_ROWS = (
@@ -46,11 +47,6 @@ def _full(q):
         return ca.vertcat(q[0], q[1], 0, q[2], q[3], q[4], q[5])
     q = np.asarray(q, dtype=float)
     return np.insert(q, 2, 0.0, axis=-1)
-
-
-def _rz(yaw: float) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
 class PA10(CapsuleArm):
@@ -127,10 +123,14 @@ class PA10(CapsuleArm):
             raise UnreachableError(f"container position must have 3 values, got {pos.size}")
         return self.ik_path(pos[None], np.array([pose.yaw]), reference)[0]
 
-    def ik_path(self, positions: np.ndarray, yaws: np.ndarray, reference=None) -> np.ndarray:
-        """Analytic IK of a path of upright container poses (seed 000 eqs. 11-16), elbow-up.
+    def ik_path(
+        self, positions: np.ndarray, yaws: np.ndarray, reference=None, axes=None
+    ) -> np.ndarray:
+        """Analytic IK of a path of container poses (seed 000 eqs. 11-16), elbow-up.
 
-        positions: (m, 3) [m]; yaws: (m,) [rad]; returns (m, 6) [rad].
+        positions: (m, 3) [m]; yaws: (m,) [rad]; axes: (m, 3) unit container axes (default
+        upright; robots.base.container_rotations); returns (m, 6) [rad]. The wrist centre is
+        HAND behind the container centre along the container's x axis (horizontal when upright).
         Position: S1 = atan2(y_w, x_w), E1 = -acos(D) (E1 < 0), S2 from eq. 11 with the printed
         "mu/2" read as pi/2 (S2 < 0). Orientation: 4R7 = (0R4)^T 0R7 (eq. 13) is
         Rz(E2) Ry(-W1) Rz(W2) for this DH table, so for either wrist branch s = +-1
@@ -145,8 +145,10 @@ class PA10(CapsuleArm):
         if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(yaw))):
             raise UnreachableError("container pose must be finite")
         ref = np.zeros(6) if reference is None else np.asarray(reference, dtype=float)
-        heading = np.stack([np.cos(yaw), np.sin(yaw), np.zeros_like(yaw)], axis=1)
-        w = pos - HAND * heading
+        if axes is not None and not np.all(np.isfinite(axes)):
+            raise UnreachableError("container axes must be finite")
+        rot = container_rotations(yaw, axes)
+        w = pos - HAND * rot[:, :, 0]
         xw, yw, zw = w[:, 0], w[:, 1], w[:, 2]
         r = np.hypot(xw, yw)
         d = (r**2 + (zw - L1) ** 2 - L2**2 - L3**2) / (2 * L2 * L3)
@@ -168,10 +170,7 @@ class PA10(CapsuleArm):
             self._check_limit(i, qi)
         zeros = np.zeros_like(q1)
         r04 = dh.transforms_numpy(DH_ROWS[:4], np.stack([q1, q2, zeros, q4], axis=1))[:, 4, :3, :3]
-        c, s_ = np.cos(yaw), np.sin(yaw)
-        rz = np.zeros((yaw.size, 3, 3))
-        rz[:, 0, 0], rz[:, 0, 1], rz[:, 1, 0], rz[:, 1, 1], rz[:, 2, 2] = c, -s_, s_, c, 1.0
-        r47 = np.swapaxes(r04, 1, 2) @ rz @ R7C.T
+        r47 = np.swapaxes(r04, 1, 2) @ rot @ R7C.T
         c6 = np.clip(r47[:, 2, 2], -1.0, 1.0)
         best, best_cost, why = None, math.inf, "W1"
         for sign in (1.0, -1.0):

@@ -27,6 +27,7 @@ from robots.base import (
     Kinematics,
     LinkCapsule,
     UnreachableError,
+    container_rotations,
 )
 
 REVOLUTE = {"JointModelRX": (1, 0, 0), "JointModelRY": (0, 1, 0), "JointModelRZ": (0, 0, 1)}
@@ -390,28 +391,32 @@ class URDFArm(CapsuleArm):
         return self._arm_reach + container.extent
 
     # --- inverse kinematics ---------------------------------------------------------------
-    def _residual(self, q: np.ndarray, pos: np.ndarray, yaw: np.ndarray):
-        """Batched residual e (m, 6) of an upright pose [position error, container axis x and y
-        components, yaw error] and its Jacobian (m, 6, n_joints) (geometric, exact for the
-        position and tilt rows; the yaw row is exact at upright)."""
+    def _residual(self, q: np.ndarray, pos: np.ndarray, yaw: np.ndarray, axes=None):
+        """Batched residual e (m, 6) of a pose [position error, x and y of the container axis
+        off its target u (default upright), yaw error about u] and its Jacobian (m, 6, n_joints)
+        (geometric, exact for the position and axis rows; the yaw row is exact when the axis is
+        on target)."""
         t = self._transforms(q)
         tc = t[:, self._container_joint] @ self._container_local
         p, rot = tc[:, :3, 3], tc[:, :3, :3]
         z = rot[:, :, 2]
-        c, s = np.cos(yaw), np.sin(yaw)
-        x0, x1 = rot[:, 0, 0], rot[:, 1, 0]
-        yaw_err = np.arctan2(x1 * c - x0 * s, x0 * c + x1 * s)
-        e = np.concatenate([p - pos, z[:, :2], yaw_err[:, None]], axis=1)
+        target = container_rotations(yaw, axes)
+        u, x_t = target[:, :, 2], target[:, :, 0]
+        x = rot[:, :, 0]
+        yaw_err = np.arctan2(
+            np.einsum("mi,mi->m", np.cross(x_t, x), u), np.einsum("mi,mi->m", x_t, x)
+        )
+        e = np.concatenate([p - pos, (z - u)[:, :2], yaw_err[:, None]], axis=1)
         frames = t[:, 1:]  # (m, n, 4, 4) joint frames
-        axes = np.einsum("mnij,nj->mni", frames[:, :, :3, :3], self._axes)  # world joint axes
+        axes_w = np.einsum("mnij,nj->mni", frames[:, :, :3, :3], self._axes)  # world joint axes
         rev = self._revolute[None, :, None]
-        lin = np.where(rev, np.cross(axes, p[:, None] - frames[:, :, :3, 3]), axes)
-        tilt = np.where(rev, np.cross(axes, z[:, None]), 0.0)[..., :2]
-        ang = np.where(rev[..., 0], axes[..., 2], 0.0)
+        lin = np.where(rev, np.cross(axes_w, p[:, None] - frames[:, :, :3, 3]), axes_w)
+        tilt = np.where(rev, np.cross(axes_w, z[:, None]), 0.0)[..., :2]
+        ang = np.where(rev[..., 0], np.einsum("mni,mi->mn", axes_w, u), 0.0)
         jac = np.concatenate([lin, tilt, ang[..., None]], axis=2).transpose(0, 2, 1)
         return e, jac
 
-    def _newton(self, q, pos, yaw, reference, iterations=IK_ITERATIONS, first=False):
+    def _newton(self, q, pos, yaw, reference, iterations=IK_ITERATIONS, first=False, axes=None):
         """Damped Gauss-Newton on a batch, within the joint limits (a joint at a limit that the
         step would push out is taken out of that step, so the others make up for it); a
         redundant arm's null space pulls towards ``reference``. With ``first`` it stops once any
@@ -420,7 +425,7 @@ class URDFArm(CapsuleArm):
         lo, hi = self.position_lower, self.position_upper
         eye = np.eye(6)
         for it in range(iterations):
-            e, jac = self._residual(q, pos, yaw)
+            e, jac = self._residual(q, pos, yaw, axes)
             err = np.linalg.norm(e, axis=1)
             done = err < IK_TOL
             if np.all(done) or (first and np.any(done)):
@@ -440,7 +445,7 @@ class URDFArm(CapsuleArm):
                 step += pull[:, None] * (null @ (reference - q)[..., None])[..., 0]
             scale = np.minimum(1.0, 0.5 / np.maximum(np.abs(step).max(axis=1), 1e-12))
             q = np.clip(q + scale[:, None] * step, lo, hi)
-        e, _ = self._residual(q, pos, yaw)
+        e, _ = self._residual(q, pos, yaw, axes)
         return q, np.linalg.norm(e, axis=1)
 
     def _seeds(self, reference: np.ndarray, count: int, salt: int) -> np.ndarray:
@@ -481,19 +486,32 @@ class URDFArm(CapsuleArm):
             f"{math.degrees(math.asin(min(np.linalg.norm(e[0, 3:5]), 1.0))):.1f} deg"
         )
 
-    def ik_path(self, positions: np.ndarray, yaws: np.ndarray, reference=None) -> np.ndarray:
-        """IK of a path of upright poses on one branch: every IK_COARSE-th pose in sequence,
-        each from the one before (the first nearest ``reference``), then every pose from the
-        interpolation of those."""
+    def ik_path(
+        self, positions: np.ndarray, yaws: np.ndarray, reference=None, axes=None
+    ) -> np.ndarray:
+        """IK of a path of container poses on one branch: every IK_COARSE-th pose in sequence,
+        each from the one before (the first from the upright IK nearest ``reference``), then
+        every pose from the interpolation of those. ``axes`` (m, 3): the container axis of each
+        pose (default upright)."""
         pos = np.atleast_2d(np.asarray(positions, dtype=float))
         yaw = np.atleast_1d(np.asarray(yaws, dtype=float))
-        if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(yaw))):
+        u = None if axes is None else np.atleast_2d(np.asarray(axes, dtype=float))
+        if not (np.all(np.isfinite(pos)) and np.all(np.isfinite(yaw))) or (
+            u is not None and not np.all(np.isfinite(u))
+        ):
             raise UnreachableError("container pose must be finite")
         n = pos.shape[0]
         idx = np.unique(np.r_[np.arange(0, n, IK_COARSE), n - 1])
-        q = [self.ik(ContainerPose(pos[idx[0]], float(yaw[idx[0]])), reference)]
+        q0 = self.ik(ContainerPose(pos[idx[0]], float(yaw[idx[0]])), reference)
+        if u is not None:  # the first pose may be tilted: from its upright solution
+            q0, err = self._newton(q0[None], pos[:1], yaw[:1], q0, axes=u[:1])
+            if err[0] > 1e-8:
+                raise UnreachableError(f"the first pose of the path is not reached ({err[0]:.1e})")
+            q0 = q0[0]
+        q = [q0]
         for i in idx[1:]:
-            qi, err = self._newton(q[-1][None], pos[i][None], yaw[i : i + 1], q[-1])
+            ui = None if u is None else u[i : i + 1]
+            qi, err = self._newton(q[-1][None], pos[i][None], yaw[i : i + 1], q[-1], axes=ui)
             if err[0] > 1e-8:
                 raise UnreachableError(
                     f"pose {i} of the path ({', '.join(f'{v:.3f}' for v in pos[i])}) m is not "
@@ -504,7 +522,7 @@ class URDFArm(CapsuleArm):
         seed = np.stack(
             [np.interp(np.arange(n), idx, coarse[:, k]) for k in range(self.n_joints)], 1
         )
-        out, err = self._newton(seed, pos, yaw, seed)
+        out, err = self._newton(seed, pos, yaw, seed, axes=u)
         bad = np.flatnonzero(err > 1e-8)
         if bad.size:
             i = int(bad[0])

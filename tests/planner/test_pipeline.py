@@ -253,3 +253,13 @@ def test_a_retiming_nlp_whose_guess_leaves_the_workspace_is_passed_over(monkeypa
     res = pipeline.plan(seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd")))
     assert any("re-timed the NLP motion before shaping" in n for n in res.notes)
     assert res.metrics.max_velocity_ratio <= 1.0 + 1e-6
+
+
+def test_the_exponential_filter_plans_through_the_shaping_repairs():
+    """shaper "exp" (seed 001's filter) has taps, not impulses: the re-timing repair of a shaped
+    motion that breaks a limit used to fail on it with an AttributeError (a 500 over HTTP)."""
+    cup = Container(radius=0.075, fill_height=0.17, height=0.25)
+    r = pipeline.plan(
+        seed_reference_spec(liquid=cup, suppression=Suppression("shape", shaper="exp"))
+    )
+    assert r.metrics.residual_sway_deg < 0.1 * r.metrics.residual_sway_unshaped_deg

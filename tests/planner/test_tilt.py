@@ -1,0 +1,133 @@
+"""Tilting compensation (seed 001 sec. 3.2): the rotation, the tilted IK, the compensating axis,
+the wave model of a tilting container, and a tilted plan."""
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from planner import pipeline, spill, tilt
+from planner.pendulum import Pendulum, simulate
+from planner.slosh import Container, modes
+from planner.spec import Suppression
+from robots import registry
+from robots.base import container_rotations
+from tests.factories import rest_to_rest, seed_reference_spec
+
+SEED_CUP = Container(radius=0.075, fill_height=0.17, height=0.25)
+
+
+def _rz(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _ry(a):
+    c, s = math.cos(a), math.sin(a)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def test_the_smallest_rotation_is_seed_001_eq_15_with_the_angles_of_eqs_13_14():
+    """Eqs. 13-14 give theta and phi from the acceleration; eq. 15's Rz(phi) Ry(-theta) Rz(-phi)
+    turns the vessel's axis to (x'', y'', g + z'') / norm, as container_rotations does."""
+    rng = np.random.default_rng(3)
+    g = 9.81
+    for _ in range(50):
+        acc = rng.normal(0.0, 3.0, 3)
+        yaw = rng.uniform(-math.pi, math.pi)
+        theta = math.atan(math.hypot(acc[0], acc[1]) / (g + acc[2]))  # eq. 13
+        phi = math.pi + math.atan2(acc[1], acc[0])  # eq. 14
+        eq15 = _rz(phi) @ _ry(-theta) @ _rz(-phi)
+        axis = np.array([acc[0], acc[1], g + acc[2]]) / np.linalg.norm([acc[0], acc[1], g + acc[2]])
+        np.testing.assert_allclose(eq15[:, 2], axis, atol=1e-12)
+        ours = container_rotations(np.array([yaw]), axis[None])[0]
+        np.testing.assert_allclose(ours, eq15 @ _rz(yaw), atol=1e-12)
+    # upright, eq. 15 is the identity whatever phi (the reason for its Rz(-phi))
+    np.testing.assert_allclose(
+        container_rotations(np.array([0.3]), np.array([[0, 0, 1.0]]))[0], _rz(0.3)
+    )
+
+
+@pytest.mark.parametrize("name", ["pa10", "ur5", "panda"])
+def test_ik_path_reaches_tilted_poses_on_one_branch(name):
+    robot = registry.get(name)
+    m = 300
+    s = np.linspace(0.0, 1.0, m)
+    pos = np.array([0.6, -0.2, 0.35]) + s[:, None] * np.array([-0.1, 0.5, -0.05])
+    yaw = 0.4 * s
+    theta, phi = np.radians(15.0) * np.sin(np.pi * s), 2.0 * s
+    axes = np.stack([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)], 1)
+    q = robot.ik_path(pos, yaw, axes=axes)
+    kin = robot.fk(q)
+    np.testing.assert_allclose(kin.container_position, pos, atol=1e-9)
+    np.testing.assert_allclose(kin.container_rotation, container_rotations(yaw, axes), atol=1e-8)
+    assert np.abs(np.diff(q, axis=0)).max() < 0.02  # no branch jump between samples
+
+
+def test_compensation_axes_follow_the_pendulum_and_are_upright_and_still_at_the_ends():
+    pend = Pendulum.from_mode(modes(SEED_CUP, 1)[0])
+    t, pos = rest_to_rest(0.3, 1.2, dt=0.002)
+    axes = tilt.compensation_axes(t, pos, pend)
+    np.testing.assert_allclose(axes[[0, -1]], [[0, 0, 1.0], [0, 0, 1.0]], atol=1e-9)
+    rate = np.gradient(axes, t, axis=0)
+    # still at the end: the rate there (a finite difference, O(dt^2)) is tiny next to its peak
+    assert np.abs(rate[-1]).max() < 0.02 * np.abs(rate).max()
+    sway = simulate(t, pos, pend)
+    moving = sway.times <= t[-1] + 1e-12
+    rel = tilt.relative_angles(sway.directions[moving], axes)
+    # the liquid hardly moves relative to the tilting container (linear vs nonlinear pendulum)
+    # until the last pendulum period, where the container turns upright under a swinging liquid
+    # (this unshaped move leaves a residual: the tilt does not cancel it, a shaper does)
+    before = t < t[-1] - pend.period
+    assert rel[before].max() < 0.05 * sway.peak
+    # eq. 13's quasi-static axis (apparent gravity) leaves much more of the swing
+    acc = np.gradient(np.gradient(pos, t, axis=0), t, axis=0)
+    quasi = np.column_stack([acc[:, 0], acc[:, 1], pend.gravity + acc[:, 2]])
+    quasi /= np.linalg.norm(quasi, axis=1, keepdims=True)
+    assert (
+        tilt.relative_angles(sway.directions[moving], quasi)[before].max() > 3 * rel[before].max()
+    )
+
+
+def test_the_tilted_wave_model_matches_the_simulated_pendulum_relative_to_the_container():
+    """The derived drive f_lat - L u_xy'' of the first mode against the nonlinear pendulum's bob
+    offset in the container's frame, on a small move with an arbitrary smooth tilt (5 deg
+    sideways and back): the model's offset is L (T^T n)_xy. Without the axis-turning term it is
+    far off, so the term is needed."""
+    ms = modes(SEED_CUP, 1)
+    pend = Pendulum.from_mode(ms[0])
+    t, pos = rest_to_rest(0.05, 1.5, dt=0.002)
+    bump = np.radians(5.0) * np.sin(np.pi * t / t[-1]) ** 4
+    axes = np.stack([np.zeros_like(t), np.sin(bump), np.cos(bump)], 1)
+    acc = np.gradient(np.gradient(pos, t, axis=0), t, axis=0)
+    sway = simulate(t, pos, pend)
+    n = sway.directions[: t.size]
+    frames = container_rotations(np.zeros(t.size), axes)
+    offset = ms[0].pendulum_length * np.einsum("mji,mj->mi", frames, n)[:, :2]
+    drive = spill.tilted_drive(t, acc, axes, SEED_CUP.gravity, ms)
+    x = spill.modal_displacements(t, drive, ms)[:, 0]
+    scale = np.abs(offset).max()
+    assert np.abs(x - offset).max() < 0.05 * scale
+    no_turn = (replace(ms[0], pendulum_length=0.0),)  # the same drive without L u_xy''
+    x_wrong = spill.modal_displacements(t, spill.tilted_drive(t, acc, axes, 9.81, no_turn), ms)
+    assert np.abs(x_wrong[:, 0] - offset).max() > 3 * np.abs(x - offset).max()
+
+
+@pytest.mark.slow
+def test_a_tilted_plan_keeps_the_liquid_still_relative_to_the_container():
+    """The reference case with the seed cup, "shape": with the tilt the sway relative to the
+    container in transit is at least 90 % lower and the residual no worse; the container is
+    upright at rest and the returned joints move within their velocity limits."""
+    spec = seed_reference_spec(liquid=SEED_CUP, suppression=Suppression("shape"))
+    upright = pipeline.plan(spec)
+    tilted = pipeline.plan(replace(spec, suppression=Suppression("shape", tilt=True)))
+    m0, m1 = upright.metrics, tilted.metrics
+    assert m1.max_relative_sway_deg <= 0.1 * m0.max_relative_sway_deg
+    assert m1.residual_sway_deg <= m0.residual_sway_deg
+    assert m1.max_wave_height < m0.max_wave_height
+    assert m1.max_tilt_deg > 1.0  # it did tilt
+    np.testing.assert_allclose(tilted.container_axes[[0, -1]], [[0, 0, 1.0]] * 2, atol=1e-6)
+    robot = registry.get("pa10")
+    assert np.all(np.abs(tilted.qd) <= robot.velocity_limits * (1 + 1e-6))
+    assert any(n.startswith("tilt:") for n in tilted.notes)
