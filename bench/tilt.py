@@ -29,8 +29,10 @@ from planner import errors, pipeline, tilt
 from planner.pendulum import simulate
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
+PENDULUM = {"pendulum": {"length": 0.2}}  # seed 000 sec. 3.1's pendulum instead of the cup
 CASES = (
     ("reference", "shape", "zvd"),
+    ("reference+pendulum", "shape", "zvd"),
     ("reference", "shape", "exp"),
     ("reference", "none", "zvd"),
     ("reference", "dp", "zvd"),
@@ -41,7 +43,10 @@ CASES = (
 
 
 def request(example: str, method: str, shaper: str, on: bool):
-    body = json.loads((ROOT / "examples" / f"{example}.json").read_text())
+    name, _, liquid = example.partition("+")
+    body = json.loads((ROOT / "examples" / f"{name}.json").read_text())
+    if liquid:
+        body["liquid"] = PENDULUM
     spec = convert.plan_spec(schemas.PlanRequest.model_validate(body))
     sup = replace(spec.suppression, method=method, shaper=shaper, tilt=on)
     return replace(spec, suppression=sup, deadline=120.0)
@@ -89,7 +94,7 @@ def main() -> None:
             m = r.metrics
             if not on:
                 base = m
-                if method == "shape" and shaper != "exp":
+                if method == "shape" and shaper != "exp" and "+" not in example:
                     quasi.append(quasi_static_row(example, r, spec))
             ratio = "" if base is None else f"{m.motion_time / base.motion_time:.2f}"
             lower = (

@@ -1046,12 +1046,16 @@ def run_tilted(robot, q0, qf, spec: PlanSpec, lim, pend, candidates, dt, deadlin
         result, report = tilted(robot, spec, lim, pend, outcome, dt)
         if report.ok:
             return result, notes
+        if time.perf_counter() > deadline:
+            raise DeadlineExceeded(
+                f"tilt: no tilted motion passed the dense check within the {spec.deadline:.1f} s "
+                f"deadline ({'; '.join(report.failures)})"
+            )
         if (
             attempt == defaults.TILT_ATTEMPTS
             or _geometric(report.failures)
             or spec.suppression.method == "nlp"  # its timing is its own: a slower NLP
             # motion does not slow it
-            or time.perf_counter() > deadline
         ):
             break
         slow *= min(max(1.02 * uniform_need(report), 1.05), defaults.TILT_MAX_SLOWDOWN)
