@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from api import schemas
-from planner import defaults, shaping
+from planner import band, defaults, shaping
 from planner.errors import InvalidInput
 from planner.geometry import Capsule
 from planner.pendulum import Pendulum
@@ -26,7 +26,7 @@ def _endpoint(e: schemas.Pose | schemas.Joints):
 def container(c: schemas.ContainerIn, rim: bool = True) -> Container:
     """The planner's container; without ``rim`` (only its modes are asked for) a container with
     no height given is taken as filled to the brim rather than refused."""
-    kw = {k: v for k, v in c.model_dump().items() if v is not None}
+    kw = {k: v for k, v in c.model_dump().items() if v is not None and k != "fill_height_range"}
     if not rim:
         kw.setdefault("height", max(c.fill_height, defaults.CONTAINER_HEIGHT))
     return Container(**kw)
@@ -36,6 +36,20 @@ def _liquid(liq: schemas.ContainerLiquid | schemas.PendulumLiquid):
     if isinstance(liq, schemas.PendulumLiquid):
         return Pendulum(liq.pendulum.length, liq.pendulum.damping_ratio)
     return container(liq.container)
+
+
+def omega_range(req: schemas.PlanRequest) -> tuple[float, float] | None:
+    """The band [rad/s] of suppression.omega_range or of liquid.container.fill_height_range."""
+    asked = req.suppression.omega_range
+    fills = getattr(getattr(req.liquid, "container", None), "fill_height_range", None)
+    if asked is not None and fills is not None:
+        raise InvalidInput(
+            "give suppression.omega_range or liquid.container.fill_height_range, not both",
+            field="suppression.omega_range",
+        )
+    if fills is not None:
+        return band.of_fill_range(container(req.liquid.container), tuple(fills))
+    return None if asked is None else band.check_range(tuple(asked), "suppression.omega_range")
 
 
 def robot_description(r: schemas.CustomRobotIn) -> ArmDescription:
@@ -81,6 +95,7 @@ def plan_spec(req: schemas.PlanRequest, default_deadline: float = defaults.DEADL
             req.suppression.residual_tolerance_deg,
             req.suppression.max_sway_deg,
             req.suppression.tilt,
+            omega_range(req),
         ),
         segments=req.segments,
         sample_period=req.sample_period,
@@ -121,7 +136,11 @@ def plan_response(r: PlanResult, include: schemas.IncludeIn | None = None) -> sc
         else None,
         slosh_model=schemas.SloshModelOut(**vars(r.slosh_model)),
         metrics=schemas.MetricsOut(
-            **{**vars(m), "min_clearance": None if math.isinf(m.min_clearance) else m.min_clearance}
+            **{
+                **vars(m),
+                "min_clearance": None if math.isinf(m.min_clearance) else m.min_clearance,
+                "residual_sway_band_deg": list(m.residual_sway_band_deg),
+            }
         ),
         solver=schemas.SolverOut(
             status=r.solver.return_status,

@@ -43,7 +43,9 @@ def Integer(description: str, optional: bool = False, **kw) -> Any:  # noqa: N80
 
 Finite = Annotated[float, Field(allow_inf_nan=False), NoBool]
 Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
+Pair = Annotated[list[Finite], Field(min_length=2, max_length=2)]
 ShaperName = Literal["zv", "zvd", "zvdd", "ei", "ei2", "exp"]
+PlanShaperName = Literal["auto", "zv", "zvd", "zvdd", "ei", "ei2", "exp"]
 RotationShaperName = Literal["zv", "zvd", "zvdd", "ei", "ei2", "exp", "zv2lin"]
 MethodName = Literal[METHODS]  # type: ignore[valid-type]
 DecompositionName = Literal[DECOMPOSITIONS]  # type: ignore[valid-type]
@@ -107,6 +109,12 @@ class ContainerIn(_Strict):
         le=100,
         optional=True,
     ) = None
+    fill_height_range: Pair | None = Field(
+        None,
+        description="[low, high] fill heights [m] the cell may see from cycle to cycle: the plan "
+        "is made calm over the first mode's frequencies between them (instead of "
+        "suppression.omega_range, not with it); the rim is checked at fill_height; default null",
+    )
 
 
 class PendulumIn(_Strict):
@@ -133,7 +141,12 @@ class SuppressionIn(_Strict):
         'default); "nlp" plans with the liquid\'s pendulum inside the NLP (10 segments); "dp" '
         're-times the NLP path by dynamic programming (seed 002); "none" returns the NLP motion',
     )
-    shaper: ShaperName = Field("zvd", description='translation shaper of "shape"; default "zvd"')
+    shaper: PlanShaperName = Field(
+        "auto",
+        description='translation shaper of "shape"; default "auto": the shortest of zv, zvd, '
+        "ei, zvdd, ei2 that leaves at most 5 % of the unshaped residual over the frequency band "
+        "(omega_range), tuned to the band's centre",
+    )
     rotation_shaper: RotationShaperName = Field(
         "zvd", description='yaw shaper of "shape"; default "zvd"; "zv2lin" (seed 000 sec. 3.2)'
     )
@@ -155,6 +168,13 @@ class SuppressionIn(_Strict):
         le=30.0,
         optional=True,
     ) = None
+    omega_range: Pair | None = Field(
+        None,
+        description="[low, high] sloshing frequencies [rad/s] the plan must be calm over: shaper "
+        '"auto" chooses from it and metrics.residual_sway_band_deg reports its two ends; default '
+        "null: the band the motion's vertical acceleration sweeps, 5 % wider on each side (or "
+        "the frequencies of liquid.container.fill_height_range)",
+    )
     tilt: bool = Field(
         False,
         description="tilting compensation (seed 001 sec. 3.2): in transit the container's axis "
@@ -360,6 +380,11 @@ class SloshModelOut(BaseModel):
         "sweeps (seed 000 sec. 4) [rad/s]"
     )
     omega_max: float = Field(description="highest such frequency [rad/s]")
+    band_min: float = Field(
+        description="low end of the band the plan was made and checked calm over [rad/s] "
+        "(suppression.omega_range, or the sweep 5 % wider)"
+    )
+    band_max: float = Field(description="its high end [rad/s]")
 
 
 class MetricsOut(BaseModel):
@@ -372,6 +397,10 @@ class MetricsOut(BaseModel):
         "motion [deg]"
     )
     residual_sway_unshaped_deg: float = Field(description="the same for the NLP motion [deg]")
+    residual_sway_band_deg: list[float] = Field(
+        description="the residual [deg] simulated with the pendulum detuned to the band's two "
+        "ends (slosh_model.band_min, band_max): how calm the liquid is if its frequency is off"
+    )
     max_sway_deg: float = Field(description="largest sway while moving [deg]")
     max_relative_sway_deg: float = Field(
         description="largest sway while moving, measured from the container axis [deg]: the "

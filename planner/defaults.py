@@ -105,3 +105,7 @@ SPILL_ATTEMPTS = 3  # slower re-runs of a method whose motion would spill
 TILT_COMPENSATION_MAX_DEG = 30.0  # [deg] the compensating tilt saturates (smoothly) at this
 TILT_ATTEMPTS = 4  # re-plans, each slower, of a tilted motion that breaks a joint limit
 TILT_MAX_SLOWDOWN = 1.5  # ... each at most this much slower than the one before
+
+# robustness to frequency error (planner/band.py)
+BAND_MARGIN = 0.05  # the default band: the motion's vertical-acceleration sweep, +-5 % wider
+ROBUST_RESIDUAL = 0.05  # shaper "auto": the shortest shaper leaving at most 5 % over the band

@@ -56,6 +56,9 @@ class Shape:
     velocity_pieces: int = defaults.VELOCITY_PIECES
     checked_capsules: tuple[str, ...] | None = None  # robot capsules kept clear; None: all
     sway: bool = False  # method "nlp": the container's linearised pendulum inside the NLP
+    # ... and that many more pendulums, detuned to the frequency band's ends (SwayModel.band),
+    # whose end states must be near rest too: robustness to frequency error (issue 23)
+    sway_band: int = 0
     # the Lagrangian Hessian IPOPT steps with holds the clearance rows' second derivatives
     # (exact Newton steps); without them it is an approximation, see BuiltNLP._hessian
     clearance_curvature: bool = False
@@ -126,6 +129,10 @@ class SwayModel:
     residual: float
     peak: float = math.inf
     offset: np.ndarray = field(default_factory=lambda: np.zeros(4))
+    # frequencies [rad/s] of the detuned pendulums of a Shape with sway_band (the band's ends)
+    # and the largest sway [rad] each may leave after the motion (linear model, no correction)
+    band: tuple[float, ...] = ()
+    band_residual: float = math.inf
 
 
 class SolveStatus(Enum):
@@ -374,7 +381,8 @@ class BuiltNLP:
                         f"{label} {robot.capsule_names[k]} vs obstacle {o}",
                         "clear",
                     )
-        sway_par = ca.SX.sym("sway", 8)
+        self._n_sway_par = 8 + shape.sway_band + (1 if shape.sway_band else 0)
+        sway_par = ca.SX.sym("sway", self._n_sway_par)
         x_main = ca.vertcat(h_s, ca.vec(p_s), ca.vec(v_s), ca.vec(a_s), ca.vec(j_s), *lifted)
         sway_vars, pivot_vel = [], ca.vertcat(*lifted_vel)
         if shape.sway:
@@ -495,7 +503,10 @@ class BuiltNLP:
         dts = [d for _, d, _ in pivot]
         variables = []
 
-        def recursion(vel, state_of):
+        def recursion_for(omega):
+            return lambda vel, state_of: recursion(vel, state_of, omega)
+
+        def recursion(vel, state_of, omega=omega):
             """The states along the grid driven by ``vel``; state_of(k, x) is the state the next
             step starts from (the variable, or the explicit expression itself)."""
             vel = [ca.SX.zeros(3), *vel]
@@ -543,6 +554,22 @@ class BuiltNLP:
         for c, name in enumerate(("u_x", "u'_x / omega", "u_y", "u'_y / omega")):
             value = end[c] / (omega if c % 2 else 1)
             self._add(blocks["residual"], value / (length * residual), f"end {name}", "residual")
+        # the detuned pendulums (the band's ends): their states as explicit expressions of the
+        # lifted pivot velocities (a stable linear recursion, no new variables), the end of each
+        # within its band residual (par[8:8+k] their frequencies, par[8+k] that residual)
+        n_band = self.shape.sway_band
+        for b in range(n_band):
+            omega_b, residual_b = par[8 + b], par[8 + n_band]
+            length_b = GRAVITY / omega_b**2
+            end_b = recursion_for(omega_b)([v for (v, _), _, _ in pivot], lambda _k, nxt: nxt)[-1]
+            for c, name in enumerate(("u_x", "u'_x / omega", "u_y", "u'_y / omega")):
+                value = end_b[c] / (omega_b if c % 2 else 1)
+                self._add(
+                    blocks["residual"],
+                    value / (length_b * residual_b),
+                    f"band {b} end {name}",
+                    "residual",
+                )
         expr = [e for (_, e), _, _ in pivot[:-1]]
         return variables, [ca.vertcat(*expr), ca.horzcat(*explicit)]
 
@@ -621,7 +648,12 @@ class BuiltNLP:
 
     def _sway_parameters(self, prob: Problem) -> np.ndarray:
         m = self._sway(prob)
-        return np.concatenate([[m.omega, m.damping_ratio, m.length], m.offset, [m.residual]])
+        par = np.concatenate([[m.omega, m.damping_ratio, m.length], m.offset, [m.residual]])
+        if not self.shape.sway_band:
+            return par
+        if len(m.band) != self.shape.sway_band or not math.isfinite(m.band_residual):
+            raise ValueError(f"this NLP shape needs {self.shape.sway_band} band frequencies")
+        return np.concatenate([par, m.band, [m.band_residual]])
 
     @staticmethod
     def _sway_scale(model: SwayModel) -> np.ndarray:
@@ -652,7 +684,8 @@ class BuiltNLP:
         if not self.shape.sway:
             return main
         par = self.parameters(prob)
-        vel, states = (np.asarray(e).T.ravel() for e in self._sway_fn(main, par[:-8], par[-8:]))
+        k = self._n_sway_par
+        vel, states = (np.asarray(e).T.ravel() for e in self._sway_fn(main, par[:-k], par[-k:]))
         scaled = states.reshape(-1, 4) / self._sway_scale(self._sway(prob))
         return np.concatenate([main, vel, scaled.ravel()])
 

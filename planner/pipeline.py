@@ -23,6 +23,7 @@ import numpy as np
 import robots
 import robots.registry
 from planner import (
+    band,
     defaults,
     guess,
     nlp,
@@ -426,9 +427,24 @@ def yaw_travel(robot: Robot, s: verify.Samples) -> float:
     return float(yaw[-1] - yaw[0])
 
 
+def translation_shaper(robot: Robot, spec: PlanSpec, pend: Pendulum, s: verify.Samples):
+    """The translation shaper for a motion, and a note when "auto" chose it from the band of
+    that motion (planner.band.choose_shaper)."""
+    if spec.suppression.shaper != "auto":
+        return shaping.design(spec.suppression.shaper, pend.omega, pend.damping_ratio), None
+    # the band of the shaped motion, whose vertical accelerations are the unshaped ones
+    # smoothed by the shaper (a ZVD's estimate: the unshaped ones sweep far wider, 5.3-22 rad/s
+    # instead of 13.0-17.2 on the Panda example)
+    dt = float(s.times[1] - s.times[0])
+    z = shaping.shape(robot.fk(s.q).container_position[:, 2], dt, shaping.zvd(pend.omega))
+    z_acc = np.gradient(np.gradient(z, dt), dt)
+    sweep = band.of_motion(spec.suppression.omega_range, pend.omega, z_acc, pend.gravity)
+    return band.choose_shaper(sweep, pend.damping_ratio)
+
+
 def shapers_for(robot: Robot, spec: PlanSpec, pend: Pendulum, s: verify.Samples):
     """The translation and the yaw shaper for a motion (ZV2lin needs its yaw rate)."""
-    trans = shaping.design(spec.suppression.shaper, pend.omega, pend.damping_ratio)
+    trans, _ = translation_shaper(robot, spec, pend, s)
     return trans, rotation_shaper(robot, spec, pend, yaw_travel(robot, s), float(s.times[-1]))
 
 
@@ -697,6 +713,8 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
     shaping_on = spec.suppression.method == "shape"
     if shaping_on:  # designed once, for the NLP's own timing
         trans, rot = shapers_for(robot, spec, pend, original)
+        chosen = translation_shaper(robot, spec, pend, original)[1]
+        notes += [chosen] if chosen else []
         wrist = spec.suppression.decomposition == "wrist_and_yaw"
         extra = 2 * yaw_smoothing(robot, original, rot) if wrist else 0.0
         window = int(math.ceil((max(trans.duration, rot.duration) + extra) / dt))
@@ -885,10 +903,21 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
     near = prob.obstacles
     warm = sway_warm_start(robot, prob, cand.solution.trajectory, n, deadline)
     notes = [*cand.notes, f"nlp: pendulum inside the NLP, {n} segments"]
-    built, hit = nlp.get(robot, nlp.Shape(robot.name, n, len(near), sway=True))
+    asked = spec.suppression.omega_range
+    shape = nlp.Shape(robot.name, n, len(near), sway=True, sway_band=0 if asked is None else 2)
+    built, hit = nlp.get(robot, shape)
     tol = math.radians(spec.suppression.residual_tolerance_deg)
     model = sway_model(spec, pend)
     original = verify.Samples.of_spline(cand.solution.trajectory.on_grid(spec.sample_period), dt)
+    if asked is not None:  # robust over the request's band: its two ends near rest too
+        unsuppressed = _sway(robot, original.q, dt, pend).residual
+        allowed = max(tol, defaults.ROBUST_RESIDUAL * unsuppressed)
+        model = replace(model, band=tuple(asked), band_residual=allowed)
+        notes.append(
+            f"nlp: robust over {asked[0]:.2f}-{asked[1]:.2f} rad/s (pendulums at both ends "
+            f"within {math.degrees(allowed):.3f} deg, {100 * defaults.ROBUST_RESIDUAL:.0f} % of "
+            f"the unsuppressed residual)"
+        )
     sol, passed, tried = None, None, []
     for attempt in range(defaults.SWAY_CORRECTIONS + 1):
         if time.perf_counter() > deadline:
@@ -1203,6 +1232,8 @@ def plan(spec: PlanSpec) -> PlanResult:
     )
     z_acc = np.gradient(np.gradient(kin.container_position[:, 2], dt), dt)
     w_lo, w_hi = slosh.frequency_band(pend.omega, z_acc, pend.gravity)
+    robust = band.of_motion(spec.suppression.omega_range, pend.omega, z_acc, pend.gravity)
+    at_ends = [_sway(robot, final.q, dt, band.detuned(pend, w)) for w in (robust.low, robust.high)]
     t_end = time.perf_counter()
     timings = {
         "ik": t_ik - t_begin,
@@ -1225,6 +1256,7 @@ def plan(spec: PlanSpec) -> PlanResult:
         residual_wave_height=None if wave is None else wave.wave.residual,
         freeboard=None if wave is None else wave.freeboard,
         max_relative_sway_deg=math.degrees(float(relative.max())),
+        residual_sway_band_deg=tuple(h.residual_deg for h in at_ends),
     )
     return PlanResult(
         joint_names=robot.joint_names,
@@ -1241,7 +1273,9 @@ def plan(spec: PlanSpec) -> PlanResult:
             else best.solution.trajectory.on_grid(spec.sample_period)
         ).knot_times,
         knot_positions=best.solution.trajectory.positions,
-        slosh_model=SloshModel(pend.omega, pend.damping_ratio, pend.length, w_lo, w_hi),
+        slosh_model=SloshModel(
+            pend.omega, pend.damping_ratio, pend.length, w_lo, w_hi, robust.low, robust.high
+        ),
         metrics=metrics,
         solver=best.solution.stats,
         notes=tuple(notes),

@@ -40,7 +40,8 @@ class Suppression:
     """method: "none"; "shape" (task-space post-shaping, seed 000 sec. 3); "dp" (re-timing of
     the NLP path by dynamic programming, seed 002, planner/retime.py); "nlp" (the container's
     pendulum inside the trajectory NLP, planner/nlp.py);
-    shaper: translation shaper; rotation_shaper: yaw shaper (names of planner.shaping);
+    shaper: translation shaper ("auto": chosen from the frequency band, planner.band), and
+    rotation_shaper: yaw shaper (names of planner.shaping);
     decomposition: "container" shapes the container pivot's path and its yaw; "wrist_and_yaw"
     (seed 000 sec. 3.2) shapes the wrist's path and gives the yaw a rectangular rate profile
     over the unshaped time (eq. 21), shaped with the rotation shaper;
@@ -48,15 +49,19 @@ class Suppression:
     max_sway_deg: "nlp" holds each horizontal sway component below this in transit [deg] (None:
     the default, lowered for a container to what keeps the wave below the rim);
     tilt: tilting compensation (seed 001 sec. 3.2, planner/tilt.py): the container's axis
-    follows its liquid's pendulum in transit, upright at rest."""
+    follows its liquid's pendulum in transit, upright at rest;
+    omega_range: the band of sloshing frequencies [rad/s] the plan must be calm over (None: the
+    motion's vertical-acceleration sweep widened by BAND_MARGIN, planner/band.py); shaper
+    "auto" chooses from it."""
 
     method: str = "shape"
-    shaper: str = "zvd"
+    shaper: str = "auto"
     rotation_shaper: str = "zvd"
     decomposition: str = "container"
     residual_tolerance_deg: float = defaults.RESIDUAL_TOLERANCE_DEG
     max_sway_deg: float | None = None
     tilt: bool = False
+    omega_range: tuple[float, float] | None = None
 
 
 @dataclass(frozen=True)
@@ -88,13 +93,16 @@ class PlanSpec:
 @dataclass(frozen=True)
 class SloshModel:
     """The pendulum used: omega [rad/s], zeta, pendulum_length [m]; the band of frequencies
-    [rad/s] that the final motion's vertical accelerations sweep (seed 000 sec. 4)."""
+    [rad/s] that the final motion's vertical accelerations sweep (seed 000 sec. 4); the band
+    [rad/s] it was checked over for robustness (the request's, or the sweep widened)."""
 
     omega: float
     zeta: float
     pendulum_length: float
     omega_min: float
     omega_max: float
+    band_min: float = 0.0  # [rad/s] the band the plan must be calm over (planner.band)
+    band_max: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -117,6 +125,8 @@ class Metrics:
     residual_wave_height: float | None = None  # [m] at the wall after the motion
     freeboard: float | None = None  # [m] height - fill_height
     max_relative_sway_deg: float = 0.0  # [deg] in transit, off the container axis (tilted or not)
+    # [deg] residual of the pendulum detuned to the band's two ends (slosh_model.band_min/max)
+    residual_sway_band_deg: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass(frozen=True)

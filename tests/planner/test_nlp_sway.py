@@ -118,7 +118,7 @@ def test_nlp_beats_post_shaping_with_zvd(liquid):
     nlp_res = pipeline.plan(
         seed_reference_spec(liquid=liquid, suppression=Suppression("nlp"), deadline=120.0)
     )
-    zvd = pipeline.plan(seed_reference_spec(liquid=liquid, suppression=Suppression("shape")))
+    zvd = pipeline.plan(seed_reference_spec(liquid=liquid, suppression=Suppression("shape", "zvd")))
     m = nlp_res.metrics
     assert m.residual_sway_deg <= zvd.metrics.residual_sway_deg
     assert m.residual_sway_deg <= defaults.RESIDUAL_TOLERANCE_DEG
