@@ -786,7 +786,12 @@ def retime_and_verify(robot, spec, lim, pend, cand: _Best, dt, deadline):
     tol = math.radians(spec.suppression.residual_tolerance_deg)
     step = max(pend.period / 4, spec.sample_period)
     tried = []
-    for k in range(1, defaults.DP_HORIZONS + 1):
+    asked, ends, band_tol = spec.suppression.omega_range, (), math.inf
+    if asked is not None:  # calm over the request's band: pendulums at its ends in the penalty
+        ends = tuple(band.detuned(pend, w) for w in asked)
+        allowed = max(tol, defaults.ROBUST_RESIDUAL * _sway(robot, original.q, dt, pend).residual)
+        band_tol = defaults.SWAY_MODEL_FRACTION * allowed
+    for k in range(1, (2 if ends else 1) * defaults.DP_HORIZONS + 1):
         if time.perf_counter() > deadline:
             raise DeadlineExceeded(
                 f"dp: no re-timing passed within the {spec.deadline:.1f} s deadline "
@@ -795,11 +800,26 @@ def retime_and_verify(robot, spec, lim, pend, cand: _Best, dt, deadline):
         n = math.ceil((traj.duration + k * step) / spec.sample_period - 1e-9)
         horizon = n * spec.sample_period
         ret = retime.retime(
-            robot, traj, pend, horizon, velocity=lim.velocity, jerk=lim.jerk, deadline=deadline
+            robot,
+            traj,
+            pend,
+            horizon,
+            velocity=lim.velocity,
+            jerk=lim.jerk,
+            deadline=deadline,
+            band=ends,
+            band_tolerance=band_tol,
         )
         if ret.terminal_sway > tol:
             tried.append(
                 f"{horizon:.2f} s: model residual {math.degrees(ret.terminal_sway):.3f} deg"
+            )
+            continue
+        if any(b > 2.0 * band_tol for b in ret.band_sway):
+            tried.append(
+                f"{horizon:.2f} s: model residual at the band's ends "
+                + ", ".join(f"{math.degrees(b):.3f}" for b in ret.band_sway)
+                + " deg"
             )
             continue
         q, qd, qdd, qddd = retime.joint_samples(traj, ret, dt)
@@ -815,6 +835,12 @@ def retime_and_verify(robot, spec, lim, pend, cand: _Best, dt, deadline):
             )
             continue
         notes = [*cand.notes, f"dp: re-timed over {horizon:.2f} s in {ret.iterations} iterations"]
+        if ends:
+            notes.append(
+                f"dp: calm over {asked[0]:.2f}-{asked[1]:.2f} rad/s (model residual at its ends "
+                + ", ".join(f"{math.degrees(b):.3f}" for b in ret.band_sway)
+                + " deg)"
+            )
         return cand, final, original, report, notes, sway
     raise VerificationFailed(
         "dp: no re-timing of the NLP path met the limits and the residual tolerance "
@@ -912,7 +938,10 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
     if asked is not None:  # robust over the request's band: its two ends near rest too
         unsuppressed = _sway(robot, original.q, dt, pend).residual
         allowed = max(tol, defaults.ROBUST_RESIDUAL * unsuppressed)
-        model = replace(model, band=tuple(asked), band_residual=allowed)
+        # the band models are linear and get no correction: half the allowance, as the nominal
+        model = replace(
+            model, band=tuple(asked), band_residual=defaults.SWAY_MODEL_FRACTION * allowed
+        )
         notes.append(
             f"nlp: robust over {asked[0]:.2f}-{asked[1]:.2f} rad/s (pendulums at both ends "
             f"within {math.degrees(allowed):.3f} deg, {100 * defaults.ROBUST_RESIDUAL:.0f} % of "

@@ -129,25 +129,35 @@ class _Model:
 
 
 @functools.lru_cache(maxsize=16)
-def _model(robot: Robot, n_segments: int, n_steps: int) -> _Model:
+def _model(robot: Robot, n_segments: int, n_steps: int, n_band: int = 0) -> _Model:
+    """The step, its linearisation and the closed-loop roll-out; with ``n_band`` more
+    pendulums (detuned to a frequency band's ends, states 7 + 4 b .. 10 + 4 b) driven by the
+    same pivot acceleration."""
     nj = robot.n_joints
-    x = ca.SX.sym("x", N_STATE)
+    x = ca.SX.sym("x", N_STATE + 4 * n_band)
     u = ca.SX.sym("u")
-    par = ca.SX.sym("par", 4 + n_segments + 1 + 4 * nj * n_segments)
+    par = ca.SX.sym("par", 4 + 2 * n_band + n_segments + 1 + 4 * nj * n_segments)
     dt, length, damping, gravity = (par[i] for i in range(4))
-    spl = par[4:]
+    band = [(par[4 + 2 * b], par[5 + 2 * b]) for b in range(n_band)]
+    spl = par[4 + 2 * n_band :]
     sig = ca.SX.sym("s")
     p = robot.fk_casadi()(spline_casadi(sig, spl, n_segments, nj))[0][:, -1]
     p_s = ca.jacobian(p, sig)
     pivot = ca.Function("pivot_path", [sig, par], [p_s, ca.jacobian(p_s, sig)])
     xp, ap = ca.SX.sym("x", 4), ca.SX.sym("a", 3)
-    pendulum = ca.Function(
-        "pendulum", [xp, ap, par], [nonlinear_rhs(xp, ap, length, damping, gravity)]
-    )
+    lp, cp, gp = ca.SX.sym("L"), ca.SX.sym("c"), ca.SX.sym("g")
+    pendulum = ca.Function("pendulum", [xp, ap, lp, cp, gp], [nonlinear_rhs(xp, ap, lp, cp, gp)])
 
     def f(xs, us):
         d1, d2 = pivot(xs[4], par)
-        return ca.vertcat(pendulum(xs[0:4], d1 * xs[6] + d2 * xs[5] ** 2, par), xs[5], xs[6], us)
+        acc = d1 * xs[6] + d2 * xs[5] ** 2
+        extra = [
+            pendulum(xs[N_STATE + 4 * b : N_STATE + 4 * b + 4], acc, lb, cb, gravity)
+            for b, (lb, cb) in enumerate(band)
+        ]
+        return ca.vertcat(
+            pendulum(xs[0:4], acc, length, damping, gravity), xs[5], xs[6], us, *extra
+        )
 
     k1 = f(x, u)
     k2 = f(x + dt / 2 * k1, u)
@@ -156,7 +166,7 @@ def _model(robot: Robot, n_segments: int, n_steps: int) -> _Model:
     x_next = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     step = ca.Function("dp_step", [x, u, par], [x_next])
     lin = ca.Function("dp_linear", [x, u, par], [ca.jacobian(x_next, x), ca.jacobian(x_next, u)])
-    xbar, gain = ca.SX.sym("xbar", N_STATE), ca.SX.sym("K", N_STATE)
+    xbar, gain = ca.SX.sym("xbar", x.numel()), ca.SX.sym("K", x.numel())
     ubar, kff, alpha = ca.SX.sym("ubar"), ca.SX.sym("kff"), ca.SX.sym("alpha")
     u_cl = ubar + alpha * kff + ca.dot(gain, x - xbar)
     closed = ca.Function(
@@ -171,7 +181,8 @@ class Retiming:
 
     states: (N + 1, 7) [th, th', ph, ph' (rad, rad/s), s (s), s' (-), s'' (1/s)];
     inputs: (N,) [1/s^2]; cost: the objective; iterations of the recursion;
-    terminal_sway: amplitude of the model's residual sway at the end [rad]."""
+    terminal_sway: amplitude of the model's residual sway at the end [rad]; band_sway: that of
+    each detuned pendulum (the band's ends) [rad]."""
 
     dt: float
     states: np.ndarray
@@ -179,6 +190,7 @@ class Retiming:
     cost: float
     iterations: int
     terminal_sway: float
+    band_sway: tuple[float, ...] = ()
 
     @property
     def duration(self) -> float:
@@ -220,29 +232,37 @@ def retime(
     jerk: np.ndarray,
     tolerance: float = math.radians(defaults.RESIDUAL_TOLERANCE_DEG),
     deadline: float = math.inf,
+    band: tuple[Pendulum, ...] = (),
+    band_tolerance: float = math.inf,
 ) -> Retiming:
     """The minimum-energy re-timing of ``traj``'s path over ``horizon`` seconds that leaves the
     pendulum at rest (seed 002), starting from the uniform slow-down (u = 0); the iteration
     stops at ``deadline`` (a time.perf_counter() value).
 
     velocity, jerk: (n_joints,) joint limits, held by :func:`limit_penalty` (seed 002 needs
-    none: its crane had no joint limits)."""
+    none: its crane had no joint limits). band: more pendulums (the frequency band's ends)
+    simulated alongside, their end states in the terminal penalty of eq. 29 in units of
+    ``band_tolerance`` [rad]: a re-timing calm over the band, not only at the nominal."""
     t0 = traj.duration
     n_steps = defaults.DP_STEP_MULTIPLE * max(
         math.ceil(horizon / (defaults.DP_DT * defaults.DP_STEP_MULTIPLE)), 1
     )
     dt = horizon / n_steps
-    model = _model(robot, traj.n_segments, n_steps)
+    model = _model(robot, traj.n_segments, n_steps, len(band))
     par = np.concatenate(
         [
             [dt, pend.length, 2 * pend.damping_ratio * pend.omega, pend.gravity],
+            *[[b.length, 2 * b.damping_ratio * b.omega] for b in band],
             spline_parameters(traj),
         ]
     )
     rate = t0 / horizon
-    x0 = np.array([0.0, 0.0, 0.0, 0.0, 0.0, rate, 0.0])
-    x_f = np.array([0.0, 0.0, 0.0, 0.0, t0, rate, 0.0])
-    weight = defaults.DP_TERMINAL_WEIGHT / terminal_scale(pend, t0, tolerance) ** 2
+    extra = np.zeros(4 * len(band))
+    x0 = np.concatenate([[0.0, 0.0, 0.0, 0.0, 0.0, rate, 0.0], extra])
+    x_f = np.concatenate([[0.0, 0.0, 0.0, 0.0, t0, rate, 0.0], extra])
+    scale = [terminal_scale(pend, t0, tolerance)]
+    scale += [terminal_scale(b, t0, band_tolerance)[:4] for b in band]
+    weight = defaults.DP_TERMINAL_WEIGHT / np.concatenate(scale) ** 2
     q_n = 2.0 * np.diag(weight)
 
     def run(ubar, xbar, gains, alpha):
@@ -255,13 +275,14 @@ def retime(
         penalty = limit_penalty(traj, xs, us, velocity, jerk, dt)[0]
         return xs, us, 0.5 * dt * float(us @ us) + float(err @ (weight * err)) + penalty
 
-    zero = LQGains(np.zeros((n_steps, N_STATE)), np.zeros(n_steps))
-    xs, u, cost = run(np.zeros(n_steps), np.zeros((N_STATE, n_steps)), zero, 0.0)
+    zero = LQGains(np.zeros((n_steps, x0.size)), np.zeros(n_steps))
+    xs, u, cost = run(np.zeros(n_steps), np.zeros((x0.size, n_steps)), zero, 0.0)
     iterations = 0
     while iterations < defaults.DP_MAX_ITER and time.perf_counter() < deadline:
         iterations += 1
         a_all, b_all = model.linear(xs[:-1].T, u[None, :], par)
-        A = np.asarray(a_all).reshape(N_STATE, n_steps, N_STATE).transpose(1, 0, 2)
+        nx = x0.size
+        A = np.asarray(a_all).reshape(nx, n_steps, nx).transpose(1, 0, 2)
         B = np.asarray(b_all).T
         pen = limit_penalty(traj, xs, u, velocity, jerk, dt, A, B)[1]
         stage = StageCost(pen.Q, pen.R, pen.y, pen.S + dt, pen.z + dt * u)
@@ -276,7 +297,11 @@ def retime(
         xs, u, cost = xs_new, u_new, cost_new
         if settled:
             break
-    return Retiming(dt, xs, u, cost, iterations, _sway_amplitude(xs[-1], pend.omega))
+    band_sway = tuple(
+        _sway_amplitude(xs[-1, N_STATE + 4 * b : N_STATE + 4 * b + 4], p.omega)
+        for b, p in enumerate(band)
+    )
+    return Retiming(dt, xs, u, cost, iterations, _sway_amplitude(xs[-1], pend.omega), band_sway)
 
 
 def _chain_rule(q1, q2, q3, sd, sdd, sddd):
@@ -334,26 +359,40 @@ def limit_penalty(
     ``DP_MIN_RATE`` (the path is never run backwards); with A, B (the linearised steps), also its
     Gauss-Newton quadratic model in (x_k, u_k), the step's end through x_k+1 = A x_k + B u_k.
 
-    xs: (N + 1, 7) states, us: (N,). With q_s, q_ss, q_sss of the spline at s,
-    q' = q_s s' and q''' = q_sss s'^3 + 3 q_ss s' s'' + q_s s''' (q_ssss = 0 on a cubic).
+    xs: (N + 1, 7 + 4 k) states (k band pendulums), us: (N,). With q_s, q_ss, q_sss of the
+    spline at s, q' = q_s s' and q''' = q_sss s'^3 + 3 q_ss s' s'' + q_s s''' (q_ssss = 0 on a
+    cubic).
     """
     r0, g0, rho = _limit_rows(traj, xs[:-1], us, velocity, jerk)
     r1, g1, _ = _limit_rows(traj, xs[1:], us, velocity, jerk)
+    nx = xs.shape[1]
+    if nx > N_STATE:  # the band's pendulums: no limited quantity depends on them
+        g0, g1 = (_pad_states(g, nx) for g in (g0, g1))
     h0, h1 = np.maximum(r0 - rho, 0.0), np.maximum(r1 - rho, 0.0)
     w = 2.0 * dt * defaults.DP_LIMIT_WEIGHT
     cost = 0.5 * w * float(np.sum(h0**2) + np.sum(h1**2))
     if A is None or B is None:
         return cost, None
-    g1_x = np.einsum("nki,nij->nkj", g1[..., :7], A)
+    g1_x = np.einsum("nki,nij->nkj", g1[..., :nx], A)
     g1 = np.concatenate(
-        [g1_x, (np.einsum("nki,ni->nk", g1[..., :7], B) + g1[..., 7])[..., None]], 2
+        [g1_x, (np.einsum("nki,ni->nk", g1[..., :nx], B) + g1[..., nx])[..., None]], 2
     )
     h = np.hstack([h0, h1])
     active = (h > 0)[..., None] * np.concatenate([g0, g1], axis=1)
     hess = w * np.einsum("nki,nkj->nij", active, active)
     grad = w * np.einsum("nk,nki->ni", h, active)
-    stage = StageCost(hess[:, :7, :7], hess[:, :7, 7], grad[:, :7], hess[:, 7, 7], grad[:, 7])
+    stage = StageCost(
+        hess[:, :nx, :nx], hess[:, :nx, nx], grad[:, :nx], hess[:, nx, nx], grad[:, nx]
+    )
     return cost, stage
+
+
+def _pad_states(g: np.ndarray, nx: int) -> np.ndarray:
+    """Gradients (N, k, 8) over [x (7), u] as (N, k, nx + 1) over [x (nx), u]."""
+    out = np.zeros((*g.shape[:2], nx + 1))
+    out[..., :N_STATE] = g[..., :N_STATE]
+    out[..., nx] = g[..., N_STATE]
+    return out
 
 
 def joint_samples(traj: SplineTrajectory, ret: Retiming, dt: float):
