@@ -18,6 +18,8 @@ CONTAINER_HEIGHT = 0.25  # [m] wall height of a container whose request gives no
 RESIDUAL_WINDOW = 5.0  # [s] residual sway: largest angle in this window after the motion ends
 SIM_RTOL = 1e-9  # relative tolerance of the pendulum integrator
 SIM_ATOL = 1e-11  # absolute tolerance of the pendulum integrator
+SIM_SUBSTEPS = 4  # RK4 steps per sample of the compiled pendulum simulation (planner.pendulum)
+SIM_CHUNK = 256  # samples per call of its compiled loop
 
 EI_VIBRATION = 0.05  # tolerable vibration V of the EI shapers (5 %)
 

@@ -12,6 +12,7 @@ n = (sin th cos ph, sin ph, -cos th cos ph): th sways in the x-z plane, ph out o
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -147,6 +148,70 @@ def integrate(
     return sol.y.T
 
 
+@functools.lru_cache(maxsize=8)
+def _chunk(substeps: int, n: int) -> ca.Function:
+    """(y0 (6,), a (3, n + 1), [1/L, 2 zeta omega, g, h]) -> states (6, n) after each of n
+    intervals of length h: ``substeps`` classic RK4 steps an interval, the support acceleration
+    linear within it (exact for the clamped cubic spline of the pivot path, whose second
+    derivative is piecewise linear). Compiled once; a loop in CasADi's virtual machine."""
+    y = ca.SX.sym("y", 6)
+    a0, a1 = ca.SX.sym("a0", 3), ca.SX.sym("a1", 3)
+    par = ca.SX.sym("par", 4)
+    inv_l, c, g, h = par[0], par[1], par[2], par[3]
+
+    def rhs(yy, acc):
+        n = yy[:3] / ca.norm_2(yy[:3])
+        nd = yy[3:]
+        force = (ca.vertcat(0, 0, -g) - acc) * inv_l
+        ndd = force - ca.dot(n, force) * n - ca.dot(nd, nd) * n - c * (nd - ca.dot(n, nd) * n)
+        return ca.vertcat(nd, ndd)
+
+    step = h / substeps
+    state = y
+    for k in range(substeps):
+        s0, s1 = k / substeps, (k + 1) / substeps
+        acc0, acc1 = a0 + s0 * (a1 - a0), a0 + s1 * (a1 - a0)
+        mid = 0.5 * (acc0 + acc1)
+        k1 = rhs(state, acc0)
+        k2 = rhs(state + 0.5 * step * k1, mid)
+        k3 = rhs(state + 0.5 * step * k2, mid)
+        k4 = rhs(state + step * k3, acc1)
+        state = state + step / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    interval = ca.Function("pendulum_interval", [y, a0, a1, par], [state])
+    return interval.mapaccum("pendulum_chunk", n, [0], [0])
+
+
+def integrate_sampled(
+    acc: np.ndarray, dt: float, pendulum: Pendulum, y0: np.ndarray | None = None
+) -> np.ndarray:
+    """States (m, 6) [n, n'] at m uniform samples of period dt [s] from ``y0`` (default at rest):
+    the direction-vector model driven by the support acceleration ``acc`` (m, 3) [m/s^2], linear
+    between samples, by fixed-step RK4 (SIM_SUBSTEPS per sample). Agrees with :func:`integrate`
+    (DOP853, rtol 1e-9) to 1e-6 deg on the reference plans (tests/planner/test_pendulum.py)
+    at a small fraction of its time (bench/latency.py)."""
+    a = np.asarray(acc, dtype=float)
+    m = a.shape[0]
+    y = np.array([0.0, 0.0, -1.0, 0.0, 0.0, 0.0]) if y0 is None else np.asarray(y0, dtype=float)
+    par = [
+        1.0 / pendulum.length,
+        2.0 * pendulum.damping_ratio * pendulum.omega,
+        pendulum.gravity,
+        dt,
+    ]
+    chunk = defaults.SIM_CHUNK
+    fn = _chunk(defaults.SIM_SUBSTEPS, chunk)
+    out = [y[None]]
+    for start in range(0, m - 1, chunk):
+        seg = a[start : start + chunk + 1]
+        if seg.shape[0] < chunk + 1:  # pad the last chunk; its extra states are dropped
+            seg = np.vstack([seg, np.repeat(seg[-1:], chunk + 1 - seg.shape[0], axis=0)])
+        states = np.asarray(fn(y, seg[:-1].T, seg[1:].T, par)).T
+        take = min(chunk, m - 1 - start)
+        out.append(states[:take])
+        y = states[take - 1]
+    return np.vstack(out)
+
+
 def simulate(
     times: np.ndarray,
     pivot_positions: np.ndarray,
@@ -164,13 +229,11 @@ def simulate(
     if t.ndim != 1 or p.shape != (t.size, 3) or t.size < 2:
         raise InvalidInput(f"need times (n,) and positions (n, 3), got {t.shape} and {p.shape}")
     dt = float(t[1] - t[0])
-    acc_spline = CubicSpline(t, p, bc_type="clamped").derivative(2)
-    moving = integrate(t, acc_spline, pendulum, max_step=dt)
+    moving = integrate_sampled(CubicSpline(t, p, bc_type="clamped")(t, 2), dt, pendulum)
     n_rest = max(int(round(residual_window / dt)), 1)
-    t_rest = t[-1] + dt * np.arange(n_rest + 1)
-    resting = integrate(t_rest, lambda _t: np.zeros(3), pendulum, y0=moving[-1])
+    resting = integrate_sampled(np.zeros((n_rest + 1, 3)), dt, pendulum, y0=moving[-1])
     states = np.vstack([moving, resting[1:]])
-    all_t = np.concatenate([t, t_rest[1:]])
+    all_t = np.concatenate([t, t[-1] + dt * np.arange(1, n_rest + 1)])
     angles = sway_angle(states[:, :3])
     return SwayHistory(
         times=all_t,

@@ -106,3 +106,26 @@ def test_invalid_pendulum():
         pendulum.Pendulum(length=0.0)
     with pytest.raises(pendulum.InvalidInput):
         pendulum.Pendulum(length=0.2, damping_ratio=1.0)
+
+
+@pytest.mark.parametrize(
+    ("distance", "duration", "length", "zeta"),
+    [(0.5, 1.0, 0.2, 0.0), (0.4, 0.9, 0.0408, 0.0037), (0.05, 2.0, 0.2, 0.01)],
+)
+def test_the_compiled_simulation_agrees_with_dop853(distance, duration, length, zeta):
+    """simulate's fixed-step RK4 against scipy's DOP853 (rtol 1e-9) on the same clamped-spline
+    acceleration, in transit and in the rest window, up to 45 deg of sway: within 1e-4 deg."""
+    from scipy.interpolate import CubicSpline
+
+    t, pos = rest_to_rest(distance, duration)
+    pos[:, 1] = 0.3 * pos[:, 0] ** 2  # a curved, 3-D path
+    pos[:, 2] = 0.1 * np.sin(np.pi * t / duration) ** 2
+    p = pendulum.Pendulum(length, zeta)
+    fast = pendulum.simulate(t, pos, p)
+    acc = CubicSpline(t, pos, bc_type="clamped").derivative(2)
+    moving = pendulum.integrate(t, acc, p, max_step=t[1] - t[0])
+    rest_t = t[-1] + (t[1] - t[0]) * np.arange(fast.times.size - t.size + 1)
+    resting = pendulum.integrate(rest_t, lambda _t: np.zeros(3), p, y0=moving[-1])
+    ref = np.degrees(pendulum.sway_angle(np.vstack([moving, resting[1:]])[:, :3]))
+    assert np.abs(np.degrees(fast.angles) - ref).max() < 1e-4
+    assert ref.max() > 0.5  # it swayed
