@@ -323,7 +323,7 @@ class PlanRequest(_Strict):
         f"wall time for the whole plan [s]; default the server's (SLOSH_DEADLINE, "
         f"{defaults.DEADLINE})",
         gt=0,
-        le=120,
+        le=defaults.MAX_DEADLINE,
         optional=True,
     ) = None
     include: IncludeIn = Field(

@@ -56,6 +56,8 @@ TIGHTEN_TILT = 0.98  # ... with the tilt held so that the dense tilt lands at th
 SHAPED_CANDIDATES = 3  # NLP local optima that are post-shaped; the fastest final motion wins
 SAMPLE_PERIOD = 0.01  # [s] of a returned trajectory
 DEADLINE = 10.0  # [s] per request
+MAX_DEADLINE = 120.0  # [s] the longest deadline a request may ask for; also IPOPT's own wall-time
+# cap, a backstop only: a solve stops at its request's deadline (nlp.DeadlineCallback)
 GUESS_PROCESSES = min(4, os.cpu_count() or 1)  # worker processes that solve a plan's guesses
 # side by side (planner.workers): one per core, at most 4 (the reference case has 3 guesses)
 

@@ -420,7 +420,7 @@ class BuiltNLP:
             "ipopt.max_iter": defaults.IPOPT_MAX_ITER,
             "ipopt.tol": defaults.IPOPT_TOL,
             "ipopt.constr_viol_tol": defaults.SOLVE_FEASIBILITY_TOL,
-            "ipopt.max_wall_time": defaults.DEADLINE,
+            "ipopt.max_wall_time": defaults.MAX_DEADLINE,
             "ipopt.mu_strategy": "adaptive",
             # measured on the reference case: MUMPS's own scaling of the KKT matrix took 45 %
             # of its time, IPOPT's step is as good without it (the same iterates); the residual

@@ -210,7 +210,7 @@ class _Built:
             "ipopt.sb": "yes",
             "ipopt.max_iter": defaults.SHAPE_TIMING_MAX_ITER,
             "ipopt.tol": defaults.IPOPT_TOL,
-            "ipopt.max_wall_time": defaults.DEADLINE,
+            "ipopt.max_wall_time": defaults.MAX_DEADLINE,
             "ipopt.mumps_pivot_order": defaults.SHAPE_TIMING_MUMPS_ORDER,
         }
         self.g_fn = ca.Function("shaped_timing_rows", [x, par], [g])
