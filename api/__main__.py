@@ -40,7 +40,11 @@ def _plan(args) -> int:
     except PlannerError as e:
         print(json.dumps({"error": {"code": e.code, "message": e.message}}))
         return 1
-    print(convert.plan_response(result, req.include).model_dump_json(indent=args.indent))
+    print(
+        convert.plan_response(result, req.include, req.spill_margin).model_dump_json(
+            indent=args.indent
+        )
+    )
     return 0
 
 

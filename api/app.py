@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import json
 import logging
 import os
 import pathlib
@@ -14,7 +15,7 @@ import fastapi_offline
 from fastapi import FastAPI, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.openapi.docs import get_redoc_html, get_swagger_ui_html
-from fastapi.responses import JSONResponse, PlainTextResponse
+from fastapi.responses import HTMLResponse, JSONResponse, PlainTextResponse
 from fastapi.staticfiles import StaticFiles
 from prometheus_client import CONTENT_TYPE_LATEST, Counter, Gauge, Histogram, generate_latest
 from starlette.exceptions import HTTPException as StarletteHTTPException
@@ -401,10 +402,27 @@ async def plans(req: schemas.PlanRequest, request: Request):
     finally:
         PLAN_METRICS["plans"].labels(method, status).inc()
         PLAN_METRICS["duration"].observe(time.perf_counter() - t0)
-    return convert.plan_response(result, req.include)
+    return convert.plan_response(result, req.include, req.spill_margin)
 
 
 app.mount("/docs-assets", StaticFiles(directory=DOCS_ASSETS), name="docs-assets")
+VIEWER = pathlib.Path(__file__).with_name("static") / "viewer.html"
+EXAMPLES = pathlib.Path(__file__).resolve().parents[1] / "examples"
+
+
+@app.get("/viewer", include_in_schema=False, response_class=HTMLResponse)
+def viewer():
+    """A page that plans a request and shows the arm, the container and the liquid (no asset
+    from the internet: plain canvas drawing)."""
+    return HTMLResponse(VIEWER.read_text(encoding="utf-8"))
+
+
+@app.get("/viewer/examples", include_in_schema=False)
+def viewer_examples() -> dict:
+    """The example requests the viewer is prefilled with: examples/*.json of a source checkout,
+    else the API's own example."""
+    found = {p.stem: json.loads(p.read_text()) for p in sorted(EXAMPLES.glob("*.json"))}
+    return found or {"reference": schemas.PLAN_EXAMPLE}
 
 
 @app.get("/docs", include_in_schema=False)

@@ -108,8 +108,27 @@ def plan_spec(req: schemas.PlanRequest, default_deadline: float = defaults.DEADL
     )
 
 
-def plan_response(r: PlanResult, include: schemas.IncludeIn | None = None) -> schemas.PlanResponse:
-    """The response; ``include`` may leave out the container path and the knots."""
+def _round(x: np.ndarray, digits: int = 5) -> list:
+    return np.round(np.asarray(x, dtype=float), digits).tolist()
+
+
+def _sway_out(r: PlanResult, allowed: float | None) -> schemas.SwayOut:
+    return schemas.SwayOut(
+        times=_round(r.sway_times, 4),
+        sway_deg=_round(r.sway_deg, 4),
+        unshaped_times=_round(r.sway_unshaped_times, 4),
+        unshaped_sway_deg=_round(r.sway_unshaped_deg, 4),
+        wave_times=_round(r.wave_times, 4),
+        wave_height=_round(r.wave_height, 6),
+        wave_allowed=allowed,
+    )
+
+
+def plan_response(
+    r: PlanResult, include: schemas.IncludeIn | None = None, spill_margin: float | None = None
+) -> schemas.PlanResponse:
+    """The response; ``include`` may leave out the container path and the knots, and add the
+    capsules and the sway for a viewer; ``spill_margin`` [m] gives the allowed wave."""
     include = include or schemas.IncludeIn()
     points = [
         schemas.TrajectoryPoint(
@@ -151,6 +170,20 @@ def plan_response(r: PlanResult, include: schemas.IncludeIn | None = None) -> sc
         ),
         timings=schemas.TimingsOut(**r.timings),
         notes=list(r.notes),
+        capsules=schemas.CapsulesOut(
+            names=list(r.capsule_names),
+            radii=r.capsule_radii.tolist(),
+            a=_round(r.capsule_a),
+            b=_round(r.capsule_b),
+        )
+        if include.capsules
+        else None,
+        sway=_sway_out(
+            r,
+            None if m.freeboard is None or spill_margin is None else m.freeboard - spill_margin,
+        )
+        if include.sway
+        else None,
     )
 
 

@@ -250,6 +250,12 @@ class IncludeIn(_Strict):
 
     container_path: bool = Field(True, description="the container centre along the motion")
     knots: bool = Field(True, description="the NLP spline's knots")
+    capsules: bool = Field(
+        False, description="every capsule's end points at each trajectory point (for a viewer)"
+    )
+    sway: bool = Field(
+        False, description="the simulated sway and the wave at the wall against time"
+    )
 
 
 PLAN_EXAMPLE = {
@@ -453,6 +459,36 @@ class TimingsOut(BaseModel):
     total: float = Field(description="the whole plan, queueing left out [s]")
 
 
+class CapsulesOut(BaseModel):
+    """Every capsule at each trajectory point: the robot's links, the container last."""
+
+    names: list[str] = Field(description="capsule names, the container last")
+    radii: list[float] = Field(description="[m] per capsule")
+    a: list[list[list[float]]] = Field(
+        description="one end [m] of each capsule at each trajectory point (point, capsule, xyz)"
+    )
+    b: list[list[list[float]]] = Field(description="the other end [m], the same layout")
+
+
+class SwayOut(BaseModel):
+    """The simulated nonlinear pendulum and the wave at the wall, in transit and in the 5 s
+    after the motion (the residual window), on a grid of at most 10 ms."""
+
+    times: list[float] = Field(description="[s] of the returned motion's sway")
+    sway_deg: list[float] = Field(description="sway of the returned motion [deg]")
+    unshaped_times: list[float] = Field(description="[s] of the NLP motion's sway")
+    unshaped_sway_deg: list[float] = Field(
+        description="sway of the NLP motion before suppression [deg]"
+    )
+    wave_times: list[float] = Field(description="[s]; empty for a pendulum")
+    wave_height: list[float] = Field(
+        description="free surface at the wall above rest [m] (the larger of the two estimates)"
+    )
+    wave_allowed: float | None = Field(
+        description="freeboard less spill_margin [m]: the wave must stay below; null: pendulum"
+    )
+
+
 class PlanResponse(BaseModel):
     """A verified plan: the figures first, then the trajectory."""
 
@@ -464,6 +500,8 @@ class PlanResponse(BaseModel):
     trajectory: Trajectory
     container: ContainerPath | None = Field(description="null when include.container_path is false")
     knots: Knots | None = Field(description="null when include.knots is false")
+    capsules: CapsulesOut | None = Field(None, description="null unless include.capsules is true")
+    sway: SwayOut | None = Field(None, description="null unless include.sway is true")
 
 
 class ErrorDetail(BaseModel):

@@ -1263,6 +1263,7 @@ def plan(spec: PlanSpec) -> PlanResult:
     w_lo, w_hi = slosh.frequency_band(pend.omega, z_acc, pend.gravity)
     robust = band.of_motion(spec.suppression.omega_range, pend.omega, z_acc, pend.gravity)
     at_ends = [_sway(robot, final.q, dt, band.detuned(pend, w)) for w in (robust.low, robust.high)]
+    cap_a, cap_b, cap_r = robot.capsules(final.q[::k], spec.container)
     t_end = time.perf_counter()
     timings = {
         "ik": t_ik - t_begin,
@@ -1309,6 +1310,16 @@ def plan(spec: PlanSpec) -> PlanResult:
         solver=best.solution.stats,
         notes=tuple(notes),
         timings=timings,
+        capsule_names=robot.capsule_names,
+        capsule_a=cap_a,
+        capsule_b=cap_b,
+        capsule_radii=cap_r,
+        sway_times=sway.times,
+        sway_deg=np.degrees(sway.angles),
+        sway_unshaped_times=sway_unshaped.times,
+        sway_unshaped_deg=np.degrees(sway_unshaped.angles),
+        wave_times=np.zeros(0) if wave is None else wave.wave.times,
+        wave_height=np.zeros(0) if wave is None else wave.wave.height,
     )
 
 

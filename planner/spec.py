@@ -150,6 +150,21 @@ class PlanResult:
     metrics: Metrics
     solver: SolveStats
     notes: tuple[str, ...] = ()
+    # what a viewer draws: every capsule (the container last) at each returned sample,
+    # capsule_a, capsule_b (m, k, 3) [m], capsule_radii (k,) [m], capsule_names (k,);
+    # the simulated sway of the returned and of the NLP motion (motion, then the rest window),
+    # sway_times (s,) [s], sway_deg (s,), sway_unshaped_times, sway_unshaped_deg [deg];
+    # the wave at the wall, wave_times (w,) [s], wave_height (w,) [m] (empty for a pendulum)
+    capsule_names: tuple[str, ...] = ()
+    capsule_a: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
+    capsule_b: np.ndarray = field(default_factory=lambda: np.zeros((0, 0, 3)))
+    capsule_radii: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sway_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sway_deg: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sway_unshaped_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    sway_unshaped_deg: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    wave_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    wave_height: np.ndarray = field(default_factory=lambda: np.zeros(0))
     # [s] per stage: ik (start and goal), nlp (every guess, with its dense check),
     # suppression (the method with its repairs, dense checks and the rim rule), simulation
     # (the metrics' pendulum runs), total
