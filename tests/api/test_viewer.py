@@ -65,6 +65,25 @@ def test_the_viewer_plans_the_reference_example_and_animates_it():
             assert before != after  # the drawn arm moved between two frames
             shot = page.screenshot()
             assert len(shot) > 20_000  # a PNG of a blank page is a few kB
+            # another robot: the page draws whatever capsules the API returns
+            page.click("#play")  # pause
+            page.select_option("#examples", "panda_transfer")
+            page.evaluate(  # its first plan builds the Panda's NLPs: more than the default 10 s
+                "(() => { const t = document.getElementById('request');"
+                " const r = JSON.parse(t.value); r.deadline = 90;"
+                " t.value = JSON.stringify(r); })()"
+            )
+            page.click("#plan")
+            page.wait_for_function(
+                "document.getElementById('status').textContent.startsWith('planned') ||"
+                " document.getElementById('status').className === 'error'",
+                timeout=180_000,
+            )
+            assert page.get_attribute("#status", "class") != "error", page.inner_text("#status")
+            assert page.evaluate("window.viewerState.plan.trajectory.joint_names.length") == 7
+            got = page.evaluate("window.viewerState.plan.metrics.motion_time")
+            assert page.inner_text("#motion-time") == f"{got:.3f}"
+            assert _ink(page, "scene") > 2000
             assert problems == []
             browser.close()
     finally:
