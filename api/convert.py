@@ -141,6 +141,7 @@ def plan_response(
     ]
     m = r.metrics
     return schemas.PlanResponse(
+        method=r.method,
         trajectory=schemas.Trajectory(joint_names=list(r.joint_names), points=points),
         container=schemas.ContainerPath(
             times=r.times.tolist(),

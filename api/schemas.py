@@ -139,7 +139,10 @@ class SuppressionIn(_Strict):
         "shape",
         description='"shape" post-shapes the time-optimal motion in task space (seed 000, the '
         'default); "nlp" plans with the liquid\'s pendulum inside the NLP (10 segments); "dp" '
-        're-times the NLP path by dynamic programming (seed 002); "none" returns the NLP motion',
+        're-times the NLP path by dynamic programming (seed 002); "none" returns the NLP motion; '
+        '"auto" tries shape, nlp and dp as the deadline allows and returns the fastest whose '
+        "worst residual over the frequency band is within residual_tolerance_deg (else the "
+        "calmest); send a deadline of 30 s or more with it",
     )
     shaper: PlanShaperName = Field(
         "auto",
@@ -492,6 +495,9 @@ class SwayOut(BaseModel):
 class PlanResponse(BaseModel):
     """A verified plan: the figures first, then the trajectory."""
 
+    method: str = Field(
+        description='the suppression method of the returned motion (the one "auto" chose)'
+    )
     metrics: MetricsOut
     slosh_model: SloshModelOut
     solver: SolverOut

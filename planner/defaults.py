@@ -113,3 +113,6 @@ TILT_MAX_SLOWDOWN = 1.5  # ... each at most this much slower than the one before
 # robustness to frequency error (planner/band.py)
 BAND_MARGIN = 0.05  # the default band: the motion's vertical-acceleration sweep, +-5 % wider
 ROBUST_RESIDUAL = 0.05  # shaper "auto": the shortest shaper leaving at most 5 % over the band
+
+# method "auto" (pipeline.run_auto): the methods it tries, in this order, as the deadline allows
+AUTO_METHODS = ("shape", "nlp", "dp")

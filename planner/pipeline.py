@@ -208,6 +208,7 @@ class _Best:
     name: str
     limits: nlp.Limits
     notes: tuple[str, ...] = ()
+    method: str = ""  # the suppression method that made the final motion ("auto" chooses)
 
 
 def dense_check(robot: Robot, s: verify.Samples, spec: PlanSpec, lim: nlp.Limits, axes=None):
@@ -1030,6 +1031,8 @@ def run_method(robot, q0, qf, spec: PlanSpec, lim, pend, candidates, dt, deadlin
     the final motion's simulated sway)."""
     outcome, errors = None, []
     method = spec.suppression.method
+    if method == "auto":
+        return run_auto(robot, q0, qf, spec, lim, pend, candidates, dt, deadline)
     for cand in candidates[: defaults.SHAPED_CANDIDATES if method == "shape" else 1]:
         if outcome is not None and time.perf_counter() > deadline:
             break
@@ -1058,6 +1061,59 @@ def run_method(robot, q0, qf, spec: PlanSpec, lim, pend, candidates, dt, deadlin
     if outcome[5] is None:  # "nlp" and "dp" simulated their final motion already
         outcome = (*outcome[:5], _sway(robot, outcome[1].q, dt, pend))
     return outcome
+
+
+def worst_over_band(robot: Robot, spec: PlanSpec, pend: Pendulum, outcome, dt: float) -> float:
+    """The largest simulated residual [rad] of a verified outcome at the nominal frequency and
+    at the two ends of its band (planner.band)."""
+    final, sway = outcome[1], outcome[5]
+    z = robot.fk(final.q).container_position[:, 2]
+    z_acc = np.gradient(np.gradient(z, dt), dt)
+    b = band.of_motion(spec.suppression.omega_range, pend.omega, z_acc, pend.gravity)
+    ends = [_sway(robot, final.q, dt, band.detuned(pend, w)).residual for w in (b.low, b.high)]
+    return max(sway.residual, *ends)
+
+
+def run_auto(robot, q0, qf, spec: PlanSpec, lim, pend, candidates, dt, deadline):
+    """Method "auto": AUTO_METHODS in turn on the same NLP candidates, as long as the deadline
+    leaves time (each runs against it; a verified motion in hand is kept). The fastest motion
+    whose worst residual over the band (the nominal frequency and the band's two ends) is
+    within the residual tolerance wins; if none is, the one with the lowest worst residual.
+    The outcome's candidate names the method, and a note says what each gave."""
+    tol = math.radians(spec.suppression.residual_tolerance_deg)
+    found, tried = [], []
+    for method in defaults.AUTO_METHODS:
+        if found and time.perf_counter() > deadline:
+            tried.append(f"{method}: not tried (deadline)")
+            continue
+        sub = replace(spec, suppression=replace(spec.suppression, method=method))
+        try:
+            out = run_method(robot, q0, qf, sub, lim, pend, candidates, dt, deadline)
+        except (VerificationFailed, SolverFailed, DeadlineExceeded) as e:
+            tried.append(f"{method}: {getattr(e, 'code', type(e).__name__)}")
+            continue
+        worst = worst_over_band(robot, spec, pend, out, dt)
+        found.append((method, out, worst))
+        tried.append(
+            f"{method}: {out[1].times[-1]:.3f} s, worst residual over the band "
+            f"{math.degrees(worst):.3f} deg"
+        )
+    if not found:
+        raise VerificationFailed(
+            "auto: no method gave a verified motion (" + "; ".join(tried) + ")"
+        )
+    calm = [f for f in found if f[2] <= tol]
+    method, out, worst = (
+        min(calm, key=lambda f: f[1][1].times[-1]) if calm else min(found, key=lambda f: f[2])
+    )
+    why = "the fastest within" if calm else "none within; the calmest over the band, against"
+    note = (
+        f"auto: {method} won ({why} the {math.degrees(tol):.3f} deg residual tolerance; "
+        + "; ".join(tried)
+        + ")"
+    )
+    cand = replace(out[0], method=method)
+    return (cand, out[1], out[2], out[3], [*out[4], note], out[5])
 
 
 def _slowed(candidates, slow: float) -> list:
@@ -1289,6 +1345,7 @@ def plan(spec: PlanSpec) -> PlanResult:
         residual_sway_band_deg=tuple(h.residual_deg for h in at_ends),
     )
     return PlanResult(
+        method=best.method or spec.suppression.method,
         joint_names=robot.joint_names,
         times=final.times[::k],
         q=final.q[::k],
@@ -1299,7 +1356,7 @@ def plan(spec: PlanSpec) -> PlanResult:
         container_axes=axes[::k],
         knot_times=(
             best.solution.trajectory
-            if spec.suppression.method == "nlp"
+            if (best.method or spec.suppression.method) == "nlp"
             else best.solution.trajectory.on_grid(spec.sample_period)
         ).knot_times,
         knot_positions=best.solution.trajectory.positions,

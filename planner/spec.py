@@ -29,7 +29,7 @@ class JointTarget:
 Endpoint = ContainerPose | JointTarget
 Liquid = Container | Pendulum
 
-METHODS = ("none", "shape", "dp", "nlp")
+METHODS = ("none", "shape", "dp", "nlp", "auto")
 
 
 DECOMPOSITIONS = ("container", "wrist_and_yaw")
@@ -39,7 +39,8 @@ DECOMPOSITIONS = ("container", "wrist_and_yaw")
 class Suppression:
     """method: "none"; "shape" (task-space post-shaping, seed 000 sec. 3); "dp" (re-timing of
     the NLP path by dynamic programming, seed 002, planner/retime.py); "nlp" (the container's
-    pendulum inside the trajectory NLP, planner/nlp.py);
+    pendulum inside the trajectory NLP, planner/nlp.py); "auto" (each of AUTO_METHODS as the
+    deadline allows, the fastest calm over the band wins, pipeline.run_auto);
     shaper: translation shaper ("auto": chosen from the frequency band, planner.band), and
     rotation_shaper: yaw shaper (names of planner.shaping);
     decomposition: "container" shapes the container pivot's path and its yaw; "wrist_and_yaw"
@@ -136,6 +137,7 @@ class PlanResult:
     the world z axis unless tilted) on the same grid;
     knot_times (n + 1,), knot_positions (n + 1, n_joints) of the NLP spline."""
 
+    method: str  # the suppression method of the returned motion ("auto" names its choice)
     joint_names: tuple[str, ...]
     times: np.ndarray
     q: np.ndarray

@@ -263,3 +263,20 @@ def test_the_exponential_filter_plans_through_the_shaping_repairs():
         seed_reference_spec(liquid=cup, suppression=Suppression("shape", shaper="exp"))
     )
     assert r.metrics.residual_sway_deg < 0.1 * r.metrics.residual_sway_unshaped_deg
+
+
+@pytest.mark.parametrize(("tolerance", "winner"), [(0.5, "shape"), (60.0, "none")])
+def test_auto_returns_the_fastest_calm_method_else_the_calmest(monkeypatch, tolerance, winner):
+    """With "none" and "shape" to choose from (the 0.2 m pendulum: none leaves about 54 deg,
+    shape 0.15): within a 0.5 deg tolerance only shape is calm; within 60 deg both are, and the
+    faster (none) wins. The result is that method's own motion."""
+    from planner import defaults
+
+    monkeypatch.setattr(defaults, "AUTO_METHODS", ("none", "shape"))
+    sup = Suppression("auto", residual_tolerance_deg=tolerance)
+    r = pipeline.plan(seed_reference_spec(suppression=sup))
+    assert r.method == winner
+    alone = pipeline.plan(seed_reference_spec(suppression=Suppression(winner)))
+    assert r.metrics.motion_time == alone.metrics.motion_time
+    note = next(n for n in r.notes if n.startswith("auto:"))
+    assert f"auto: {winner} won" in note and "none: 2.890 s" in note and "shape:" in note
