@@ -80,6 +80,7 @@ SWAY_MODEL_FRACTION = 0.5  # the NLP's model must end within this fraction of th
 SWAY_ACCEPT_FRACTION = 0.6  # corrections stop once the simulated residual is below this fraction
 SWAY_CORRECTIONS = 3  # re-solves with the model's end state corrected by the simulator's
 SWAY_RETRY_SLOWDOWN = 1.3  # "nlp" solves again from the plain motion this much slower if it fails
+SWAY_START_BUDGET = 10.0  # [s] at most, of the first start of "nlp"'s first solve (then the next)
 SWAY_SIM_DT = 0.005  # [s] grid of the simulation that gives those corrections
 
 # re-timing of the unshaped motion when its shaping exceeds a limit (pipeline.retime_for_shaping)
@@ -116,3 +117,6 @@ ROBUST_RESIDUAL = 0.05  # shaper "auto": the shortest shaper leaving at most 5 %
 
 # method "auto" (pipeline.run_auto): the methods it tries, in this order, as the deadline allows
 AUTO_METHODS = ("shape", "nlp", "dp")
+BAND_MODEL_FRACTION = 0.8  # "nlp" holds its linear band-end pendulums to this fraction of the
+# allowance (no simulator correction for them; half, as the nominal gets, made the seed cup's
+# banded NLP stall in IPOPT's inertia correction)

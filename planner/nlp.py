@@ -133,6 +133,7 @@ class SwayModel:
     # and the largest sway [rad] each may leave after the motion (linear model, no correction)
     band: tuple[float, ...] = ()
     band_residual: float = math.inf
+    band_offset: tuple[np.ndarray, ...] = ()  # (4,) each: their defect corrections, as offset
 
 
 class SolveStatus(Enum):
@@ -381,14 +382,14 @@ class BuiltNLP:
                         f"{label} {robot.capsule_names[k]} vs obstacle {o}",
                         "clear",
                     )
-        self._n_sway_par = 8 + shape.sway_band + (1 if shape.sway_band else 0)
+        self._n_sway_par = 8 + 5 * shape.sway_band + (1 if shape.sway_band else 0)
         sway_par = ca.SX.sym("sway", self._n_sway_par)
         x_main = ca.vertcat(h_s, ca.vec(p_s), ca.vec(v_s), ca.vec(a_s), ca.vec(j_s), *lifted)
         sway_vars, pivot_vel = [], ca.vertcat(*lifted_vel)
         if shape.sway:
             rest = ca.SX.zeros(3)
             pivot.append(((rest, rest), h[n - 1] / m, "goal"))  # at rest at the goal
-            sway_vars, explicit = self._sway_rows(pivot, blocks, sway_par)
+            sway_vars, explicit, band_ends = self._sway_rows(pivot, blocks, sway_par)
         self.blocks = [b for b in blocks.values() if b.rows]
         g = ca.vertcat(*[r for b in self.blocks for r in b.rows])
         self.n_samples = len(lifted)
@@ -411,6 +412,8 @@ class BuiltNLP:
         if shape.sway:
             self._sway_fn = ca.Function("sway_states", [x_main, par, sway_par], explicit)
             par = ca.vertcat(par, sway_par)
+            if shape.sway_band:
+                self._band_fn = ca.Function("band_ends", [x, par], [ca.horzcat(*band_ends)])
         self.n_x, self.n_g, self.n_p = x.numel(), g.numel(), par.numel()
         self._g_fn = ca.Function("g", [x, par], [g])
         opts = {
@@ -555,13 +558,19 @@ class BuiltNLP:
             value = end[c] / (omega if c % 2 else 1)
             self._add(blocks["residual"], value / (length * residual), f"end {name}", "residual")
         # the detuned pendulums (the band's ends): their states as explicit expressions of the
-        # lifted pivot velocities (a stable linear recursion, no new variables), the end of each
-        # within its band residual (par[8:8+k] their frequencies, par[8+k] that residual)
+        # lifted pivot velocities (a stable linear recursion, no new variables; lifting them as
+        # variables made IPOPT stall on the seed cup), the end of each plus its offset within
+        # the band residual (par[8:8+k] their frequencies, par[8+k] that residual,
+        # par[9+k+4b:13+k+4b] the offset of pendulum b)
         n_band = self.shape.sway_band
+        band_ends = []
         for b in range(n_band):
             omega_b, residual_b = par[8 + b], par[8 + n_band]
+            offset_b = par[9 + n_band + 4 * b : 13 + n_band + 4 * b]
             length_b = GRAVITY / omega_b**2
-            end_b = recursion_for(omega_b)([v for (v, _), _, _ in pivot], lambda _k, nxt: nxt)[-1]
+            raw = recursion_for(omega_b)([v for (v, _), _, _ in pivot], lambda _k, nxt: nxt)[-1]
+            band_ends.append(raw)
+            end_b = raw + offset_b
             for c, name in enumerate(("u_x", "u'_x / omega", "u_y", "u'_y / omega")):
                 value = end_b[c] / (omega_b if c % 2 else 1)
                 self._add(
@@ -571,7 +580,7 @@ class BuiltNLP:
                     "residual",
                 )
         expr = [e for (_, e), _, _ in pivot[:-1]]
-        return variables, [ca.vertcat(*expr), ca.horzcat(*explicit)]
+        return variables, [ca.vertcat(*expr), ca.horzcat(*explicit)], band_ends
 
     @staticmethod
     def _add(block: _Block, expr, label: str, kind) -> None:
@@ -653,7 +662,8 @@ class BuiltNLP:
             return par
         if len(m.band) != self.shape.sway_band or not math.isfinite(m.band_residual):
             raise ValueError(f"this NLP shape needs {self.shape.sway_band} band frequencies")
-        return np.concatenate([par, m.band, [m.band_residual]])
+        offsets = m.band_offset or tuple(np.zeros(4) for _ in m.band)
+        return np.concatenate([par, m.band, [m.band_residual], *offsets])
 
     @staticmethod
     def _sway_scale(model: SwayModel) -> np.ndarray:
@@ -663,6 +673,11 @@ class BuiltNLP:
         """(n_grid, 4) the model's [u_x, w_x, u_y, w_y] at the samples after the start (the
         goal last) of a (scaled) solution vector [m, m/s]."""
         return x[self.n_x - self.n_sway :].reshape(-1, 4) * self._sway_scale(model)
+
+    def band_end_states(self, x: np.ndarray, prob: Problem) -> np.ndarray:
+        """(n_band, 4) the band pendulums' modelled end states [u_x, w_x, u_y, w_y] [m, m/s] of
+        a (scaled) solution vector, before their offsets."""
+        return np.asarray(self._band_fn(x, self.parameters(prob))).T
 
     def pack(self, traj: SplineTrajectory, prob: Problem | None = None) -> np.ndarray:
         """Decision vector (scaled) of a trajectory with this shape's number of segments; with

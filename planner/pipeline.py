@@ -936,12 +936,13 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
     tol = math.radians(spec.suppression.residual_tolerance_deg)
     model = sway_model(spec, pend)
     original = verify.Samples.of_spline(cand.solution.trajectory.on_grid(spec.sample_period), dt)
+    allowed = math.inf
     if asked is not None:  # robust over the request's band: its two ends near rest too
         unsuppressed = _sway(robot, original.q, dt, pend).residual
         allowed = max(tol, defaults.ROBUST_RESIDUAL * unsuppressed)
-        # the band models are linear and get no correction: half the allowance, as the nominal
+        # the band models are linear and get no correction: a margin below the allowance
         model = replace(
-            model, band=tuple(asked), band_residual=defaults.SWAY_MODEL_FRACTION * allowed
+            model, band=tuple(asked), band_residual=defaults.BAND_MODEL_FRACTION * allowed
         )
         notes.append(
             f"nlp: robust over {asked[0]:.2f}-{asked[1]:.2f} rad/s (pendulums at both ends "
@@ -956,9 +957,16 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
         # the first solve from the plain motion, else from it slowed down (IPOPT can stall
         # from one and not the other); corrections from the previous primal-dual solution
         starts = (warm, warm.time_scaled(defaults.SWAY_RETRY_SLOWDOWN)) if sol is None else (warm,)
-        for start in starts:
+        for i, start in enumerate(starts):
+            # each start gets its share of the time left: IPOPT can stall from one start (the
+            # seed cup over a +-10 % band from the plain motion) and converge from the next
+            left = deadline - time.perf_counter()
+            last = i == len(starts) - 1
+            share = time.perf_counter() + (
+                left if last else min(left / 2, defaults.SWAY_START_BUDGET)
+            )
             sol_k = built.solve(
-                replace(prob, sway=model), start, cache_hit=hit, warm=sol, deadline=deadline
+                replace(prob, sway=model), start, cache_hit=hit, warm=sol, deadline=share
             )
             hit = True
             if sol_k.stats.success:
@@ -979,12 +987,30 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
             f"residual {math.degrees(residual):.3f} deg"
             + (f", {report.failures[0]}" if report.failures else "")
         )
-        if not report.failures and residual <= tol:
+        ends = [band.detuned(pend, w) for w in asked] if asked is not None else []
+        band_res = [_sway(robot, final.q, dt, p).residual for p in ends]
+        if band_res:
+            tried[-1] += (
+                ", at the band's ends "
+                + ", ".join(f"{math.degrees(r):.3f}" for r in band_res)
+                + " deg"
+            )
+        band_ok = all(r <= allowed for r in band_res)
+        if not report.failures and residual <= tol and (band_ok or passed is None):
             passed = (_Best(sol, cand.name, cand.limits), final, original, report, sway)
-            if residual <= defaults.SWAY_ACCEPT_FRACTION * tol:
+            if residual <= defaults.SWAY_ACCEPT_FRACTION * tol and band_ok:
                 break
         offset = _sway_end_state(robot, sol.trajectory, pend) - built.sway_states(sol.x, model)[-1]
         model = replace(model, offset=offset)
+        if ends:  # the band's pendulums corrected by their simulations too
+            modelled = built.band_end_states(sol.x, replace(prob, sway=model))
+            model = replace(
+                model,
+                band_offset=tuple(
+                    _sway_end_state(robot, sol.trajectory, p) - modelled[b]
+                    for b, p in enumerate(ends)
+                ),
+            )
     if passed is None:
         why = "nlp: no solution with the pendulum inside passed the checks (" + "; ".join(tried)
         if tried[-1] == "deadline reached" or time.perf_counter() > deadline:
