@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import ctypes
 import json
 import logging
 import os
@@ -359,6 +360,26 @@ def shapers(req: schemas.ShaperRequest):
     return convert.shaper_out(req)
 
 
+def _libc_trim():
+    """glibc's malloc_trim, or None off glibc."""
+    try:
+        return ctypes.CDLL("libc.so.6").malloc_trim
+    except (OSError, AttributeError):
+        return None
+
+
+_MALLOC_TRIM = _libc_trim()
+
+
+def _trim_heap() -> None:
+    """Give the heap's free pages back to the system once no plan is running. A plan frees
+    hundreds of MB of small objects (CasADi evaluations, numpy temporaries, evicted NLPs) that
+    glibc otherwise keeps in its arenas (bench/soak.py: the server's RSS grew through a 10
+    minute soak with every cache bounded)."""
+    if _MALLOC_TRIM is not None:
+        _MALLOC_TRIM(0)
+
+
 @app.post(
     "/v1/plans",
     response_model=schemas.PlanResponse,
@@ -384,6 +405,8 @@ async def plans(req: schemas.PlanRequest, request: Request):
     def release(done):
         state.in_flight -= 1
         QUEUE_DEPTH.set(state.in_flight)
+        if state.in_flight == 0:
+            _trim_heap()
         if not done.cancelled():
             done.exception()  # retrieved: a plan that outlived its 504 is not logged as a bug
 

@@ -40,7 +40,8 @@ def test_a_plan_prints_the_response():
     r = _cli("plan", "-", stdin=json.dumps(req))
     assert r.returncode == 0, r.stdout + r.stderr
     body = json.loads(r.stdout)
-    assert list(body)[:5] == ["metrics", "slosh_model", "solver", "timings", "notes"]
+    assert list(body)[:6] == ["method", "metrics", "slosh_model", "solver", "timings", "notes"]
+    assert body["method"] == "none"
     assert body["knots"] is None and len(body["container"]["times"]) == 253  # 0 .. 2.52 s
     t = body["timings"]
     assert t["total"] >= t["ik"] + t["nlp"] + t["suppression"] + t["simulation"] - 1e-9
