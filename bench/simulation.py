@@ -14,28 +14,13 @@ import statistics
 import time
 
 import numpy as np
+from methods import spec  # bench/methods.py: the seed 000 reference case
 from scipy.interpolate import CubicSpline
 
 from planner import pendulum, pipeline
-from planner.geometry import Capsule
 from planner.pendulum import Pendulum
 from planner.slosh import Container
-from planner.spec import PlanSpec, Suppression
-from robots.base import ContainerPose
-
-
-def reference(liquid, method: str) -> PlanSpec:
-    """The seed 000 reference case (the post) with ``liquid`` and ``method``."""
-    return PlanSpec(
-        robot="pa10",
-        start=ContainerPose(np.array([0.3, -1.0, 0.2]), -math.pi / 2),
-        goal=ContainerPose(np.array([0.7, 0.5, 0.2]), 0.0),
-        obstacles=(Capsule(np.array([0.5, -0.3, 0.0]), np.array([0.5, -0.3, 1.0]), 0.05),),
-        liquid=liquid,
-        suppression=Suppression(method),
-        segments=6,
-        deadline=60.0,
-    )
+from planner.spec import Suppression
 
 
 def dop853(t, p, pend, window=5.0):
@@ -68,7 +53,7 @@ def main() -> None:
     for name, liquid in (("pendulum 0.2 m", Pendulum(0.2)), ("seed cup", cup)):
         pend = pipeline.pendulum_of(liquid)
         for method in ("none", "shape", "nlp"):
-            r = pipeline.plan(reference(liquid, method))
+            r = pipeline.plan(spec(liquid, Suppression(method)))
             t, p = r.times, r.container_positions
             (peak_a, res_a), slow = timed(lambda t=t, p=p, pend=pend: dop853(t, p, pend))
             hist, fast = timed(lambda t=t, p=p, pend=pend: pendulum.simulate(t, p, pend))
