@@ -957,6 +957,8 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
         # the first solve from the plain motion, else from it slowed down (IPOPT can stall
         # from one and not the other); corrections from the previous primal-dual solution
         starts = (warm, warm.time_scaled(defaults.SWAY_RETRY_SLOWDOWN)) if sol is None else (warm,)
+        if sol is None and asked is not None:  # robust: IPOPT stalls from the plain motion on
+            starts = starts[::-1]  # the seed cup and converges from the slowed one
         for i, start in enumerate(starts):
             # each start gets its share of the time left: IPOPT can stall from one start (the
             # seed cup over a +-10 % band from the plain motion) and converge from the next
