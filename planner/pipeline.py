@@ -428,6 +428,24 @@ def yaw_travel(robot: Robot, s: verify.Samples) -> float:
     return float(yaw[-1] - yaw[0])
 
 
+def vertical_acceleration(z: np.ndarray, dt: float, filt=None) -> np.ndarray:
+    """(m,) the container's vertical acceleration [m/s^2] from its heights z (m,) [m] on a grid
+    of dt [s] (second differences), the heights first smoothed by ``filt`` if given."""
+    if filt is not None:
+        z = shaping.shape(z, dt, filt)
+    return np.gradient(np.gradient(z, dt), dt)
+
+
+def motion_band(spec: PlanSpec, pend: Pendulum, z_acc: np.ndarray) -> band.Band:
+    """The band a motion with vertical accelerations z_acc must be calm over (planner.band)."""
+    return band.of_motion(spec.suppression.omega_range, pend.omega, z_acc, pend.gravity)
+
+
+def band_sways(robot: Robot, q: np.ndarray, dt: float, pend: Pendulum, omegas) -> list:
+    """The simulated sway of a motion with the pendulum detuned to each of ``omegas`` [rad/s]."""
+    return [_sway(robot, q, dt, band.detuned(pend, w)) for w in omegas]
+
+
 def translation_shaper(robot: Robot, spec: PlanSpec, pend: Pendulum, s: verify.Samples):
     """The translation shaper for a motion, and a note when "auto" chose it from the band of
     that motion (planner.band.choose_shaper)."""
@@ -437,16 +455,21 @@ def translation_shaper(robot: Robot, spec: PlanSpec, pend: Pendulum, s: verify.S
     # smoothed by the shaper (a ZVD's estimate: the unshaped ones sweep far wider, 5.3-22 rad/s
     # instead of 13.0-17.2 on the Panda example)
     dt = float(s.times[1] - s.times[0])
-    z = shaping.shape(robot.fk(s.q).container_position[:, 2], dt, shaping.zvd(pend.omega))
-    z_acc = np.gradient(np.gradient(z, dt), dt)
-    sweep = band.of_motion(spec.suppression.omega_range, pend.omega, z_acc, pend.gravity)
-    return band.choose_shaper(sweep, pend.damping_ratio)
+    z = robot.fk(s.q).container_position[:, 2]
+    z_acc = vertical_acceleration(z, dt, shaping.zvd(pend.omega))
+    return band.choose_shaper(motion_band(spec, pend, z_acc), pend.damping_ratio)
+
+
+def _shapers(robot: Robot, spec: PlanSpec, pend: Pendulum, s: verify.Samples):
+    """(translation shaper, yaw shaper, the note of an "auto" choice or None)."""
+    trans, note = translation_shaper(robot, spec, pend, s)
+    rot = rotation_shaper(robot, spec, pend, yaw_travel(robot, s), float(s.times[-1]))
+    return trans, rot, note
 
 
 def shapers_for(robot: Robot, spec: PlanSpec, pend: Pendulum, s: verify.Samples):
     """The translation and the yaw shaper for a motion (ZV2lin needs its yaw rate)."""
-    trans, _ = translation_shaper(robot, spec, pend, s)
-    return trans, rotation_shaper(robot, spec, pend, yaw_travel(robot, s), float(s.times[-1]))
+    return _shapers(robot, spec, pend, s)[:2]
 
 
 def yaw_smoothing(robot: Robot, s: verify.Samples, rot) -> float:
@@ -713,8 +736,7 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadlin
     stretch = 1.0
     shaping_on = spec.suppression.method == "shape"
     if shaping_on:  # designed once, for the NLP's own timing
-        trans, rot = shapers_for(robot, spec, pend, original)
-        chosen = translation_shaper(robot, spec, pend, original)[1]
+        trans, rot, chosen = _shapers(robot, spec, pend, original)
         notes += [chosen] if chosen else []
         wrist = spec.suppression.decomposition == "wrist_and_yaw"
         extra = 2 * yaw_smoothing(robot, original, rot) if wrist else 0.0
@@ -790,8 +812,7 @@ def retime_and_verify(robot, spec, lim, pend, cand: _Best, dt, deadline):
     asked, ends, band_tol = spec.suppression.omega_range, (), math.inf
     if asked is not None:  # calm over the request's band: pendulums at its ends in the penalty
         ends = tuple(band.detuned(pend, w) for w in asked)
-        allowed = max(tol, defaults.ROBUST_RESIDUAL * _sway(robot, original.q, dt, pend).residual)
-        band_tol = defaults.SWAY_MODEL_FRACTION * allowed
+        band_tol = defaults.SWAY_MODEL_FRACTION * _band_allowance(robot, original, dt, pend, tol)
     for k in range(1, (2 if ends else 1) * defaults.DP_HORIZONS + 1):
         if time.perf_counter() > deadline:
             raise DeadlineExceeded(
@@ -916,6 +937,12 @@ def sway_warm_start(
     return sol.trajectory if sol.stats.success else start
 
 
+def _band_allowance(robot: Robot, original: verify.Samples, dt: float, pend: Pendulum, tol):
+    """The residual [rad] a motion robust over a band may leave at the band's ends: ROBUST_RESIDUAL
+    of the unsuppressed motion's simulated residual, at least the tolerance ``tol`` [rad]."""
+    return max(tol, defaults.ROBUST_RESIDUAL * _sway(robot, original.q, dt, pend).residual)
+
+
 def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
     """Method "nlp": the trajectory NLP with the container's pendulum inside, on
     ``SWAY_SEGMENTS`` segments whatever the request's, warm-started from the plain NLP solution
@@ -936,10 +963,10 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
     tol = math.radians(spec.suppression.residual_tolerance_deg)
     model = sway_model(spec, pend)
     original = verify.Samples.of_spline(cand.solution.trajectory.on_grid(spec.sample_period), dt)
-    allowed = math.inf
+    allowed, ends = math.inf, []
     if asked is not None:  # robust over the request's band: its two ends near rest too
-        unsuppressed = _sway(robot, original.q, dt, pend).residual
-        allowed = max(tol, defaults.ROBUST_RESIDUAL * unsuppressed)
+        allowed = _band_allowance(robot, original, dt, pend, tol)
+        ends = [band.detuned(pend, w) for w in asked]
         # the band models are linear and get no correction: a margin below the allowance
         model = replace(
             model, band=tuple(asked), band_residual=defaults.BAND_MODEL_FRACTION * allowed
@@ -989,8 +1016,7 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: _Best, dt, deadline):
             f"residual {math.degrees(residual):.3f} deg"
             + (f", {report.failures[0]}" if report.failures else "")
         )
-        ends = [band.detuned(pend, w) for w in asked] if asked is not None else []
-        band_res = [_sway(robot, final.q, dt, p).residual for p in ends]
+        band_res = [h.residual for h in band_sways(robot, final.q, dt, pend, asked or ())]
         if band_res:
             tried[-1] += (
                 ", at the band's ends "
@@ -1096,10 +1122,9 @@ def worst_over_band(robot: Robot, spec: PlanSpec, pend: Pendulum, outcome, dt: f
     at the two ends of its band (planner.band)."""
     final, sway = outcome[1], outcome[5]
     z = robot.fk(final.q).container_position[:, 2]
-    z_acc = np.gradient(np.gradient(z, dt), dt)
-    b = band.of_motion(spec.suppression.omega_range, pend.omega, z_acc, pend.gravity)
-    ends = [_sway(robot, final.q, dt, band.detuned(pend, w)).residual for w in (b.low, b.high)]
-    return max(sway.residual, *ends)
+    b = motion_band(spec, pend, vertical_acceleration(z, dt))
+    ends = band_sways(robot, final.q, dt, pend, (b.low, b.high))
+    return max(sway.residual, *(h.residual for h in ends))
 
 
 def run_auto(robot, q0, qf, spec: PlanSpec, lim, pend, candidates, dt, deadline):
@@ -1343,10 +1368,10 @@ def plan(spec: PlanSpec) -> PlanResult:
         sway.directions[moving],
         np.column_stack([np.interp(sway.times[moving], final.times, a) for a in axes.T]),
     )
-    z_acc = np.gradient(np.gradient(kin.container_position[:, 2], dt), dt)
+    z_acc = vertical_acceleration(kin.container_position[:, 2], dt)
     w_lo, w_hi = slosh.frequency_band(pend.omega, z_acc, pend.gravity)
-    robust = band.of_motion(spec.suppression.omega_range, pend.omega, z_acc, pend.gravity)
-    at_ends = [_sway(robot, final.q, dt, band.detuned(pend, w)) for w in (robust.low, robust.high)]
+    robust = motion_band(spec, pend, z_acc)
+    at_ends = band_sways(robot, final.q, dt, pend, (robust.low, robust.high))
     cap_a, cap_b, cap_r = robot.capsules(final.q[::k], spec.container)
     t_end = time.perf_counter()
     timings = {
@@ -1372,8 +1397,9 @@ def plan(spec: PlanSpec) -> PlanResult:
         max_relative_sway_deg=math.degrees(float(relative.max())),
         residual_sway_band_deg=tuple(h.residual_deg for h in at_ends),
     )
+    method = best.method or spec.suppression.method
     return PlanResult(
-        method=best.method or spec.suppression.method,
+        method=method,
         joint_names=robot.joint_names,
         times=final.times[::k],
         q=final.q[::k],
@@ -1384,7 +1410,7 @@ def plan(spec: PlanSpec) -> PlanResult:
         container_axes=axes[::k],
         knot_times=(
             best.solution.trajectory
-            if (best.method or spec.suppression.method) == "nlp"
+            if method == "nlp"
             else best.solution.trajectory.on_grid(spec.sample_period)
         ).knot_times,
         knot_positions=best.solution.trajectory.positions,

@@ -177,8 +177,7 @@ def wave(
     """
     t = np.asarray(times, dtype=float)
     dt = float(t[1] - t[0])
-    spline = CubicSpline(t, np.asarray(positions, dtype=float), bc_type="clamped")
-    acc = spline(t, 2)
+    acc = CubicSpline(t, np.asarray(positions, dtype=float), bc_type="clamped")(t, 2)
     ms = modes(container, n_modes)
     if axes is None:
         drive = acc[:, :2]
