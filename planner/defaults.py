@@ -120,3 +120,17 @@ AUTO_METHODS = ("shape", "nlp", "dp")
 BAND_MODEL_FRACTION = 0.8  # "nlp" holds its linear band-end pendulums to this fraction of the
 # allowance (no simulator correction for them; half, as the nominal gets, made the seed cup's
 # banded NLP stall in IPOPT's inertia correction)
+
+# motion laws without a robot (planner/motion, POST /v1/motion-laws)
+MOTION_DT = 1e-3  # [s] the drive's sample period of a returned motion law
+MOTION_VELOCITY = 1.0  # [m/s] default path limits: seed 001 Fig. 5's double-S
+MOTION_ACCELERATION = 2.0  # [m/s^2]
+MOTION_JERK = 10.0  # [m/s^3]
+MOTION_SETTLE_TOLERANCE = 1e-4  # [m] "in position": a motion's duration ends once it stays
+# this close to its end point (an IIR filter's tail creeps on below it)
+MOTION_TAIL_TOLERANCE = 1e-9  # an IIR tail is kept until this fraction of the move, then ends
+IIR_TAU_PER_OMEGA = 3.0  # default tau of the IIR filters: 3 omega_n (seed 003 used 40-100 1/s,
+# 2.5-5 omega_n of its containers)
+MOTION_DURATION_TOLERANCE = 1e-3  # [s] a prescribed duration is met to this (seed 003 sec. 4)
+MOTION_DURATION_ITERATIONS = 20  # IIR re-timings towards a prescribed duration, at most
+MOTION_MAX_SAMPLES = 600_000  # samples of a motion law (10 min at 1 ms), a bound on the work
