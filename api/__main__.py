@@ -1,4 +1,5 @@
-"""Command line: ``slosh-planner serve`` and ``slosh-planner plan REQUEST.json``."""
+"""Command line: ``slosh-planner serve``, ``slosh-planner plan REQUEST.json`` and
+``slosh-planner motion-law REQUEST.json``."""
 
 from __future__ import annotations
 
@@ -19,17 +20,17 @@ def _serve(args) -> int:
     return 0
 
 
-def _plan(args) -> int:
-    from api import convert, schemas
-    from planner import pipeline
+def _run(args, parse, solve, render) -> int:
+    """Read the request (a file or -), parse, solve, print the response or the error JSON;
+    exit status 0, 1 (the planner refused it) or 2 (unreadable or invalid request)."""
     from planner.errors import PlannerError
 
     try:
         text = (
             sys.stdin.read() if args.request == "-" else open(args.request, encoding="utf-8").read()
         )
-        req = schemas.PlanRequest.model_validate_json(text)
-        result = pipeline.plan(convert.plan_spec(req, args.deadline))
+        req = parse(text)
+        result = solve(req)
     except OSError as e:
         print(json.dumps({"error": {"code": "io_error", "message": str(e)}}))
         return 2
@@ -40,12 +41,32 @@ def _plan(args) -> int:
     except PlannerError as e:
         print(json.dumps({"error": {"code": e.code, "message": e.message}}))
         return 1
-    print(
-        convert.plan_response(result, req.include, req.spill_margin).model_dump_json(
-            indent=args.indent
-        )
-    )
+    print(render(req, result).model_dump_json(indent=args.indent))
     return 0
+
+
+def _plan(args) -> int:
+    from api import convert, schemas
+    from planner import pipeline
+
+    return _run(
+        args,
+        schemas.PlanRequest.model_validate_json,
+        lambda req: pipeline.plan(convert.plan_spec(req, args.deadline)),
+        lambda req, result: convert.plan_response(result, req.include, req.spill_margin),
+    )
+
+
+def _motion_law(args) -> int:
+    from api import motion
+    from planner.motion import design
+
+    return _run(
+        args,
+        motion.MotionLawRequest.model_validate_json,
+        lambda req: design.design(motion.spec_of(req)),
+        motion.response_of,
+    )
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -78,6 +99,14 @@ def main(argv: list[str] | None = None) -> int:
     )
     pl.add_argument("--indent", type=int, default=None, help="indent the JSON by this many")
     pl.set_defaults(func=_plan)
+    ml = sub.add_parser(
+        "motion-law",
+        help="design a container motion without a robot (POST /v1/motion-laws) and print it",
+        formatter_class=fmt,
+    )
+    ml.add_argument("request", help="request JSON file, or - for standard input")
+    ml.add_argument("--indent", type=int, default=None, help="indent the JSON by this many")
+    ml.set_defaults(func=_motion_law)
     args = p.parse_args(argv)
     return args.func(args)
 

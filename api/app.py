@@ -23,7 +23,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 import robots
 import robots.registry
-from api import convert, schemas
+from api import convert, motion, schemas
 from planner import defaults, nlp, pipeline, slosh, workers
 from planner.errors import DeadlineExceeded, PlannerError
 
@@ -358,6 +358,9 @@ def slosh_modes(req: schemas.SloshModesRequest):
 def shapers(req: schemas.ShaperRequest):
     """An input shaper's impulses (seed 000 eqs. 7-8, seed 003 sec. 3.1) or a filter's taps."""
     return convert.shaper_out(req)
+
+
+app.include_router(motion.router, responses=_errors(400, 413, 422))
 
 
 def _libc_trim():

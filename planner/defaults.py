@@ -133,4 +133,5 @@ IIR_TAU_PER_OMEGA = 3.0  # default tau of the IIR filters: 3 omega_n (seed 003 u
 # 2.5-5 omega_n of its containers)
 MOTION_DURATION_TOLERANCE = 1e-3  # [s] a prescribed duration is met to this (seed 003 sec. 4)
 MOTION_DURATION_ITERATIONS = 20  # IIR re-timings towards a prescribed duration, at most
-MOTION_MAX_SAMPLES = 600_000  # samples of a motion law (10 min at 1 ms), a bound on the work
+MOTION_MAX_SAMPLES = 120_000  # samples of a motion law with its residual window (2 min at 1 ms),
+# a bound on the work and on the response

@@ -75,7 +75,8 @@ class MotionLaw:
     times: (n,) [s]; positions, velocities, accelerations, jerks: (n, d) [m, m/s, m/s^2,
     m/s^3] (the derivatives are central differences of the samples, as the drive sees them);
     axes: (n, 3) the container axis, or None upright; duration [s]: in position within the
-    settle tolerance; legs; mode: the suppressed mode; prediction: the slosh on this motion.
+    settle tolerance; legs; mode: the container's first mode; omega [rad/s], zeta, tau [1/s]:
+    what the filter is tuned to; prediction: the slosh on this motion; spill: the rim rule.
     """
 
     times: np.ndarray
@@ -89,6 +90,7 @@ class MotionLaw:
     mode: SloshMode
     omega: float
     zeta: float
+    tau: float | None
     prediction: Prediction
     spill: spill.SpillReport
 
@@ -161,13 +163,7 @@ def _leg_to_duration(points, spec: MotionSpec, filt, mode: tuple):
     base = target - (known or 0.0)
     for _ in range(defaults.MOTION_DURATION_ITERATIONS):
         if base <= 0.0:
-            what = f"{spec.method} filter's delay" if spec.method != "none" else "law"
-            raise InvalidInput(
-                f"duration {target:.3f} s is too short for the {what} (tau "
-                f"{getattr(filt, 'tau', 0.0):.1f} 1/s for an IIR filter): the base law would "
-                "have no time left; raise the duration" + (" or tau" if known is None else ""),
-                field="duration",
-            )
+            raise InvalidInput(_too_short(spec, filt, known), field="duration")
         x, b = _filtered_leg(points, spec, filt, mode, base)
         got = _end(x, spec, filt)
         if target - defaults.MOTION_DURATION_TOLERANCE <= got <= target + 1e-9:
@@ -180,13 +176,16 @@ def _leg_to_duration(points, spec: MotionSpec, filt, mode: tuple):
     )
 
 
-def _check_samples(n: int, spec: MotionSpec) -> None:
-    if n > defaults.MOTION_MAX_SAMPLES:
-        raise InvalidInput(
-            f"the motion would take {n * spec.dt:.1f} s, {n} samples of {spec.dt * 1e3:g} ms, "
-            f"more than {defaults.MOTION_MAX_SAMPLES}: raise sample_period or the limits",
-            field="sample_period",
+def _too_short(spec: MotionSpec, filt, known: float | None) -> str:
+    if known is None:
+        return (
+            f"duration {spec.duration:.3f} s is too short for the IIR filter with tau "
+            f"{filt.tau:.1f} 1/s: its delay leaves the base law no time; raise the duration or tau"
         )
+    return (
+        f"duration {spec.duration:.3f} s is not longer than the {spec.method} filter's delay "
+        f"{known:.3f} s (plus a sample period): the base law would have no time left"
+    )
 
 
 def _verify(positions: np.ndarray, spec: MotionSpec, j: np.ndarray) -> None:
@@ -244,11 +243,16 @@ def design(spec: MotionSpec) -> MotionLaw:
         else:
             x, base = _leg_to_duration(points, spec, filt, (omega, zeta, period))
         start = 0 if positions is None else positions.shape[0] - 1  # x[0] is the last sample
+        laws.budget(
+            (start + x.shape[0]) * spec.dt + dwell + spec.residual_window,
+            spec.dt,
+            "stroke" if points.shape[1] == 1 else "waypoints",
+            "with its stops and residual_window; shorten them, or raise the limits or the "
+            "sample_period",
+        )
         positions = x if positions is None else np.vstack([positions[:-1], x])
-        _check_samples(positions.shape[0], spec)
         reports.append(LegReport(start, base, _end(x, spec, filt)))
         positions = np.vstack([positions, np.repeat(x[-1:], int(round(dwell / spec.dt)), axis=0)])
-    _check_samples(positions.shape[0], spec)
     times = spec.dt * np.arange(positions.shape[0])
     v = np.gradient(positions, spec.dt, axis=0)
     a = np.gradient(v, spec.dt, axis=0)
@@ -278,6 +282,7 @@ def design(spec: MotionSpec) -> MotionLaw:
         mode=mode,
         omega=omega,
         zeta=zeta,
+        tau=getattr(filt, "tau", None),
         prediction=prediction,
         spill=rim,
     )

@@ -22,6 +22,7 @@ from scipy import signal
 
 from planner import defaults, shaping
 from planner.errors import InvalidInput
+from planner.motion.laws import budget
 
 
 @dataclass(frozen=True)
@@ -105,7 +106,7 @@ def fir_widths(
                 "the time to move",
                 field="duration",
             )
-        if rest >= 2.0 * t3:
+        if rest >= 3.0 * t3:
             return 0.5 * (rest + t3), 0.5 * (rest - t3), t3
         return 0.5 * rest, 0.5 * rest, t3
     t1, t2 = length / velocity, velocity / acceleration
@@ -130,6 +131,7 @@ def fir_chain(start, end, widths, omega: float, zeta: float, dt: float) -> np.nd
     modified trapezoid's on seed 003's large container, bench/motion_laws.py) where it leaves
     none."""
     t1, t2, t3 = widths
+    budget(t1 + t2 + t3, dt, "limits", "raise the limits or shorten the stroke")
     t = dt * np.arange(math.ceil(t1 / dt - 1e-9) + 1)
     ramp = start + np.minimum(t / t1, 1.0)[:, None] * (end - start)
     ramp = shaping.shape(ramp, dt, box(t2))
@@ -141,11 +143,14 @@ def apply(filt, positions: np.ndarray, dt: float) -> np.ndarray:
     until it is within 1e-9 of the move (or 1e-12 m), then the last sample is the end point."""
     x = np.asarray(positions, dtype=float)
     if not isinstance(filt, IIRFilter):
+        budget(x.shape[0] * dt + filt.duration, dt, "omega", "the filter alone is that long")
         return shaping.shape(x, dt, filt)
     b, a = filt.discrete(dt)
     rel = x - x[0]
     move = float(np.max(np.abs(rel[-1]))) or 1.0
-    tail = math.ceil(filt.settle_time(defaults.MOTION_TAIL_TOLERANCE) / dt) + 2
+    settle = filt.settle_time(defaults.MOTION_TAIL_TOLERANCE)
+    budget(x.shape[0] * dt + settle, dt, "tau", "raise tau (the IIR tail is that long)")
+    tail = math.ceil(settle / dt) + 2
     pad = np.vstack([rel, np.repeat(rel[-1:], tail, axis=0)])
     y = signal.lfilter(b, a, pad, axis=0)
     err = np.max(np.abs(y - rel[-1]), axis=1)

@@ -52,8 +52,20 @@ class Leg:
     duration: float
 
 
+def budget(seconds: float, dt: float, field: str, hint: str) -> None:
+    """Refuse a motion (or a part of one) longer than MOTION_MAX_SAMPLES samples: a bound on the
+    work and the response, checked before its samples are made; ``hint`` says what to change."""
+    if not (seconds / dt <= defaults.MOTION_MAX_SAMPLES):
+        raise InvalidInput(
+            f"{field}: the motion would take {seconds:.4g} s, more than "
+            f"{defaults.MOTION_MAX_SAMPLES} samples of {dt * 1e3:g} ms: {hint}",
+            field=field,
+        )
+
+
 def grid(duration: float, dt: float) -> np.ndarray:
     """(n,) sample times [s] k dt up to the first at or after ``duration``."""
+    budget(duration, dt, "limits", "raise the limits or shorten the path")
     n = math.ceil(duration / dt - 1e-9)
     return dt * np.arange(n + 1)
 
