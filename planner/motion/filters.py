@@ -127,9 +127,8 @@ def fir_chain(start, end, widths, omega: float, zeta: float, dt: float) -> np.nd
 
     The third window is seed 001's exponential filter of the damped mode (``zeta``), the
     exponential FIR that seed 003 sec. 3.4 mentions for damped systems: for zeta = 0 it is the
-    box of eq. 13, and with water's zeta ~ 0.005 the box would leave a residual (1.8 % of the
-    modified trapezoid's on seed 003's large container, bench/motion_laws.py) where it leaves
-    none."""
+    box of eq. 13. With water's zeta ~ 0.005 the box leaves a residual (0.21 % of the poly5's on
+    seed 003's large container, 1 m in 1 s, bench/motion_laws.py) where it leaves none."""
     t1, t2, t3 = widths
     budget(t1 + t2 + t3, dt, "limits", "raise the limits or shorten the stroke")
     t = dt * np.arange(math.ceil(t1 / dt - 1e-9) + 1)
