@@ -109,10 +109,14 @@ def row_spec(container, law, method, tau, duration, base) -> design.MotionSpec:
 
 
 def run_table(name, label, container, rows):
-    print(f"\n### {name}: {label} container (R {container.radius * 1e3:.1f} mm, h "
-          f"{container.fill_height * 1e3:.1f} mm)\n")
-    print("| traj. | law | method | t_f [s] | acc [m/s^2] | vel [m/s] | eta max [mm] | "
-          "eta rest, model [mm] | eta rest, pendulum [mm] | jerk [m/s^3] | design [ms] |")
+    print(
+        f"\n### {name}: {label} container (R {container.radius * 1e3:.1f} mm, h "
+        f"{container.fill_height * 1e3:.1f} mm)\n"
+    )
+    print(
+        "| traj. | law | method | t_f [s] | acc [m/s^2] | vel [m/s] | eta max [mm] | "
+        "eta rest, model [mm] | eta rest, pendulum [mm] | jerk [m/s^3] | design [ms] |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     out = []
     for traj, law, method, tau, duration, base, paper in rows:
@@ -159,9 +163,13 @@ def run_table(name, label, container, rows):
 def seed001():
     c = Container(0.0975, 3e-3 / (math.pi * 0.0975**2), height=0.25)
     pts = np.array([[0.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-    print("\n### Seed 001 Fig. 5: 1 m along y, double-S (1 m/s, 2 m/s^2, 10 m/s^3), R 97.5 mm, 3 L\n")
-    print("| method | tilt | duration [s] | peak sway, from the axis [deg] | residual sway [deg] | "
-          "residual wave, model [mm] | peak sway vs upright |")
+    print(
+        "\n### Seed 001 Fig. 5: 1 m along y, double-S (1 m/s, 2 m/s^2, 10 m/s^3), R 97.5 mm, 3 L\n"
+    )
+    print(
+        "| method | tilt | duration [s] | peak sway, from the axis [deg] | residual sway [deg] | "
+        "residual wave, model [mm] | peak sway vs upright |"
+    )
     print("|---|---|---|---|---|---|---|")
     base = design.MotionSpec(points=pts, container=c, law="double_s", allow_spill=True)
     plain = None
@@ -186,8 +194,10 @@ def stations():
     stops = tuple(w.get("stop") for w in req["waypoints"])
     c = Container(**req["container"])
     print("\n### Six stations, three stops (examples/motion-laws/stations.json, B-spline)\n")
-    print("| method | tilt | duration [s] | stop: residual wave [mm] / sway [deg] | "
-          "after the last: wave [mm] / sway [deg] |")
+    print(
+        "| method | tilt | duration [s] | stop: residual wave [mm] / sway [deg] | "
+        "after the last: wave [mm] / sway [deg] |"
+    )
     print("|---|---|---|---|---|")
     for method in ("none", "exp", "zvd"):
         for tilt in (False, True):
@@ -247,8 +257,10 @@ def plot(results, path):
 
 
 def main():
-    print("Predicted / measured (seed 003's tables); the rest-phase estimates of the pendulum "
-          "have no measured counterpart of their own.")
+    print(
+        "Predicted / measured (seed 003's tables); the rest-phase estimates of the pendulum "
+        "have no measured counterpart of their own."
+    )
     results = []
     worst = 0.0
     for name, label, container, rows in TABLES:
