@@ -150,7 +150,7 @@ def shaped_retimings() -> None:
         lim = pipeline.limits_of(robot, base)
         q0, qf = pipeline.endpoints(robot, base, lim)
         traj = pipeline.solve_nlp(robot, q0, qf, base, lim, math.inf)[0].solution.trajectory
-        dt, _ = pipeline._fine_dt(base.sample_period)
+        dt, _ = pipeline.fine_dt(base.sample_period)
         original = verify.Samples.of_spline(traj.on_grid(base.sample_period), dt)
         for name in ("zv", "zvd", "ei"):
             s = spec(liquid, Suppression("shape", shaper=name, rotation_shaper=name))
@@ -158,7 +158,7 @@ def shaped_retimings() -> None:
             shaped = pipeline.post_shape(robot, original, s, dt, trans, rot)
             report = verify.check(robot, shaped, s.obstacles, lim, floor=s.floor)
             need = pipeline.uniform_need(report)
-            as_shaped = pipeline._sway(robot, shaped.q, dt, pend).residual_deg
+            as_shaped = pipeline.sway_of(robot, shaped.q, dt, pend).residual_deg
             t0 = time.perf_counter()
             timed, _ = pipeline.timed_for_shaping(
                 robot, traj, s, lim, pend, dt, trans, rot, need, math.inf, math.inf

@@ -112,5 +112,8 @@ def test_docker_install_command_in_a_fresh_venv(tmp_path):
         r = httpx.post(f"{url}/v1/plans", json=req, timeout=120)
         assert r.status_code == 200, r.text
         assert r.json()["metrics"]["residual_sway_deg"] < 1.0
+        law = {"stroke": 0.5, "container": {"radius": 0.05, "fill_height": 0.05}}
+        r = httpx.post(f"{url}/v1/motion-laws", json=law, timeout=60)
+        assert r.status_code == 200, r.text
     finally:
         stop(proc)

@@ -124,7 +124,7 @@ def test_retiming_for_shaping_holds_the_limits_and_still_cancels_the_sway():
     lim = pipeline.limits_of(robot, spec)
     q0, qf = pipeline.endpoints(robot, spec, lim)
     cand = pipeline.solve_nlp(robot, q0, qf, spec, lim, math.inf)[0]
-    dt, _ = pipeline._fine_dt(spec.sample_period)
+    dt, _ = pipeline.fine_dt(spec.sample_period)
     traj = cand.solution.trajectory
     original = verify.Samples.of_spline(traj.on_grid(spec.sample_period), dt)
     trans, rot = pipeline.shapers_for(robot, spec, pend, original)
@@ -145,8 +145,8 @@ def test_retiming_for_shaping_holds_the_limits_and_still_cancels_the_sway():
     )
     period = 2 * math.pi / pend.omega
     assert final.times[-1] - original.times[-1] <= 1.15 * period
-    assert sway.residual == pipeline._sway(robot, final.q, dt, pend).residual
-    assert sway.residual <= 0.01 * pipeline._sway(robot, original.q, dt, pend).residual
+    assert sway.residual == pipeline.sway_of(robot, final.q, dt, pend).residual
+    assert sway.residual <= 0.01 * pipeline.sway_of(robot, original.q, dt, pend).residual
 
 
 @pytest.mark.slow

@@ -49,7 +49,7 @@ def reference_timing():
     lim = pipeline.limits_of(robot, spec)
     q0, qf = pipeline.endpoints(robot, spec, lim)
     traj = pipeline.solve_nlp(robot, q0, qf, spec, lim, math.inf)[0].solution.trajectory
-    dt, _ = pipeline._fine_dt(spec.sample_period)
+    dt, _ = pipeline.fine_dt(spec.sample_period)
     original = verify.Samples.of_spline(traj.on_grid(spec.sample_period), dt)
     trans, rot = pipeline.shapers_for(robot, spec, pend, original)
     timing = shapetime.fastest(robot, traj, trans, rot, lim, pend.period / 2, 1.4)
@@ -85,5 +85,5 @@ def test_its_motion_holds_the_limits_within_one_period_and_cancels_the_sway(refe
     assert report.velocity_ratio.max() <= 1.0 + 1e-6 and report.jerk_ratio.max() <= 1.0 + 1e-6
     assert timing.duration - traj.duration <= pend.period
     unshaped = verify.Samples.of_spline(traj, dt)
-    residual = pipeline._sway(robot, final.q, dt, pend).residual
-    assert residual <= 0.01 * pipeline._sway(robot, unshaped.q, dt, pend).residual
+    residual = pipeline.sway_of(robot, final.q, dt, pend).residual
+    assert residual <= 0.01 * pipeline.sway_of(robot, unshaped.q, dt, pend).residual

@@ -1,0 +1,83 @@
+"""plan(spec) -> PlanResult: the data flow of one plan, as its steps.
+
+1. ``inputs.prepare``: robot, limits and slosh pendulum from the spec; start and goal to joints
+   by IK; unreachable, in-collision or contradictory input refused with a clear error.
+2. ``candidates.solve_nlp``: the NLP from several structured initial guesses; every IPOPT
+   success verified on the dense grid.
+3. ``rim.keep_in``: the suppression method on those candidates (``methods``: "shape" and "none"
+   in ``method_shape``, "nlp" in ``method_nlp``, "dp" in ``method_dp``, "auto" trying them), the
+   tilting compensation (``tilting``) and the rim rule, each re-planning gentler where its
+   check fails; an unverified trajectory is never returned.
+4. ``result.assemble``: the metrics from simulations of the nonlinear spherical pendulum on the
+   final motion, and the result.
+"""
+
+from __future__ import annotations
+
+import time
+
+from planner.errors import PlannerError
+from planner.pipeline import candidates, inputs, result, rim
+from planner.pipeline.candidates import reachable, resolve_with, solve_nlp, tightened
+from planner.pipeline.checks import Candidate, fine_dt, sway_of, uniform_need
+from planner.pipeline.inputs import (
+    check_clear,
+    endpoints,
+    limits_of,
+    pendulum_of,
+    resolve,
+    robot_of,
+    validate_limits,
+)
+from planner.pipeline.method_nlp import sway_bound, sway_model, sway_warm_start
+from planner.pipeline.method_shape import (
+    post_shape,
+    retime_for_shaping,
+    shapers_for,
+    timed_for_shaping,
+)
+from planner.spec import PlanResult, PlanSpec
+
+
+def plan(spec: PlanSpec) -> PlanResult:
+    """Plan, suppress, verify: a trajectory is returned only after every check passed."""
+    t_begin = time.perf_counter()
+    deadline = t_begin + spec.deadline
+    p = inputs.prepare(spec)
+    t_ik = time.perf_counter()
+    cands = candidates.solve_nlp(p.robot, p.q0, p.qf, p.spec, p.lim, deadline)
+    t_nlp = time.perf_counter()
+    outcome, wave, notes = rim.keep_in(
+        p.robot, p.q0, p.qf, p.spec, p.lim, p.pend, cands, p.dt, deadline
+    )
+    marks = (t_begin, t_ik, t_nlp, time.perf_counter())
+    return result.assemble(p, outcome, wave, notes, marks)
+
+
+# the steps that tests and bench scripts call on their own
+__all__ = [
+    "Candidate",
+    "PlannerError",
+    "check_clear",
+    "endpoints",
+    "fine_dt",
+    "limits_of",
+    "pendulum_of",
+    "plan",
+    "post_shape",
+    "reachable",
+    "resolve",
+    "resolve_with",
+    "retime_for_shaping",
+    "robot_of",
+    "shapers_for",
+    "solve_nlp",
+    "sway_bound",
+    "sway_model",
+    "sway_of",
+    "sway_warm_start",
+    "tightened",
+    "timed_for_shaping",
+    "uniform_need",
+    "validate_limits",
+]

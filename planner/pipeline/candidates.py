@@ -1,0 +1,197 @@
+"""Step 2 of a plan: the trajectory NLP from several structured initial guesses (solved side by
+side in worker processes); every IPOPT success verified on the dense grid, tightened and solved
+again where the path between the NLP's samples fails."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+
+import robots
+import robots.registry
+from planner import (
+    defaults,
+    guess,
+    nlp,
+    verify,
+    workers,
+)
+from planner.errors import (
+    DeadlineExceeded,
+    Infeasible,
+    SolverFailed,
+)
+from planner.geometry import segment_distance
+from planner.pipeline.checks import Candidate, dense_check, geometric
+from planner.spec import (
+    PlanSpec,
+)
+from robots.base import Robot
+
+
+def problem(robot: Robot, q0, qf, spec: PlanSpec, lim: nlp.Limits, **kw) -> nlp.Problem:
+    """The NLP problem of a request: the obstacles any configuration could touch, the floor and
+    the request's container."""
+    near = reachable(robot, spec, lim.clearance_margin)
+    return nlp.Problem(q0, qf, near, lim, floor=spec.floor, container=spec.container, **kw)
+
+
+def reachable(robot: Robot, spec: PlanSpec, margin: float) -> tuple:
+    """The obstacles that some configuration could come within ``margin`` of (with the request's
+    container); the others cannot constrain the NLP (the dense check still tests every one)."""
+    c, reach = robot.reach_centre, robot.reach(spec.container)
+    return tuple(
+        o for o in spec.obstacles if segment_distance(c, c, o.a, o.b) - o.radius <= reach + margin
+    )
+
+
+def solve_nlp(
+    robot: Robot, q0, qf, spec: PlanSpec, lim: nlp.Limits, deadline: float
+) -> list[Candidate]:
+    """Solve from every structured guess; the trajectories that pass the dense check, fastest
+    first (distinct local optima: post-shaping may favour a slower one).
+
+    The guesses are solved side by side (planner.workers) in two rounds: every coarse stage,
+    then the full stage and the dense check of each distinct coarse optimum (a guess whose coarse
+    stage meets an earlier guess's would only repeat its full stage: on the reference case two
+    of the three guesses meet there)."""
+    prob = problem(robot, q0, qf, spec, lim)
+    near = prob.obstacles
+    shape = nlp.Shape(robot.name, spec.segments, len(near))
+    cands = guess.candidates(
+        robot, q0, qf, spec.segments, lim.velocity, lim.jerk, near, spec.container
+    )
+    # a worker finds the robot by name: one the registry does not hold is solved here
+    here = not _registered(robot)
+    who = robot if here else robot.name
+    pres = workers.map_ordered(
+        _coarse_task, [(who, shape, prob, g, deadline) for _, g in cands], here=here
+    )
+    distinct = []
+    for (name, g), pre in zip(cands, pres, strict=True):
+        if not any(nlp.same_optimum(pre, k[2]) for k in distinct):
+            distinct.append((name, g, pre))
+    tasks = [(who, shape, prob, g, pre, spec, lim, deadline) for _, g, pre in distinct]
+    found, last, statuses = [], None, []
+    outs = workers.map_ordered(_full_task, tasks, here=here)
+    for (name, _, _), (sol, checked) in zip(distinct, outs, strict=True):
+        last = sol
+        statuses.append(sol.stats.status)
+        if checked is None:
+            continue
+        sol, used, rep, notes = checked
+        if rep.ok and not any(
+            abs(b.solution.trajectory.duration - sol.trajectory.duration) < 1e-4 for b in found
+        ):
+            found.append(Candidate(sol, name, used, notes))
+    if found:
+        return sorted(found, key=lambda b: b.solution.trajectory.duration)
+    if last is None or time.perf_counter() > deadline:
+        raise DeadlineExceeded(f"no verified trajectory within the {spec.deadline:.1f} s deadline")
+    worst = last.stats.worst
+    where = (
+        f"; worst violation: {worst.block} at {worst.label} ({worst.amount:.2e})" if worst else ""
+    )
+    few = spec.segments < defaults.SEGMENTS and bool(near)
+    hint = (
+        f"; {spec.segments} cubic segments may not keep the container upright round the "
+        f"obstacles (on the seed reference case 3 and 4 find none): try {defaults.SEGMENTS} "
+        "or more"
+        if few
+        else ""
+    )
+    field = "segments" if few else None
+    if all(s is nlp.SolveStatus.INFEASIBLE for s in statuses):
+        raise Infeasible(f"no trajectory satisfies every constraint{where}{hint}", field=field)
+    raise SolverFailed(
+        f"IPOPT found no verified solution from {len(statuses)} initial guesses "
+        f"(last: {last.stats.return_status}){where}{hint}",
+        field=field,
+    )
+
+
+def _registered(robot: Robot) -> bool:
+    try:
+        return robots.get(robot.name) is robot
+    except KeyError:
+        return False
+
+
+def _robot(who) -> Robot:
+    """A task's robot: its registry name (in a worker), or the robot itself (solved here)."""
+    return robots.get(who) if isinstance(who, str) else who
+
+
+def _coarse_task(task) -> nlp.Solution:
+    """Round one of solve_nlp (in a worker): the coarse stage from one guess."""
+    who, shape, prob, g, deadline = task
+    return nlp.coarse_stage(_robot(who), shape, prob, g, deadline)
+
+
+def _full_task(task) -> tuple:
+    """Round two of solve_nlp (in a worker): the full stage from one coarse solution and, if it
+    succeeded, the dense check (with its re-solves); returns (solution, checked or None)."""
+    who, shape, prob, g, pre, spec, lim, deadline = task
+    robot = _robot(who)
+    sol = nlp.full_stage(robot, shape, prob, g, pre, deadline)
+    if not sol.stats.success:
+        return sol, None
+    return sol, _verified(robot, shape, prob, sol, spec, lim, deadline)
+
+
+def tightened(used: nlp.Limits, lim: nlp.Limits, report: verify.Report) -> nlp.Limits | None:
+    """The NLP's limits ``used`` tightened after its solution failed the dense check between the
+    NLP's samples: the tilt tolerance scaled by the overshoot of the dense tilt over the request's
+    (to TIGHTEN_TILT of it), the clearance margin raised by CLEARANCE_MARGIN (clearance or
+    floor). None when a joint limit failed: the NLP bounds those soundly, no tightening mends it."""
+    if not report.failures or not all(geometric((f,)) for f in report.failures):
+        return None
+    out = used
+    if any("tilt" in f for f in report.failures):
+        scale = defaults.TIGHTEN_TILT * lim.tilt_tolerance / report.max_tilt
+        out = replace(out, tilt_tolerance=out.tilt_tolerance * scale)
+    if any("clearance" in f or "floor" in f for f in report.failures):
+        out = replace(out, clearance_margin=out.clearance_margin + defaults.CLEARANCE_MARGIN)
+    return out
+
+
+def _verified(robot: Robot, shape: nlp.Shape, prob: nlp.Problem, sol, spec, lim, deadline):
+    """The dense check of an NLP solution; one whose path fails between the NLP's samples (a
+    tilt or a clearance the samples do not see) is solved again from itself with that bound
+    tightened, at most NLP_TIGHTEN_ATTEMPTS times. Returns (solution, its NLP's limits, the
+    report against the request's limits ``lim``, notes)."""
+    used, notes = prob.limits, []
+
+    def check(s):
+        samples = verify.Samples.of_spline(s.trajectory)
+        return dense_check(robot, samples, spec, lim)
+
+    rep = check(sol)
+    for _ in range(defaults.NLP_TIGHTEN_ATTEMPTS):
+        tight = None if rep.ok or time.perf_counter() > deadline else tightened(used, lim, rep)
+        if tight is None:
+            break
+        built, hit = nlp.get(robot, shape)
+        again = built.solve(replace(prob, limits=tight), sol.trajectory, hit, deadline=deadline)
+        if not again.stats.success:
+            break
+        notes.append(
+            f"NLP solved again with tilt tolerance {math.degrees(tight.tilt_tolerance):.3f} deg "
+            f"and clearance margin {tight.clearance_margin * 1000:.0f} mm "
+            f"({'; '.join(rep.failures)} between its samples)"
+        )
+        sol, used, rep = again, tight, check(again)
+    return sol, used, rep, tuple(notes)
+
+
+def resolve_with(robot: Robot, q0, qf, spec: PlanSpec, lim: nlp.Limits, warm, deadline: float):
+    """One solve warm-started from a previous trajectory (a repair with other limits)."""
+    prob = problem(robot, q0, qf, spec, lim)
+    built, hit = nlp.get(robot, nlp.Shape(robot.name, spec.segments, len(prob.obstacles)))
+    sol = built.solve(prob, warm, cache_hit=hit, deadline=deadline)
+    if sol.stats.status is nlp.SolveStatus.TIME_LIMIT:
+        raise DeadlineExceeded(f"repair solve stopped at the {spec.deadline:.1f} s deadline")
+    if not sol.stats.success:
+        raise SolverFailed(f"repair solve failed: {sol.stats.return_status}")
+    return sol.trajectory

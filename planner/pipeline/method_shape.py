@@ -1,0 +1,389 @@
+"""Suppression methods "shape" and "none": the container's translation and yaw shaped in task
+space (seed 000 sec. 3) and mapped back to joints by IK, then verified; repaired by re-timing
+the NLP's path before shaping, or a uniform slow-down, when a shaped sample breaks a limit."""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from planner import (
+    band,
+    defaults,
+    nlp,
+    shapetime,
+    shaping,
+    spline,
+    verify,
+)
+from planner.errors import (
+    VerificationFailed,
+)
+from planner.pendulum import Pendulum
+from planner.pipeline.candidates import resolve_with
+from planner.pipeline.checks import (
+    Candidate,
+    box_smooth,
+    dense_check,
+    derivatives,
+    fine_dt,
+    geometric,
+    limit_ratio,
+    motion_band,
+    sway_of,
+    uniform_need,
+    vertical_acceleration,
+    yaw_travel,
+)
+from planner.spec import (
+    PlanSpec,
+)
+from robots.base import Robot, UnreachableError
+
+REPAIR_ATTEMPTS = 4
+
+
+def rotation_shaper(robot: Robot, spec: PlanSpec, pend: Pendulum, travel: float, duration: float):
+    """The yaw shaper; ZV2lin is designed for the hand radius and the mean yaw rate of eq. 21."""
+    name = spec.suppression.rotation_shaper
+    if name != "zv2lin":
+        return shaping.design(name, pend.omega, pend.damping_ratio)
+    if abs(travel) < 1e-3 or robot.hand_length < defaults.MIN_LENGTH:
+        # no rotation to shape, or the container sits on the yaw axis (a yaw does not swing
+        # it): the translation shaper's mode is enough
+        return shaping.design("zvd", pend.omega, pend.damping_ratio)
+    return shaping.design(
+        "zv2lin",
+        pend.omega,
+        pend.damping_ratio,
+        angular_velocity=abs(travel) / duration,
+        radius=robot.hand_length,
+        travel=abs(travel),
+    )
+
+
+def translation_shaper(robot: Robot, spec: PlanSpec, pend: Pendulum, s: verify.Samples):
+    """The translation shaper for a motion, and a note when "auto" chose it from the band of
+    that motion (planner.band.choose_shaper)."""
+    if spec.suppression.shaper != "auto":
+        return shaping.design(spec.suppression.shaper, pend.omega, pend.damping_ratio), None
+    # the band of the shaped motion, whose vertical accelerations are the unshaped ones
+    # smoothed by the shaper (a ZVD's estimate: the unshaped ones sweep far wider, 5.3-22 rad/s
+    # instead of 13.0-17.2 on the Panda example)
+    dt = float(s.times[1] - s.times[0])
+    z = robot.fk(s.q).container_position[:, 2]
+    z_acc = vertical_acceleration(z, dt, shaping.zvd(pend.omega))
+    return band.choose_shaper(motion_band(spec, pend, z_acc), pend.damping_ratio)
+
+
+def _shapers(robot: Robot, spec: PlanSpec, pend: Pendulum, s: verify.Samples):
+    """(translation shaper, yaw shaper, the note of an "auto" choice or None)."""
+    trans, note = translation_shaper(robot, spec, pend, s)
+    rot = rotation_shaper(robot, spec, pend, yaw_travel(robot, s), float(s.times[-1]))
+    return trans, rot, note
+
+
+def shapers_for(robot: Robot, spec: PlanSpec, pend: Pendulum, s: verify.Samples):
+    """The translation and the yaw shaper for a motion (ZV2lin needs its yaw rate)."""
+    return _shapers(robot, spec, pend, s)[:2]
+
+
+def yaw_smoothing(robot: Robot, s: verify.Samples, rot) -> float:
+    """Moving-average length [s] that makes the shaped rate staircase of eq. 21 jerk-feasible."""
+    rate = abs(yaw_travel(robot, s)) / float(s.times[-1])
+    step = float(np.max(rot.amplitudes if isinstance(rot, shaping.Shaper) else [1.0])) * rate
+    return max(math.sqrt(4.0 * step / float(np.min(robot.jerk_limits))), 0.02)
+
+
+def post_shape(
+    robot: Robot, s: verify.Samples, spec: PlanSpec, dt: float, trans, rot
+) -> verify.Samples:
+    """Seed 000 sec. 3: shape the translation (all axes alike) and the yaw in task space, then
+    map every sample back to joints by IK on one branch.
+
+    decomposition "container": the container pivot's path and its yaw are shaped;
+    "wrist_and_yaw" (sec. 3.2): the wrist's path is shaped, and the yaw follows a rectangular
+    rate (gamma_f - gamma_s) / T over the unshaped time T (eq. 21), shaped by the rotation
+    shaper. A shaped rectangular rate is a staircase, whose steps no jerk-limited joint can
+    follow, so it is smoothed by two moving averages of tau = sqrt(4 dOmega_max / J_min) seconds
+    (yaw jerk at most about J_min / 4; linear filters commute with the shaper: its zero at the
+    mode stays).
+    """
+    kin = robot.fk(s.q)
+    yaw = np.unwrap(kin.yaw)
+    if spec.suppression.decomposition == "wrist_and_yaw":
+        p_sh = shaping.shape(kin.frames[:, robot.wrist_index], dt, trans)
+        ramp = yaw[0] + (yaw[-1] - yaw[0]) * s.times / s.times[-1]
+        smooth = shaping.exponential(2 * math.pi / yaw_smoothing(robot, s, rot))
+        y_sh = shaping.shape(shaping.shape(shaping.shape(ramp, dt, rot), dt, smooth), dt, smooth)
+    else:
+        p_sh = shaping.shape(kin.container_position, dt, trans)
+        y_sh = shaping.shape(yaw, dt, rot)
+    # at rest after the longer of the two, up to the next sample of the returned grid
+    k = max(int(round(spec.sample_period / dt)), 1)
+    n = int(math.ceil((max(p_sh.shape[0], y_sh.shape[0]) - 1) / k)) * k + 1
+    p_sh = np.vstack([p_sh, np.repeat(p_sh[-1:], n - p_sh.shape[0], axis=0)])
+    y_sh = np.concatenate([y_sh, np.repeat(y_sh[-1:], n - y_sh.shape[0])])
+    if spec.suppression.decomposition == "wrist_and_yaw":
+        heading = np.stack([np.cos(y_sh), np.sin(y_sh), np.zeros_like(y_sh)], axis=1)
+        p_sh = p_sh + robot.hand_length * heading
+    try:
+        q = robot.ik_path(p_sh, y_sh, reference=s.q[0])
+    except UnreachableError as e:
+        raise VerificationFailed(f"the shaped path leaves the workspace: {e}") from None
+    return derivatives(q, dt)
+
+
+def retime_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, window: int, deadline: float):
+    """Repair of a shaped motion that exceeds a velocity or jerk limit: re-time the unshaped NLP
+    motion by a smooth stretch sigma(u) = dt'/dt, then shape again (the shaping still cancels the
+    sway: it acts on whatever motion it is given).
+
+    Only the shaped motion is executed, so the unshaped one may run faster than its own limits
+    where every shaped sample it feeds has headroom. A fixed-point iteration in two phases:
+    first a shaped sample at t over its limit slows the unshaped samples at t - t_i that feed
+    it, each by the shaper's weight A_i (the shaper's adjoint, normalised by the weight that has
+    arrived by t), until a motion passes; then every unshaped sample also moves a fraction
+    SHAPE_RETIME_GAIN of the way (in log) towards the largest ratio of the shaped samples it
+    feeds being 1: faster where all of them have headroom (down to sigma = SHAPE_RETIME_MIN),
+    slower where one is over. At a fixed point every unshaped sample feeds a shaped sample at a
+    limit. Step and stretch are filtered by a box, so sigma stays smooth and the re-timed jerk
+    bounded. An iterate within SHAPE_RETIME_FINISH of the limits is finished by a uniform
+    stretch to them and verified on the dense grid. A faster motion shakes the liquid more, and
+    a shaper that leaves a residual by design (EI: V of the unshaped one) leaves more: the
+    fastest verified motion whose simulated residual is at most SHAPE_RETIME_RESIDUAL_GROWTH
+    times that of the first verified one (slowed only) is kept.
+
+    Returns (final, report, unshaped, iterations, sway) of that motion, or None (also when the
+    shaped path loses clearance: that repair is a re-solve).
+    """
+    n = int(round(traj.duration / dt)) + 1
+    sigma = np.ones(n)
+    width = max(int(round(defaults.SHAPE_RETIME_SMOOTHING / dt)), 1)
+    margin = 1.0 + defaults.SHAPE_RETIME_MARGIN
+    if isinstance(trans, shaping.Shaper):
+        impulses = list(zip(trans.amplitudes, trans.times, strict=True))
+    else:  # a filter (the exponential one): its taps on the grid are its impulses
+        taps = trans.kernel(dt)
+        impulses = [(a, i * dt) for i, a in enumerate(taps) if a > 0.0]
+    found = []  # verified motions, each faster than the one before
+
+    def shaped(stretch):
+        u = derivatives(spline.warped(traj, stretch, dt, spec.sample_period), dt)
+        return post_shape(robot, u, spec, dt, trans, rot), u
+
+    for it in range(1, defaults.SHAPE_RETIME_ITERATIONS + 1):
+        if time.perf_counter() > deadline:
+            break
+        try:
+            final, unshaped = shaped(sigma)
+            ratio = limit_ratio(final, lim)
+            peak = float(ratio.max())
+            if peak < 1.0 + defaults.SHAPE_RETIME_FINISH:
+                trial = (final, unshaped) if peak <= 1.0 else shaped(sigma * peak * margin)
+                report = dense_check(robot, trial[0], spec, lim)
+                if report.ok and (not found or trial[0].times[-1] < found[-1][0].times[-1]):
+                    found.append((trial[0], report, trial[1], it))
+                elif geometric(report.failures):
+                    break
+        except VerificationFailed:  # the shaped path left the workspace
+            break
+        t = dt * np.arange(ratio.size)
+        arrived = sum(a * (t >= ti - 1e-12) for a, ti in impulses)
+        excess = np.maximum(ratio * margin - 1.0, 0.0) / arrived
+        feed = np.zeros(ratio.size)
+        for a, ti in impulses:
+            k = int(round(ti / dt))
+            feed[: ratio.size - k] += a * excess[k:]
+        seen = np.lib.stride_tricks.sliding_window_view(
+            np.concatenate([ratio, np.zeros(window)]), window + 1
+        ).max(axis=1)
+        step = np.log1p(feed)
+        if found:  # two-sided once a verified motion is in hand
+            toward = defaults.SHAPE_RETIME_GAIN * np.log(np.maximum(seen, 0.3))
+            step = np.where(seen < 1.0, toward, np.maximum(toward, step))
+        step = np.interp(
+            spline.warp_clock(sigma, dt), t, box_smooth(box_smooth(step, width), width)
+        )
+        sigma = np.maximum(sigma * np.exp(step), defaults.SHAPE_RETIME_MIN)
+        sigma = box_smooth(np.pad(sigma, width, mode="edge"), width)[width:-width]
+    if not found:
+        return None
+    first = sway_of(robot, found[0][0].q, dt, pend)
+    allowed = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * first.residual
+    for cand in reversed(found[1:]):  # fastest first
+        sway = sway_of(robot, cand[0].q, dt, pend)
+        if sway.residual <= allowed:
+            return (*cand, sway)
+    return (*found[0], first)
+
+
+def timed_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, need, limit_sway, deadline):
+    """Repair of a shaped motion that exceeds a velocity or jerk limit: the re-timing of the
+    NLP's path whose shaped motion ends first (planner.shapetime), within the uniform slow-down
+    ``need`` that would hold the limits. Returns ((final, report, timing, sway), "") once the
+    dense check passes and the simulated residual is at most ``limit_sway`` [rad], else
+    (None, why not)."""
+    try:
+        timing = shapetime.fastest(robot, traj, trans, rot, lim, 0.5 * pend.period, need, deadline)
+    except UnreachableError:
+        return None, "the re-timing NLP's guess left the workspace"
+    if timing.status not in (nlp.SolveStatus.SOLVED, nlp.SolveStatus.ACCEPTABLE):
+        worst = timing.worst
+        where = "" if worst is None else f", worst: {worst.block} row at {worst.label}"
+        return None, (
+            f"the re-timing NLP ended {timing.status.value} after {timing.iterations} "
+            f"iterations{where}"
+        )
+    k = fine_dt(spec.sample_period)[1]  # dense samples per returned one
+    n = k * int(math.ceil(timing.duration / (k * dt) - 1e-9))
+    times = dt * np.arange(n + 1)
+    final = verify.Samples(times, *timing.evaluate(times))
+    report = dense_check(robot, final, spec, lim)
+    if not report.ok:
+        return None, f"the re-timing NLP's motion failed the dense check ({report.failures[0]})"
+    sway = sway_of(robot, final.q, dt, pend)
+    if sway.residual > limit_sway:
+        return None, (
+            f"the re-timing NLP's motion ({final.times[-1]:.3f} s) was refused: residual "
+            f"{sway.residual_deg:.3f} deg over {math.degrees(limit_sway):.3f}"
+        )
+    return (final, report, timing, sway), ""
+
+
+def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadline):
+    """The faster of the two re-timings of the NLP motion for a shaped motion ``shaped`` that
+    breaks a velocity or jerk limit: the NLP of planner.shapetime (tried when the uniform
+    slow-down ``need`` is at most MAX_UNIFORM_STRETCH, its residual held to
+    SHAPE_RETIME_RESIDUAL_GROWTH x that of ``shaped``) and the fixed-point iteration of
+    retime_for_shaping. Returns (final, report, sway, what was done) or None.
+
+    Measured on the reference case (with the post): the NLP's motion is 6-12 % faster with ZV,
+    ZVD and EI on the seed pendulum and container, but only with ZVD on the pendulum (3.670
+    against 3.890 s) is its residual within that bound (bench/methods.py). The NLP is
+    skipped when the deadline leaves less than SHAPE_TIMING_SOLVE_BUDGET seconds, plus
+    SHAPE_TIMING_BUILD_BUDGET when it is not built yet (a build cannot be stopped; it is then
+    built in the background for the next request of the same structure)."""
+    trans, rot, window = shapers
+    found = []
+    retimed = retime_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, window, deadline)
+    if retimed is not None:
+        final, report, _, iterations, sway = retimed
+        how = (
+            f"re-timed the NLP motion before shaping ({iterations} iterations; slowed where the "
+            f"shaped motion was too fast, sped up where it had headroom)"
+        )
+        found.append((final, report, sway, how))
+    if need > defaults.MAX_UNIFORM_STRETCH:
+        return found[0] if found else None
+    half = 0.5 * pend.period
+    budget = defaults.SHAPE_TIMING_SOLVE_BUDGET
+    ready = shapetime.is_built(robot, traj, trans, rot, half, need)
+    if not ready:
+        budget += defaults.SHAPE_TIMING_BUILD_BUDGET
+    left = deadline - time.perf_counter()
+    if left < budget:  # a build cannot be stopped once under way
+        if not ready:
+            shapetime.build_in_background(robot, traj, trans, rot, half, need)
+        if not found:
+            return None
+        final, report, sway, how = found[0]
+        later = "" if ready else " (it is being built for the next request)"
+        skipped = f"the re-timing NLP was skipped: {left:.1f} s of the deadline left"
+        return final, report, sway, f"{how}; {skipped}, {budget:.0f} s needed{later}"
+    limit = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * sway_of(robot, shaped.q, dt, pend).residual
+    timed, why = timed_for_shaping(
+        robot, traj, spec, lim, pend, dt, trans, rot, need, limit, deadline
+    )
+    if timed is not None:
+        final, report, timing, sway = timed
+        how = (
+            f"re-timed the NLP path so that its shaped motion ends first within the limits "
+            f"(an NLP on a {timing.h * 1000:.1f} ms grid, {timing.iterations} iterations)"
+        )
+        if found and found[0][0].times[-1] <= final.times[-1]:
+            why = f"the re-timing NLP's motion ({final.times[-1]:.3f} s) was not faster"
+        else:
+            return final, report, sway, how
+    if not found:
+        return None
+    final, report, sway, how = found[0]
+    return final, report, sway, f"{how}; {why}"
+
+
+def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: Candidate, dt, deadline):
+    """Suppression of one NLP solution, verified; repaired when it fails. A joint too fast after
+    shaping re-times the unshaped motion (repair_shaped; a uniform slow-down if that finds
+    nothing); lost clearance re-solves the NLP with a larger margin."""
+    notes = [] if cand.name == "straight" else [f"initial guess: {cand.name}"]
+    notes += cand.notes
+    original = verify.Samples.of_spline(cand.solution.trajectory.on_grid(spec.sample_period), dt)
+    traj, margin = cand.solution.trajectory, cand.limits.clearance_margin
+    stretch = 1.0
+    shaping_on = spec.suppression.method == "shape"
+    if shaping_on:  # designed once, for the NLP's own timing
+        trans, rot, chosen = _shapers(robot, spec, pend, original)
+        notes += [chosen] if chosen else []
+        wrist = spec.suppression.decomposition == "wrist_and_yaw"
+        extra = 2 * yaw_smoothing(robot, original, rot) if wrist else 0.0
+        window = int(math.ceil((max(trans.duration, rot.duration) + extra) / dt))
+    for attempt in range(REPAIR_ATTEMPTS + 1):
+        if traj is cand.solution.trajectory and stretch == 1.0:
+            unshaped = original  # the NLP solution as solved: already sampled above
+        elif stretch == 1.0:
+            unshaped = verify.Samples.of_spline(traj.on_grid(spec.sample_period), dt)
+        else:
+            slow = np.full(int(round(traj.duration / dt)) + 1, stretch)
+            unshaped = derivatives(spline.warped(traj, slow, dt, spec.sample_period), dt)
+        try:
+            final = post_shape(robot, unshaped, spec, dt, trans, rot) if shaping_on else unshaped
+            report = dense_check(robot, final, spec, lim)
+            failures = report.failures
+        except VerificationFailed as e:
+            report, failures = None, (str(e),)
+        if not failures:
+            return cand, final, original, report, notes, None
+        if attempt == REPAIR_ATTEMPTS or time.perf_counter() > deadline:
+            break
+        limits_only = report is not None and not geometric(failures)
+        need = uniform_need(report) if report is not None else math.inf
+        if limits_only and shaping_on and stretch == 1.0:
+            repaired = repair_shaped(
+                robot, traj, spec, lim, pend, dt, (trans, rot, window), final, need, deadline
+            )
+            if repaired is not None:
+                final, report, sway, how = repaired
+                notes.append(
+                    f"repair {attempt + 1}: {how}, {final.times[-1] - original.times[-1]:+.3f} s "
+                    f"with the shaper ({'; '.join(failures)})"
+                )
+                return cand, final, original, report, notes, sway
+        if limits_only:
+            if stretch * need > defaults.MAX_UNIFORM_STRETCH:
+                failures = (
+                    f"only a {stretch * need:.1f} x slow-down would hold the limits (at most "
+                    f"{defaults.MAX_UNIFORM_STRETCH:.1f} x is tried)",
+                    *failures,
+                )
+                break
+            stretch *= need
+            notes.append(
+                f"repair {attempt + 1}: slowed the NLP motion uniformly by {stretch:.3f} "
+                f"({'; '.join(failures)})"
+            )
+        else:
+            margin += defaults.CLEARANCE_MARGIN
+            tight = replace(cand.limits, clearance_margin=margin)
+            traj = resolve_with(robot, q0, qf, spec, tight, traj, deadline)
+            stretch = 1.0
+            notes.append(
+                f"repair {attempt + 1}: re-solved with clearance margin {margin * 1000:.0f} mm "
+                f"({'; '.join(failures)})"
+            )
+    raise VerificationFailed(
+        f"no verified trajectory after {attempt} repair{'' if attempt == 1 else 's'}: "
+        + "; ".join(failures)
+    )
