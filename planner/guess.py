@@ -1,7 +1,7 @@
 """Initial guesses for the non-convex trajectory NLP.
 
 An obstacle splits the solution space, so one straight-line guess falls into poor local minima;
-the planner solves from several structured guesses and keeps the best (see pipeline.py).
+the planner solves from several structured guesses and keeps the best (see pipeline/candidates.py).
 Each guess is a joint-space polyline through waypoints, timed by a quintic s(t) whose duration
 respects the velocity and jerk limits, sampled at n + 1 uniform knots.
 """

@@ -34,9 +34,31 @@ class Samples:
         return cls(t, q, qd, qdd, qddd)
 
 
+GEOMETRIC = frozenset({"tilt", "floor", "clearance"})  # faults of the path itself
+
+
+@dataclass(frozen=True)
+class Fault:
+    """One violated check, as a value: kind ("velocity", "acceleration", "jerk" (amount: the
+    ratio to the limit), "position" (rad beyond), "tilt" (deg), "floor" (m, the lowest point),
+    "clearance" (m)); subject: the joint, or the capsule (and obstacle); time [s] of the worst
+    sample (nan: the worst joint over the whole motion); message: the same in words."""
+
+    kind: str
+    subject: str
+    amount: float
+    time: float
+    message: str
+
+    @property
+    def geometric(self) -> bool:
+        """A fault of the path (clearance, floor, tilt), which no re-timing mends."""
+        return self.kind in GEOMETRIC
+
+
 @dataclass(frozen=True)
 class Report:
-    """What the dense check found; ``failures`` lists every violated check, empty when ok.
+    """What the dense check found; ``faults`` lists every violated check, empty when ok.
 
     velocity_ratio, jerk_ratio: (n_joints,) max |q'| / limit, max |q'''| / limit;
     min_clearance [m] and where it occurs; max_tilt [rad]; position_excess [rad] beyond the limits.
@@ -48,12 +70,21 @@ class Report:
     min_clearance: float
     min_clearance_at: str
     max_tilt: float
-    failures: tuple[str, ...]
+    faults: tuple[Fault, ...]
     acceleration_ratio: np.ndarray | None = None  # (n_joints,) max |q''| / limit (0: none)
 
     @property
     def ok(self) -> bool:
-        return not self.failures
+        return not self.faults
+
+    @property
+    def failures(self) -> tuple[str, ...]:
+        """The faults in words, for notes and errors."""
+        return tuple(f.message for f in self.faults)
+
+    @property
+    def kinds(self) -> frozenset[str]:
+        return frozenset(f.kind for f in self.faults)
 
 
 def check(
@@ -71,18 +102,20 @@ def check(
     to the floor, and the container tilt: its axis off ``axes`` (m, 3), the axis commanded by a
     tilting compensation (default: upright, the world z axis)."""
     names = robot.joint_names
-    failures = []
+    faults = []
     vel = np.max(np.abs(s.qd), axis=0) / limits.velocity
     jerk = np.max(np.abs(s.qddd), axis=0) / limits.jerk
     acc = np.max(np.abs(s.qdd), axis=0) / limits.accel
     for what, ratio in (("velocity", vel), ("acceleration", acc), ("jerk", jerk)):
         for j in np.flatnonzero(ratio > 1.0 + defaults.LIMIT_TOL):
-            failures.append(f"joint {names[j]} {what} reaches {ratio[j]:.4f} x its limit")
+            msg = f"joint {names[j]} {what} reaches {ratio[j]:.4f} x its limit"
+            faults.append(Fault(what, names[j], float(ratio[j]), math.nan, msg))
     excess = np.maximum(s.q - limits.position_upper, limits.position_lower - s.q)
     worst_pos = float(excess.max())
     if worst_pos > defaults.POSITION_TOL:
         j = int(np.argmax(excess.max(axis=0)))
-        failures.append(f"joint {names[j]} leaves its position limits by {worst_pos:.2e} rad")
+        msg = f"joint {names[j]} leaves its position limits by {worst_pos:.2e} rad"
+        faults.append(Fault("position", names[j], worst_pos, math.nan, msg))
     kin = robot.fk(s.q)
     if axes is None:
         off = kin.tilt
@@ -92,26 +125,29 @@ def check(
     tilt = float(off.max())
     if tilt > limits.tilt_tolerance + math.radians(defaults.TILT_VERIFY_SLACK_DEG):
         what = "tilts" if axes is None else "is off its compensating tilt by"
-        failures.append(
-            f"container {what} {math.degrees(tilt):.3f} deg at t = {s.times[np.argmax(off)]:.3f} s"
-        )
+        at = float(s.times[np.argmax(off)])
+        msg = f"container {what} {math.degrees(tilt):.3f} deg at t = {at:.3f} s"
+        faults.append(Fault("tilt", "container", math.degrees(tilt), at, msg))
     a, b, radii = robot.capsules(s.q, container or ContainerGeometry())
     cap_names = robot.capsule_names
     lowest = robot.lowest(a, b, radii)  # (m, k)
     if lowest.min() < floor - 1e-9:
         i, k = np.unravel_index(np.argmin(lowest), lowest.shape)
-        failures.append(
+        msg = (
             f"{cap_names[k]} reaches {lowest[i, k]:.3f} m, below the floor at {floor:.3f} m "
             f"(t = {s.times[i]:.3f} s)"
         )
-    min_clear, where = math.inf, "no obstacles"
+        faults.append(Fault("floor", cap_names[k], float(lowest[i, k]), float(s.times[i]), msg))
+    min_clear, where, subject, when = math.inf, "no obstacles", "", math.nan
     if obstacles:
         for o, obs in enumerate(obstacles):
             c = capsule_clearance(a, b, radii, obs.a, obs.b, obs.radius)  # (m, k)
             idx = np.unravel_index(np.argmin(c), c.shape)
             if c[idx] < min_clear:
                 min_clear = float(c[idx])
-                where = f"{cap_names[idx[1]]} vs obstacle {o} at t = {s.times[idx[0]]:.3f} s"
+                subject, when = f"{cap_names[idx[1]]} vs obstacle {o}", float(s.times[idx[0]])
+                where = f"{subject} at t = {when:.3f} s"
         if min_clear < required_clearance - 1e-9:
-            failures.append(f"clearance {min_clear * 1000:.1f} mm: {where}")
-    return Report(vel, jerk, worst_pos, min_clear, where, tilt, tuple(failures), acc)
+            msg = f"clearance {min_clear * 1000:.1f} mm: {where}"
+            faults.append(Fault("clearance", subject, min_clear, when, msg))
+    return Report(vel, jerk, worst_pos, min_clear, where, tilt, tuple(faults), acc)

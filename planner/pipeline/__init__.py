@@ -47,9 +47,7 @@ def plan(spec: PlanSpec) -> PlanResult:
     t_ik = time.perf_counter()
     cands = candidates.solve_nlp(p.robot, p.q0, p.qf, p.spec, p.lim, deadline)
     t_nlp = time.perf_counter()
-    outcome, wave, notes = rim.keep_in(
-        p.robot, p.q0, p.qf, p.spec, p.lim, p.pend, cands, p.dt, deadline
-    )
+    outcome, wave, notes = rim.keep_in(p.context(deadline), cands)
     marks = (t_begin, t_ik, t_nlp, time.perf_counter())
     return result.assemble(p, outcome, wave, notes, marks)
 

@@ -23,7 +23,7 @@ from planner.errors import (
     SolverFailed,
 )
 from planner.geometry import segment_distance
-from planner.pipeline.checks import Candidate, dense_check, geometric
+from planner.pipeline.checks import Candidate, dense_check
 from planner.spec import (
     PlanSpec,
 )
@@ -145,13 +145,13 @@ def tightened(used: nlp.Limits, lim: nlp.Limits, report: verify.Report) -> nlp.L
     NLP's samples: the tilt tolerance scaled by the overshoot of the dense tilt over the request's
     (to TIGHTEN_TILT of it), the clearance margin raised by CLEARANCE_MARGIN (clearance or
     floor). None when a joint limit failed: the NLP bounds those soundly, no tightening mends it."""
-    if not report.failures or not all(geometric((f,)) for f in report.failures):
+    if not report.faults or not all(f.geometric for f in report.faults):
         return None
     out = used
-    if any("tilt" in f for f in report.failures):
+    if "tilt" in report.kinds:
         scale = defaults.TIGHTEN_TILT * lim.tilt_tolerance / report.max_tilt
         out = replace(out, tilt_tolerance=out.tilt_tolerance * scale)
-    if any("clearance" in f or "floor" in f for f in report.failures):
+    if report.kinds & {"clearance", "floor"}:
         out = replace(out, clearance_margin=out.clearance_margin + defaults.CLEARANCE_MARGIN)
     return out
 

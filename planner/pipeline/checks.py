@@ -17,7 +17,7 @@ from planner import (
     spill,
     verify,
 )
-from planner.pendulum import Pendulum, simulate
+from planner.pendulum import Pendulum, SwayHistory, simulate
 from planner.spec import (
     PlanSpec,
 )
@@ -35,6 +35,50 @@ class Candidate:
     limits: nlp.Limits
     notes: tuple[str, ...] = ()
     method: str = ""  # the suppression method that made the final motion ("auto" chooses)
+
+
+@dataclass(frozen=True)
+class Context:
+    """What the suppression steps of one plan read: the robot; the request (``spec``; a re-plan
+    makes it gentler, "auto" sets its method); its joint limits; the liquid's pendulum; start
+    and goal q0, qf: (n_joints,) [rad]; the dense grid's period dt [s]; the deadline (a
+    time.perf_counter time)."""
+
+    robot: Robot
+    spec: PlanSpec
+    lim: nlp.Limits
+    pend: Pendulum
+    q0: np.ndarray
+    qf: np.ndarray
+    dt: float
+    deadline: float
+
+    @property
+    def parts(self) -> tuple:
+        """(robot, q0, qf, spec, lim, pend, dt, deadline), the order the helpers take them in."""
+        return self.robot, self.q0, self.qf, self.spec, self.lim, self.pend, self.dt, self.deadline
+
+    def with_method(self, method: str) -> Context:
+        """The context with the request's suppression method replaced ("auto" tries several)."""
+        suppression = replace(self.spec.suppression, method=method)
+        return replace(self, spec=replace(self.spec, suppression=suppression))
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """A suppression method's verified motion.
+
+    candidate: the NLP solution it came from (its ``method`` set by "auto"); final: the motion on
+    the dense grid; unshaped: the NLP motion the method started from; report: the final
+    motion's dense check; notes: what the method did; sway: the final motion's simulated sway
+    (None until simulated)."""
+
+    candidate: Candidate
+    final: verify.Samples
+    unshaped: verify.Samples
+    report: verify.Report
+    notes: tuple[str, ...]
+    sway: SwayHistory | None = None
 
 
 def dense_check(robot: Robot, s: verify.Samples, spec: PlanSpec, lim: nlp.Limits, axes=None):
@@ -108,10 +152,10 @@ def uniform_need(report: verify.Report) -> float:
     )
 
 
-def geometric(failures) -> bool:
-    """Whether a dense check failed on the path itself (clearance, floor, tilt), which no
-    re-timing mends, rather than on a velocity or jerk limit only."""
-    return any(w in f for f in failures for w in ("clearance", "floor", "tilt"))
+def geometric(report) -> bool:
+    """Whether a dense check (a verify.Report) failed on the path itself (clearance, floor,
+    tilt), which no re-timing mends, rather than on a velocity or jerk limit only."""
+    return any(f.geometric for f in report.faults)
 
 
 def box_smooth(x: np.ndarray, width: int) -> np.ndarray:

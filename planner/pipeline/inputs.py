@@ -28,7 +28,7 @@ from planner.errors import (
 )
 from planner.geometry import capsule_clearance
 from planner.pendulum import Pendulum
-from planner.pipeline.checks import fine_dt
+from planner.pipeline.checks import Context, fine_dt
 from planner.spec import (
     DECOMPOSITIONS,
     METHODS,
@@ -201,6 +201,12 @@ class Prepared:
     qf: np.ndarray
     dt: float
     k: int
+
+    def context(self, deadline: float) -> Context:
+        """The context of the suppression steps, against ``deadline`` (a perf_counter time)."""
+        return Context(
+            self.robot, self.spec, self.lim, self.pend, self.q0, self.qf, self.dt, deadline
+        )
 
 
 def _check_names(spec: PlanSpec) -> None:

@@ -18,14 +18,15 @@ from planner.errors import (
     DeadlineExceeded,
     VerificationFailed,
 )
-from planner.pipeline.checks import Candidate, dense_check, sway_of
+from planner.pipeline.checks import Candidate, Context, Outcome, dense_check, sway_of
 from planner.pipeline.method_nlp import band_allowance
 
 
-def retime_and_verify(robot, spec, lim, pend, cand: Candidate, dt, deadline):
+def retime_and_verify(ctx: Context, cand: Candidate) -> Outcome:
     """Method "dp" (seed 002): re-time the NLP's path so that the pendulum ends at rest. The
     horizon grows from the NLP's duration in quarter periods; the first re-timing whose joint
     motion passes the dense check and whose simulated residual is within the tolerance wins."""
+    robot, _, _, spec, lim, pend, dt, deadline = ctx.parts
     traj = cand.solution.trajectory
     original = verify.Samples.of_spline(traj.on_grid(spec.sample_period), dt)
     tol = math.radians(spec.suppression.residual_tolerance_deg)
@@ -85,7 +86,7 @@ def retime_and_verify(robot, spec, lim, pend, cand: Candidate, dt, deadline):
                 + ", ".join(f"{math.degrees(b):.3f}" for b in ret.band_sway)
                 + " deg)"
             )
-        return cand, final, original, report, notes, sway
+        return Outcome(cand, final, original, report, tuple(notes), sway)
     raise VerificationFailed(
         "dp: no re-timing of the NLP path met the limits and the residual tolerance "
         f"({'; '.join(tried)})"

@@ -24,7 +24,14 @@ from planner.errors import (
 )
 from planner.pendulum import Pendulum, simulate
 from planner.pipeline.candidates import problem
-from planner.pipeline.checks import Candidate, band_sways, dense_check, sway_of
+from planner.pipeline.checks import (
+    Candidate,
+    Context,
+    Outcome,
+    band_sways,
+    dense_check,
+    sway_of,
+)
 from planner.spec import (
     PlanSpec,
 )
@@ -104,7 +111,7 @@ def band_allowance(robot: Robot, original: verify.Samples, dt: float, pend: Pend
     return max(tol, defaults.ROBUST_RESIDUAL * sway_of(robot, original.q, dt, pend).residual)
 
 
-def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: Candidate, dt, deadline):
+def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
     """Method "nlp": the trajectory NLP with the container's pendulum inside, on
     ``SWAY_SEGMENTS`` segments whatever the request's, warm-started from the plain NLP solution
     (brought to those segments and solved plain first). The pendulum model is linear; the
@@ -112,6 +119,7 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: Candidate, dt, deadlin
     is solved again from its own primal-dual solution, until the simulated residual is below
     ``SWAY_ACCEPT_FRACTION`` of the tolerance. Returned: the last solution that passed the dense
     check with a simulated residual within the tolerance."""
+    robot, q0, qf, spec, lim, pend, dt, deadline = ctx.parts
     k = int(round(spec.sample_period / dt))
     n = defaults.SWAY_SEGMENTS
     prob = problem(robot, q0, qf, spec, cand.limits)
@@ -206,4 +214,4 @@ def sway_and_verify(robot, q0, qf, spec, lim, pend, cand: Candidate, dt, deadlin
             raise DeadlineExceeded(f"{why}) within the {spec.deadline:.1f} s deadline")
         raise VerificationFailed(why + ")")
     best, final, original, report, sway = passed
-    return best, final, original, report, notes + tried, sway
+    return Outcome(best, final, original, report, tuple(notes + tried), sway)

@@ -26,6 +26,8 @@ from planner.pendulum import Pendulum
 from planner.pipeline.candidates import resolve_with
 from planner.pipeline.checks import (
     Candidate,
+    Context,
+    Outcome,
     box_smooth,
     dense_check,
     derivatives,
@@ -187,7 +189,7 @@ def retime_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, window: int
                 report = dense_check(robot, trial[0], spec, lim)
                 if report.ok and (not found or trial[0].times[-1] < found[-1][0].times[-1]):
                     found.append((trial[0], report, trial[1], it))
-                elif geometric(report.failures):
+                elif geometric(report):
                     break
         except VerificationFailed:  # the shaped path left the workspace
             break
@@ -314,10 +316,11 @@ def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadl
     return final, report, sway, f"{how}; {why}"
 
 
-def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: Candidate, dt, deadline):
-    """Suppression of one NLP solution, verified; repaired when it fails. A joint too fast after
-    shaping re-times the unshaped motion (repair_shaped; a uniform slow-down if that finds
-    nothing); lost clearance re-solves the NLP with a larger margin."""
+def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
+    """Methods "shape" and "none" on one NLP solution, verified; repaired when it fails. A joint
+    too fast after shaping re-times the unshaped motion (repair_shaped; a uniform slow-down if
+    that finds nothing); lost clearance re-solves the NLP with a larger margin."""
+    robot, q0, qf, spec, lim, pend, dt, deadline = ctx.parts
     notes = [] if cand.name == "straight" else [f"initial guess: {cand.name}"]
     notes += cand.notes
     original = verify.Samples.of_spline(cand.solution.trajectory.on_grid(spec.sample_period), dt)
@@ -345,10 +348,10 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: Candidate, dt, dea
         except VerificationFailed as e:
             report, failures = None, (str(e),)
         if not failures:
-            return cand, final, original, report, notes, None
+            return Outcome(cand, final, original, report, tuple(notes))
         if attempt == REPAIR_ATTEMPTS or time.perf_counter() > deadline:
             break
-        limits_only = report is not None and not geometric(failures)
+        limits_only = report is not None and not geometric(report)
         need = uniform_need(report) if report is not None else math.inf
         if limits_only and shaping_on and stretch == 1.0:
             repaired = repair_shaped(
@@ -360,7 +363,7 @@ def suppress_and_verify(robot, q0, qf, spec, lim, pend, cand: Candidate, dt, dea
                     f"repair {attempt + 1}: {how}, {final.times[-1] - original.times[-1]:+.3f} s "
                     f"with the shaper ({'; '.join(failures)})"
                 )
-                return cand, final, original, report, notes, sway
+                return Outcome(cand, final, original, report, tuple(notes), sway)
         if limits_only:
             if stretch * need > defaults.MAX_UNIFORM_STRETCH:
                 failures = (

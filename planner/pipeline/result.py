@@ -12,6 +12,7 @@ import numpy as np
 from planner import slosh, tilt
 from planner.pipeline.checks import band_sways, motion_band, sway_of, vertical_acceleration
 from planner.pipeline.inputs import Prepared
+from planner.pipeline.methods import own_timing
 from planner.spec import Metrics, PlanResult, SloshModel
 
 
@@ -20,8 +21,14 @@ def assemble(p: Prepared, outcome, wave, spill_notes: list, marks: tuple) -> Pla
     ``marks``: perf_counter times of the plan's start, and of the end of its input checks, of
     its NLP and of its suppression."""
     robot, spec, pend, dt, k = p.robot, p.spec, p.pend, p.dt, p.k
-    best, final, unshaped, report, notes, sway = outcome
-    notes = [*([p.loaded] if p.loaded else []), *notes, *spill_notes]
+    best, final, unshaped, report, sway = (
+        outcome.candidate,
+        outcome.final,
+        outcome.unshaped,
+        outcome.report,
+        outcome.sway,
+    )
+    notes = [*([p.loaded] if p.loaded else []), *outcome.notes, *spill_notes]
     if not best.solution.stats.cache_hit:
         took = best.solution.stats.build_time
         notes.append(f"the NLP of this problem shape was built for this request ({took:.1f} s)")
@@ -79,7 +86,7 @@ def assemble(p: Prepared, outcome, wave, spill_notes: list, marks: tuple) -> Pla
         container_axes=axes[::k],
         knot_times=(
             best.solution.trajectory
-            if method == "nlp"
+            if own_timing(method)
             else best.solution.trajectory.on_grid(spec.sample_period)
         ).knot_times,
         knot_positions=best.solution.trajectory.positions,

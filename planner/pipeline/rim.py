@@ -18,7 +18,7 @@ from planner.errors import (
     WouldSpill,
 )
 from planner.pendulum import Pendulum
-from planner.pipeline.checks import liquid_check, slowed
+from planner.pipeline.checks import Candidate, Context, liquid_check, slowed
 from planner.pipeline.method_nlp import requested_sway, sway_bound
 from planner.pipeline.tilting import run_tilted
 from planner.spec import (
@@ -45,14 +45,15 @@ def _rim_bound(spec: PlanSpec, pend: Pendulum) -> float | None:
     return bound if bound < requested_sway(spec) else None
 
 
-def keep_in(robot, q0, qf, spec: PlanSpec, lim, pend, candidates, dt, deadline):
+def keep_in(ctx: Context, candidates: list[Candidate]):
     """run_method, then the rim rule: a motion whose wave would reach the rim less the spill
     margin is planned again gentler (the linear model's wave scales with the accelerations, so
     the NLP motion is slowed by 1.05 sqrt(wave / allowed) and "nlp"'s sway bound lowered by
     1.05 wave / allowed), at most SPILL_ATTEMPTS times. Returns (outcome, spill report or None,
     notes); raises WouldSpill when no verified motion keeps the liquid in."""
+    robot, spec, pend, dt, deadline = ctx.robot, ctx.spec, ctx.pend, ctx.dt, ctx.deadline
     try:
-        outcome, notes = run_tilted(robot, q0, qf, spec, lim, pend, candidates, dt, deadline)
+        outcome, notes = run_tilted(ctx, candidates)
     except VerificationFailed as e:
         rim = _rim_bound(spec, pend)
         if rim is None:
@@ -61,7 +62,7 @@ def keep_in(robot, q0, qf, spec: PlanSpec, lim, pend, candidates, dt, deadline):
             f"nlp: no verified motion holds the sway to {math.degrees(rim):.2f} deg, which keeps "
             f"the wave {spec.spill_margin * 1000:.1f} mm below the rim ({e})"
         ) from None
-    report = liquid_check(robot, outcome[1].q, dt, spec, outcome[5])
+    report = liquid_check(robot, outcome.final.q, dt, spec, outcome.sway)
     slow, scale = 1.0, 1.0
     for attempt in range(defaults.SPILL_ATTEMPTS + 1):
         if report is None or report.ok:
@@ -81,9 +82,9 @@ def keep_in(robot, q0, qf, spec: PlanSpec, lim, pend, candidates, dt, deadline):
         notes.append(f"spill: {report.message()}; planned again {how}")
         gentle_spec, cands = _gentler(spec, pend, candidates, slow, scale)
         try:
-            outcome, more = run_tilted(robot, q0, qf, gentle_spec, lim, pend, cands, dt, deadline)
+            outcome, more = run_tilted(replace(ctx, spec=gentle_spec), cands)
             notes += more
         except (VerificationFailed, SolverFailed, DeadlineExceeded) as e:
             raise WouldSpill(f"{report.message()}; a gentler motion failed: {e}") from None
-        report = liquid_check(robot, outcome[1].q, dt, spec, outcome[5])
+        report = liquid_check(robot, outcome.final.q, dt, spec, outcome.sway)
     raise WouldSpill(f"{report.message()}, after {defaults.SPILL_ATTEMPTS} gentler plans")

@@ -275,17 +275,18 @@ def test_tightening_mends_only_what_lies_between_the_samples():
     floor failure raises the margin; a tilt scales the tolerance by its overshoot."""
     lim = nlp.Limits.of(ROBOT)
 
-    def report(failures, tilt=0.0):
+    def report(kinds, tilt=0.0):
         n = len(ROBOT.joint_names)
-        return verify.Report(np.zeros(n), np.zeros(n), 0.0, 0.1, "", tilt, tuple(failures))
+        faults = tuple(verify.Fault(k, "x", 1.1, 1.0, f"a {k} fault") for k in kinds)
+        return verify.Report(np.zeros(n), np.zeros(n), 0.0, 0.1, "", tilt, faults)
 
-    assert pipeline.tightened(lim, lim, report(["joint S1 velocity reaches 1.1 x"])) is None
+    assert pipeline.tightened(lim, lim, report(["velocity"])) is None
     assert pipeline.tightened(lim, lim, report([])) is None
-    both = ["container tilts 1.100 deg at t = 1 s", "clearance -1.0 mm: hand vs obstacle 0"]
-    out = pipeline.tightened(lim, lim, report(both, tilt=1.1 * lim.tilt_tolerance))
+    out = pipeline.tightened(lim, lim, report(["tilt", "clearance"], tilt=1.1 * lim.tilt_tolerance))
     assert out.tilt_tolerance == pytest.approx(lim.tilt_tolerance * 0.98 / 1.1)
     assert out.clearance_margin == pytest.approx(lim.clearance_margin + 0.01)
-    floor = pipeline.tightened(lim, lim, report(["forearm reaches -0.01 m, below the floor"]))
+    assert pipeline.tightened(lim, lim, report(["tilt", "jerk"])) is None
+    floor = pipeline.tightened(lim, lim, report(["floor"]))
     assert floor.tilt_tolerance == lim.tilt_tolerance
     assert floor.clearance_margin == pytest.approx(lim.clearance_margin + 0.01)
 
