@@ -65,8 +65,23 @@ EXAMPLE = {
 }
 
 
+# exactly one geometry, in the schema too (clients and fuzzers see what the validator checks)
+ONE_GEOMETRY = [
+    {
+        "required": ["stroke"],
+        "properties": {"stroke": {"type": "number"}, "waypoints": {"type": "null"}},
+    },
+    {
+        "required": ["waypoints"],
+        "properties": {"waypoints": {"type": "array"}, "stroke": {"type": "null"}},
+    },
+]
+
+
 class MotionLawRequest(_Strict):
-    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [EXAMPLE]})
+    model_config = ConfigDict(
+        extra="forbid", json_schema_extra={"examples": [EXAMPLE], "oneOf": ONE_GEOMETRY}
+    )
 
     stroke: Number(
         "length of a 1-D move along x [m] (a linear axis, seed 003); give this or waypoints",

@@ -97,7 +97,10 @@ def choose_shaper(band: Band, zeta: float) -> tuple[shaping.Filter, str]:
     the lowest. Returns (shaper, a note)."""
     scored = []
     for name in AUTO_SHAPERS:
-        filt = shaping.design(name, band.centre, zeta)
+        try:
+            filt = shaping.design(name, band.centre, zeta)
+        except InvalidInput:  # EI at a damping its pattern cannot reach: the others remain
+            continue
         scored.append((filt, worst_residual(filt, band.centre, zeta, band)))
     fits = [s for s in scored if s[1] <= defaults.ROBUST_RESIDUAL]
     filt, worst = (

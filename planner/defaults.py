@@ -22,6 +22,7 @@ SIM_SUBSTEPS = 4  # RK4 steps per sample of the compiled pendulum simulation (pl
 SIM_CHUNK = 256  # samples per call of its compiled loop
 
 EI_VIBRATION = 0.05  # tolerable vibration V of the EI shapers (5 %)
+ZV2LIN_MAX_PERIODS = 100  # pendulum periods over the yaw that ZV2lin's design simulates, at most
 
 # NLP (seed 000 eq. 19)
 ACCEL_WEIGHT = 1e-4  # w_a of the objective [s / (rad/s^2)^2 s]

@@ -217,7 +217,16 @@ def ei(omega: float, zeta: float = 0.0, vibration: float = defaults.EI_VIBRATION
             - vibration
         )
 
-    v = vibration if zeta == 0.0 else brentq(gap, 1e-6, 0.9, xtol=1e-15, rtol=1e-15)
+    lo, hi = 1e-6, 0.9
+    if zeta > 0.0 and gap(lo) * gap(hi) > 0.0:
+        reach = [gap(v) + vibration for v in (lo, hi)]
+        raise InvalidInput(
+            f"no one-hump EI shaper leaves a residual of exactly {vibration} at zeta {zeta} "
+            f"(its pattern reaches {min(reach):.3f}-{max(reach):.3f} there): choose another "
+            "vibration, or ZVD/EI2 for so damped a mode",
+            field="vibration",
+        )
+    v = vibration if zeta == 0.0 else brentq(gap, lo, hi, xtol=1e-15, rtol=1e-15)
     return _from_pattern("ei", _ei_pattern(v), omega, zeta, vibration=vibration)
 
 

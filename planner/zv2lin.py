@@ -164,6 +164,15 @@ def zv2lin(
         raise InvalidInput(f"zeta must be in [0, 1), got {zeta!r}", field="zeta")
     if not (math.isfinite(travel) and abs(travel) > 0.0):
         raise InvalidInput(f"travel must be a nonzero finite angle, got {travel!r}", field="travel")
+    periods = omega * abs(travel / angular_velocity) / (2.0 * math.pi)
+    if periods > defaults.ZV2LIN_MAX_PERIODS:
+        raise InvalidInput(
+            f"zv2lin is designed by simulating the pendulum over the yaw: {periods:.0f} periods "
+            f"(omega {omega:g} rad/s over {abs(travel / angular_velocity):.2f} s of yaw) is more "
+            f"than {defaults.ZV2LIN_MAX_PERIODS}; a ZV or ZVD shaper does as well for so slow a "
+            "yaw",
+            field="omega",
+        )
     key = (
         round(omega, 4),
         round(zeta, 5),
@@ -172,7 +181,14 @@ def zv2lin(
         round(abs(travel), 4),
     )
     hit = _design.cache_info().hits
-    amps, times, took = _design(*key)
+    try:
+        amps, times, took = _design(*key)
+    except RuntimeError as e:  # CVODES gave up on the pendulum over the yaw
+        raise InvalidInput(
+            f"zv2lin: the pendulum over the yaw could not be simulated for omega {omega:g} "
+            f"rad/s, {angular_velocity:g} rad/s, radius {radius:g} m ({str(e)[-80:]})",
+            field="omega",
+        ) from None
     cached = _design.cache_info().hits > hit
     return Shaper(
         "zv2lin",

@@ -223,6 +223,14 @@ def design(spec: MotionSpec) -> MotionLaw:
             f"unknown method {spec.method!r}; available: {', '.join(METHODS)}", field="method"
         )
     mode = modes(spec.container, 1)[0]
+    if not mode.zeta < 1.0:
+        raise InvalidInput(
+            f"the container's first mode is overdamped (zeta {mode.zeta:.2f} with kinematic "
+            f"viscosity {spec.container.kinematic_viscosity:g} m^2/s, radius "
+            f"{spec.container.radius:g} m): the liquid does not slosh, and the model is outside "
+            "its range",
+            field="container.kinematic_viscosity",
+        )
     omega = mode.omega if spec.omega is None else spec.omega
     zeta = mode.zeta if spec.zeta is None else spec.zeta
     period = 2.0 * math.pi / (omega * math.sqrt(1.0 - zeta**2))

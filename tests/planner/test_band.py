@@ -80,3 +80,13 @@ def test_a_band_flattens_the_residual_curve(method):
     assert after[0] < before[0] and after[2] < before[2]
     assert after[0] + after[2] < 0.5 * (before[0] + before[2])
     assert robust.metrics.residual_sway_band_deg == pytest.approx(tuple(after[[0, 2]]), abs=0.02)
+
+
+def test_auto_passes_over_an_ei_its_damping_cannot_reach():
+    """EI's pattern cannot leave 5 % at zeta 0.6 (shaping.ei refuses it, 422): "auto" takes
+    another shaper instead of failing."""
+    with pytest.raises(InvalidInput) as e:
+        shaping.ei(5.0, 0.6)
+    assert e.value.field == "vibration"
+    filt, note = band.choose_shaper(band.Band(4.5, 5.5, "test"), 0.6)
+    assert filt.name != "ei" and "shaper auto" in note
