@@ -195,6 +195,64 @@ class Violation:
     amount: float
 
 
+def ipopt_options(max_iter: int, **extra) -> dict:
+    """The IPOPT options every NLP of the planner shares (silent, the planner's tolerance, the
+    longest deadline as a backstop wall-time cap; a solve's own deadline stops it through
+    DeadlineCallback), with ``extra`` added."""
+    return {
+        "print_time": False,
+        "ipopt.print_level": 0,
+        "ipopt.sb": "yes",
+        "ipopt.max_iter": max_iter,
+        "ipopt.tol": defaults.IPOPT_TOL,
+        "ipopt.max_wall_time": defaults.MAX_DEADLINE,
+        **extra,
+    }
+
+
+def worst_row(viol: np.ndarray, blocks) -> Violation:
+    """The constraint row furthest outside its bounds, named. viol: (n_g,) how far each row is
+    outside [lbg, ubg] (0 inside); blocks: (name, size, label) in row order, label(i) naming
+    row i of its block."""
+    row = int(np.argmax(viol))
+    amount = float(viol[row])
+    for name, size, label in blocks:
+        if row < size:
+            return Violation(name, label(row), amount)
+        row -= size
+    raise AssertionError("row outside every block")
+
+
+@dataclass(frozen=True)
+class Layout:
+    """The decision vector, declared once: its named parts in order, each (name, size, scale):
+    IPOPT solves for x / scale, so that every part is of order one."""
+
+    parts: tuple[tuple[str, int, float], ...]
+
+    def slice(self, name: str) -> slice:
+        start = 0
+        for part, size, _ in self.parts:
+            if part == name:
+                return slice(start, start + size)
+            start += size
+        raise KeyError(name)
+
+    @property
+    def size(self) -> int:
+        return sum(size for _, size, _ in self.parts)
+
+    @property
+    def scale(self) -> np.ndarray:
+        return np.concatenate([np.full(size, sc, dtype=float) for _, size, sc in self.parts])
+
+    def join(self, values: dict) -> np.ndarray:
+        """One vector from each part's values (arrays of its size, or a scalar for all)."""
+        return np.concatenate(
+            [np.broadcast_to(np.asarray(values[p], dtype=float), (n,)) for p, n, _ in self.parts]
+        )
+
+
 @dataclass(frozen=True)
 class SolveStats:
     status: SolveStatus
@@ -397,17 +455,22 @@ class BuiltNLP:
         self.n_pivot = pivot_vel.numel()
         x = ca.vertcat(x_main, pivot_vel, *sway_vars)
         size = nj * (n - 1)
-        self._scale = np.concatenate(
-            [
-                np.full(n, sc["h"]),
-                np.full(size, sc["P"]),
-                np.full(size, sc["V"]),
-                np.full(size, sc["A"]),
-                np.full(nj * n, sc["J"]),
-                np.ones(nj * len(lifted) + self.n_pivot),
-                np.ones(4 * len(sway_vars)),  # scaled by the pendulum length, see sway_scale
-            ]
+        # the order of x above; the sway states are scaled by the pendulum length in their
+        # rows (_sway_scale), not here
+        self.layout = Layout(
+            (
+                ("h", n, sc["h"]),
+                ("P", size, sc["P"]),
+                ("V", size, sc["V"]),
+                ("A", size, sc["A"]),
+                ("J", nj * n, sc["J"]),
+                ("samples", nj * len(lifted), 1.0),
+                ("pivot", self.n_pivot, 1.0),
+                ("sway", 4 * len(sway_vars), 1.0),
+            )
         )
+        assert self.layout.size == x.numel()
+        self._scale = self.layout.scale
         par = ca.vertcat(q0, qf, ca.vec(obs), w_a, c_radius, c_half)
         if shape.sway:
             self._sway_fn = ca.Function("sway_states", [x_main, par, sway_par], explicit)
@@ -416,21 +479,19 @@ class BuiltNLP:
                 self._band_fn = ca.Function("band_ends", [x, par], [ca.horzcat(*band_ends)])
         self.n_x, self.n_g, self.n_p = x.numel(), g.numel(), par.numel()
         self._g_fn = ca.Function("g", [x, par], [g])
-        opts = {
-            "ipopt.print_level": 0,
-            "ipopt.sb": "yes",
-            "print_time": False,
-            "ipopt.max_iter": defaults.IPOPT_MAX_ITER,
-            "ipopt.tol": defaults.IPOPT_TOL,
-            "ipopt.constr_viol_tol": defaults.SOLVE_FEASIBILITY_TOL,
-            "ipopt.max_wall_time": defaults.MAX_DEADLINE,
-            "ipopt.mu_strategy": "adaptive",
-            # measured on the reference case: MUMPS's own scaling of the KKT matrix took 45 %
-            # of its time, IPOPT's step is as good without it (the same iterates); the residual
-            # check of each step is skipped too (MUMPS solves these systems to full accuracy)
-            "ipopt.mumps_scaling": 0,
-            "ipopt.fast_step_computation": "yes",
-        }
+        opts = ipopt_options(
+            defaults.IPOPT_MAX_ITER,
+            **{
+                "ipopt.constr_viol_tol": defaults.SOLVE_FEASIBILITY_TOL,
+                "ipopt.mu_strategy": "adaptive",
+                # measured on the reference case: MUMPS's own scaling of the KKT matrix took
+                # 45 % of its time, IPOPT's step is as good without it (the same iterates); the
+                # residual check of each step is skipped too (MUMPS solves these systems to full
+                # accuracy)
+                "ipopt.mumps_scaling": 0,
+                "ipopt.fast_step_computation": "yes",
+            },
+        )
         if not shape.sway:
             # IPOPT's barrier update never falls back to its monotone mode. Measured on the 14
             # two-post scenes of bench/scenes.py: 14 solved instead of 13, median plan 7.7
@@ -591,27 +652,33 @@ class BuiltNLP:
     # --- numbers of one problem -------------------------------------------------------------
     def bounds(self, prob: Problem) -> tuple[np.ndarray, ...]:
         lim = prob.limits
-        n, nj = self.n, self.nj
-        lbx = np.concatenate(
-            [
-                np.full(n, 1e-3),
-                np.tile(lim.position_lower, n - 1),
-                np.tile(-lim.velocity, n - 1),
-                # the acceleration is linear on a segment: bounded at the knots, it is bounded
-                np.tile(-lim.accel, n - 1),
-                np.tile(-lim.jerk, n),
-                np.tile(lim.position_lower, self.n_samples),
-            ]
-        )
-        ubx = -lbx
-        ubx[lbx.size - nj * self.n_samples :] = np.tile(lim.position_upper, self.n_samples)
+        n, m = self.n, self.n_samples
+        sway = np.zeros(0)
         if self.shape.sway:
             peak = self._sway(prob).peak / SWAY_SCALE[0]  # |u| <= L peak, in units of 0.1 L
-            free = np.full(self.n_pivot, np.inf)
             sway = np.tile([peak, np.inf, peak, np.inf], self.n_sway // 4)
-            lbx, ubx = np.concatenate([lbx, -free, -sway]), np.concatenate([ubx, free, sway])
-        ubx[:n] = 60.0
-        ubx[n : n + nj * (n - 1)] = np.tile(lim.position_upper, n - 1)
+        # the acceleration is linear on a segment: bounded at the knots, it is bounded
+        lower = {
+            "h": 1e-3,
+            "P": np.tile(lim.position_lower, n - 1),
+            "V": np.tile(-lim.velocity, n - 1),
+            "A": np.tile(-lim.accel, n - 1),
+            "J": np.tile(-lim.jerk, n),
+            "samples": np.tile(lim.position_lower, m),
+            "pivot": -np.inf,
+            "sway": -sway,
+        }
+        upper = {
+            "h": 60.0,
+            "P": np.tile(lim.position_upper, n - 1),
+            "V": np.tile(lim.velocity, n - 1),
+            "A": np.tile(lim.accel, n - 1),
+            "J": np.tile(lim.jerk, n),
+            "samples": np.tile(lim.position_upper, m),
+            "pivot": np.inf,
+            "sway": sway,
+        }
+        lbx, ubx = self.layout.join(lower), self.layout.join(upper)
         table = {
             "eq": (0.0, 0.0),
             "tilt": (math.cos(defaults.TILT_NLP_FRACTION * lim.tilt_tolerance), np.inf),
@@ -694,7 +761,7 @@ class BuiltNLP:
                     self._sample_configs(traj).ravel(),
                 ]
             )
-            / self._scale[: self.n_x - self.n_sway - self.n_pivot]
+            / self._scale[: self.layout.slice("samples").stop]
         )
         if not self.shape.sway:
             return main
@@ -712,15 +779,14 @@ class BuiltNLP:
         return traj.evaluate(np.array(t[:-1]))[0]
 
     def unpack(self, x: np.ndarray, prob: Problem) -> SplineTrajectory:
-        n, nj = self.n, self.nj
+        nj = self.nj
         x = x * self._scale
-        k = n * 0 + n
-        size = nj * (n - 1)
-        h = x[:n]
-        pi = x[k : k + size].reshape(n - 1, nj)
-        vi = x[k + size : k + 2 * size].reshape(n - 1, nj)
-        ai = x[k + 2 * size : k + 3 * size].reshape(n - 1, nj)
-        jerks = x[k + 3 * size : k + 3 * size + n * nj].reshape(n, nj)
+
+        def part(name):
+            return x[self.layout.slice(name)].reshape(-1, nj)
+
+        h = x[self.layout.slice("h")]
+        pi, vi, ai, jerks = part("P"), part("V"), part("A"), part("J")
         z = np.zeros((1, nj))
         return SplineTrajectory(
             durations=h.copy(),
@@ -737,12 +803,7 @@ class BuiltNLP:
         bound_viol = float(np.max(np.maximum(lbx - x, 0.0) + np.maximum(x - ubx, 0.0)))
         if viol.size == 0 or viol.max() <= 0.0:
             return Violation("bounds", "decision variables", bound_viol) if bound_viol > 0 else None
-        row = int(np.argmax(viol))
-        for b in self.blocks:
-            if row < len(b.rows):
-                return Violation(b.name, b.labels[row], float(viol.max()))
-            row -= len(b.rows)
-        raise AssertionError("row outside every block")
+        return worst_row(viol, [(b.name, len(b.rows), b.labels.__getitem__) for b in self.blocks])
 
     def _build_solver(self, warm: bool, exact: bool, functions: dict) -> ca.Function:
         """IPOPT on this NLP started from a guess, or (``warm``) from a previous primal-dual

@@ -42,7 +42,15 @@ import numpy as np
 from scipy.interpolate import BSpline
 
 from planner import defaults, shaping
-from planner.nlp import IPOPT_STATUS, DeadlineCallback, Limits, SolveStatus, Violation
+from planner.nlp import (
+    IPOPT_STATUS,
+    DeadlineCallback,
+    Limits,
+    SolveStatus,
+    Violation,
+    ipopt_options,
+    worst_row,
+)
 from planner.retime import spline_casadi, spline_parameters
 from planner.spline import SplineTrajectory
 from robots.base import Robot
@@ -203,16 +211,10 @@ class _Built:
         )
         x = ca.vertcat(s_in, ca.vec(q_m))
         self.n_x = x.numel()
-        opts = {
-            "expand": True,
-            "print_time": False,
-            "ipopt.print_level": 0,
-            "ipopt.sb": "yes",
-            "ipopt.max_iter": defaults.SHAPE_TIMING_MAX_ITER,
-            "ipopt.tol": defaults.IPOPT_TOL,
-            "ipopt.max_wall_time": defaults.MAX_DEADLINE,
-            "ipopt.mumps_pivot_order": defaults.SHAPE_TIMING_MUMPS_ORDER,
-        }
+        opts = ipopt_options(
+            defaults.SHAPE_TIMING_MAX_ITER,
+            **{"expand": True, "ipopt.mumps_pivot_order": defaults.SHAPE_TIMING_MUMPS_ORDER},
+        )
         self.g_fn = ca.Function("shaped_timing_rows", [x, par], [g])
         self.stop = DeadlineCallback(self.n_x, g.numel(), self.n_par)
         opts["iteration_callback"] = self.stop
@@ -227,15 +229,13 @@ class _Built:
         viol = np.maximum(lbg - g, 0.0) + np.maximum(g - ubg, 0.0)
         if viol.size == 0 or viol.max() <= defaults.SOLVE_FEASIBILITY_TOL:
             return None
-        row = int(np.argmax(viol))
-        amount = float(viol[row])
-        for name, size in self.blocks:
-            if row < size:
-                per = {"pose": 6, "velocity": self.nj, "jerk": self.nj}.get(name, 1)
-                what = "step" if name in ("velocity", "jerk") else "sample"
-                return Violation(name, f"{what} {row // per}", amount)
-            row -= size
-        raise AssertionError("row outside every block")
+
+        def labeller(name):
+            per = {"pose": 6, "velocity": self.nj, "jerk": self.nj}.get(name, 1)
+            what = "step" if name in ("velocity", "jerk") else "sample"
+            return lambda row: f"{what} {row // per}"
+
+        return worst_row(viol, [(name, size, labeller(name)) for name, size in self.blocks])
 
     def bounds(self, n_end: int, big_s: float, lim: Limits):
         """lbx, ubx, lbg, ubg with the input at S from step n_end on."""
