@@ -6,9 +6,14 @@ import math
 
 import numpy as np
 
+from planner import defaults
 from planner.pendulum import Pendulum
 
 SEED_PENDULUM = Pendulum(length=0.2)  # seed 000 section 3.1: omega 7.0 rad/s, zeta 0
+# the deadline of every test plan: the longest a request may ask for, because the deadline
+# decides which repairs a plan has time for (the re-timing NLP, dp's horizons), and a test's
+# result must not depend on how fast or how loaded the machine is
+TEST_DEADLINE = defaults.MAX_DEADLINE
 
 
 def rest_to_rest(distance: float = 0.5, duration: float = 1.0, dt: float = 0.01, axis: int = 0):
@@ -50,7 +55,7 @@ def seed_reference_spec(**overrides):
         liquid=SEED_PENDULUM,
         suppression=Suppression("none"),
         segments=6,
-        deadline=60.0,
+        deadline=TEST_DEADLINE,
     )
     fields.update(overrides)
     return PlanSpec(**fields)

@@ -5,7 +5,7 @@ import pathlib
 import pytest
 
 from api import schemas
-from tests.factories import seed_reference_request
+from tests.factories import TEST_DEADLINE, seed_reference_request
 
 EXAMPLES = pathlib.Path(__file__).parents[2] / "examples"
 
@@ -178,7 +178,7 @@ def _verified_container_plan(client, suppression: dict, residual: float) -> dict
         client,
         liquid={"container": {"radius": 0.075, "fill_height": 0.17}},
         suppression=suppression,
-        deadline=60,
+        deadline=TEST_DEADLINE,
     )
     assert r.status_code == 200, r.text
     body = r.json()

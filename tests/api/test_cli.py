@@ -7,7 +7,7 @@ import sys
 import pytest
 
 from planner import defaults
-from tests.factories import seed_reference_request
+from tests.factories import TEST_DEADLINE, seed_reference_request
 
 
 def _cli(*args, stdin: str | None = None):
@@ -35,7 +35,10 @@ def test_a_bad_request_prints_the_error_body_and_exits_2():
 @pytest.mark.slow
 def test_a_plan_prints_the_response():
     req = seed_reference_request(
-        obstacles=[], suppression={"method": "none"}, deadline=60, include={"knots": False}
+        obstacles=[],
+        suppression={"method": "none"},
+        deadline=TEST_DEADLINE,
+        include={"knots": False},
     )
     r = _cli("plan", "-", stdin=json.dumps(req))
     assert r.returncode == 0, r.stdout + r.stderr

@@ -6,6 +6,7 @@ import pathlib
 import pytest
 
 from robots import registry
+from tests.factories import TEST_DEADLINE
 
 SCARA = (pathlib.Path(__file__).parents[1] / "data" / "scara.urdf").read_text()
 
@@ -25,7 +26,7 @@ def _scara(**overrides):
         "start": {"position": [0.5, -0.3, 0.3], "yaw": 0.0},
         "goal": {"position": [0.3, 0.5, 0.35], "yaw": 1.0},
         "suppression": {"method": "shape"},
-        "deadline": 60,
+        "deadline": TEST_DEADLINE,
     }
 
 

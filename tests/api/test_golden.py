@@ -9,7 +9,7 @@ import pathlib
 import pytest
 from syrupy.extensions.json import JSONSnapshotExtension
 
-from tests.factories import seed_reference_request
+from tests.factories import TEST_DEADLINE, seed_reference_request
 
 CONTAINER = {"container": {"radius": 0.075, "fill_height": 0.17}}
 CASES = {
@@ -55,7 +55,7 @@ def snapshot_json(snapshot):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(CASES))
 def test_golden_plan(client, snapshot_json, name):
-    r = client.post("/v1/plans", json=seed_reference_request(deadline=60.0, **CASES[name]))
+    r = client.post("/v1/plans", json=seed_reference_request(deadline=TEST_DEADLINE, **CASES[name]))
     assert r.status_code == 200, r.text
     assert _stable(_without_build_note(r.json())) == snapshot_json
 
@@ -64,6 +64,6 @@ def test_golden_plan(client, snapshot_json, name):
 @pytest.mark.parametrize("name", ROBOT_EXAMPLES)
 def test_golden_robot_example(client, snapshot_json, name):
     req = json.loads((EXAMPLES / f"{name}.json").read_text())
-    r = client.post("/v1/plans", json={**req, "deadline": 60.0})
+    r = client.post("/v1/plans", json={**req, "deadline": TEST_DEADLINE})
     assert r.status_code == 200, r.text
     assert _stable(_without_build_note(r.json())) == snapshot_json

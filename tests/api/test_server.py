@@ -11,7 +11,7 @@ from pathlib import Path
 import httpx
 import pytest
 
-from tests.factories import SCENE_4, seed_reference_request
+from tests.factories import SCENE_4, TEST_DEADLINE, seed_reference_request
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -108,7 +108,9 @@ def test_docker_install_command_in_a_fresh_venv(tmp_path):
     run_dir.mkdir()
     proc, url = start_server(py, run_dir, {"SLOSH_WARMUP": "0"})
     try:
-        req = seed_reference_request(obstacles=[], deadline=60.0, suppression={"method": "shape"})
+        req = seed_reference_request(
+            obstacles=[], deadline=TEST_DEADLINE, suppression={"method": "shape"}
+        )
         r = httpx.post(f"{url}/v1/plans", json=req, timeout=120)
         assert r.status_code == 200, r.text
         assert r.json()["metrics"]["residual_sway_deg"] < 1.0

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from tests.factories import seed_reference_request
+from tests.factories import TEST_DEADLINE, seed_reference_request
 
 PERIOD_PENDULUM = 2 * math.pi / math.sqrt(9.81 / 0.2)
 
@@ -14,7 +14,7 @@ def reference_shaped(client):
     r = client.post(
         "/v1/plans",
         json=seed_reference_request(
-            deadline=60.0, suppression={"method": "shape", "shaper": "zvd"}
+            deadline=TEST_DEADLINE, suppression={"method": "shape", "shaper": "zvd"}
         ),
     )
     assert r.status_code == 200, r.text
@@ -57,7 +57,7 @@ def test_seed_container_adds_about_one_slosh_period(client):
     r = client.post(
         "/v1/plans",
         json=seed_reference_request(
-            deadline=60.0,
+            deadline=TEST_DEADLINE,
             obstacles=[],
             liquid={"container": {"radius": 0.075, "fill_height": 0.17}},
             suppression={"method": "shape", "shaper": "zvd"},

@@ -10,7 +10,7 @@ from scipy.interpolate import CubicSpline
 
 from planner import defaults
 from planner.slosh import Container, modes
-from tests.factories import seed_reference_request
+from tests.factories import TEST_DEADLINE, seed_reference_request
 
 
 def _plan(client, **overrides):
@@ -64,7 +64,7 @@ def test_a_full_container_is_carried_without_spilling(client, method):
     ("shape"); the plan is slowed until the wave stays below 7 mm, and says so."""
     cup = Container(radius=0.075, fill_height=0.17, height=0.18)
     liquid = {"container": {"radius": 0.075, "fill_height": 0.17, "height": 0.18}}
-    r = _plan(client, liquid=liquid, suppression={"method": method}, deadline=60)
+    r = _plan(client, liquid=liquid, suppression={"method": method}, deadline=TEST_DEADLINE)
     assert r.status_code == 200, r.text
     body = r.json()
     m = body["metrics"]

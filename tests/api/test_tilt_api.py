@@ -4,11 +4,13 @@ joints, upright at rest, and the liquid hardly moves relative to the container."
 import numpy as np
 
 from robots import registry
-from tests.factories import seed_reference_request
+from tests.factories import TEST_DEADLINE, seed_reference_request
 
 
 def test_a_tilted_plan_returns_the_axes_its_joints_give(client):
-    body = seed_reference_request(suppression={"method": "shape", "tilt": True}, deadline=60)
+    body = seed_reference_request(
+        suppression={"method": "shape", "tilt": True}, deadline=TEST_DEADLINE
+    )
     r = client.post("/v1/plans", json=body)
     assert r.status_code == 200, r.text
     out = r.json()
