@@ -38,6 +38,7 @@ bench: $(VENV)/.installed-bench
 	$(BIN)/python bench/rotation.py
 	$(BIN)/python bench/methods.py
 	$(BIN)/python bench/scenes.py
+	$(BIN)/python bench/motion_laws.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache
