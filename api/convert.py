@@ -108,18 +108,18 @@ def plan_spec(req: schemas.PlanRequest, default_deadline: float = defaults.DEADL
     )
 
 
-def _round(x: np.ndarray, digits: int = 5) -> list:
+def rounded(x: np.ndarray, digits: int = 5) -> list:
     return np.round(np.asarray(x, dtype=float), digits).tolist()
 
 
 def _sway_out(r: PlanResult, allowed: float | None) -> schemas.SwayOut:
     return schemas.SwayOut(
-        times=_round(r.sway_times, 4),
-        sway_deg=_round(r.sway_deg, 4),
-        unshaped_times=_round(r.sway_unshaped_times, 4),
-        unshaped_sway_deg=_round(r.sway_unshaped_deg, 4),
-        wave_times=_round(r.wave_times, 4),
-        wave_height=_round(r.wave_height, 6),
+        times=rounded(r.sway_times, 4),
+        sway_deg=rounded(r.sway_deg, 4),
+        unshaped_times=rounded(r.sway_unshaped_times, 4),
+        unshaped_sway_deg=rounded(r.sway_unshaped_deg, 4),
+        wave_times=rounded(r.wave_times, 4),
+        wave_height=rounded(r.wave_height, 6),
         wave_allowed=allowed,
     )
 
@@ -174,8 +174,8 @@ def plan_response(
         capsules=schemas.CapsulesOut(
             names=list(r.capsule_names),
             radii=r.capsule_radii.tolist(),
-            a=_round(r.capsule_a),
-            b=_round(r.capsule_b),
+            a=rounded(r.capsule_a),
+            b=rounded(r.capsule_b),
         )
         if include.capsules
         else None,

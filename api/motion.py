@@ -279,10 +279,6 @@ def spec_of(req: MotionLawRequest) -> design.MotionSpec:
     )
 
 
-def _rows(x: np.ndarray, digits: int = 9) -> list:
-    return np.round(np.asarray(x, dtype=float), digits).tolist()
-
-
 def _norm_max(x: np.ndarray) -> float:
     return float(np.linalg.norm(x, axis=1).max())
 
@@ -315,10 +311,10 @@ def _slosh_out(r: design.MotionLaw, include: bool) -> MotionSlosh:
             )
             for s in p.stops
         ],
-        times=_rows(wave.times[pick], 6) if include else None,
-        wave_model=_rows(wave.model[pick], 7) if include else None,
-        wave_pendulum=_rows(wave.pendulum[pick], 7) if include else None,
-        sway_deg=_rows(np.degrees(p.angles[pick]), 5) if include else None,
+        times=convert.rounded(wave.times[pick], 6) if include else None,
+        wave_model=convert.rounded(wave.model[pick], 7) if include else None,
+        wave_pendulum=convert.rounded(wave.pendulum[pick], 7) if include else None,
+        sway_deg=convert.rounded(np.degrees(p.angles[pick]), 5) if include else None,
     )
 
 
@@ -326,7 +322,7 @@ def _orientation(axes: np.ndarray | None) -> list | None:
     if axes is None:
         return None
     frames = container_rotations(np.zeros(axes.shape[0]), axes)
-    return _rows(Rotation.from_matrix(frames).as_quat())
+    return convert.rounded(Rotation.from_matrix(frames).as_quat(), 9)
 
 
 def response_of(req: MotionLawRequest, r: design.MotionLaw) -> MotionLawResponse:
@@ -334,11 +330,11 @@ def response_of(req: MotionLawRequest, r: design.MotionLaw) -> MotionLawResponse
     samples = None
     if req.include.samples:
         samples = MotionSamples(
-            times=_rows(r.times, 6),
-            position=_rows(r.positions),
-            velocity=_rows(r.velocities, 7),
-            acceleration=_rows(r.accelerations, 5),
-            jerk=_rows(r.jerks, 3),
+            times=convert.rounded(r.times, 6),
+            position=convert.rounded(r.positions, 9),
+            velocity=convert.rounded(r.velocities, 7),
+            acceleration=convert.rounded(r.accelerations, 5),
+            jerk=convert.rounded(r.jerks, 3),
             orientation=_orientation(r.axes),
         )
     return MotionLawResponse(

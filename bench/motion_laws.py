@@ -224,8 +224,8 @@ def fir_window():
     spec = design.MotionSpec(
         points=STROKE, container=LARGE, method="none", duration=1.0, n_modes=1, allow_spill=True
     )
-    plain = design.design(spec).prediction.residual_wave_model
-    mode = design.design(spec).mode
+    base = design.design(spec)
+    plain, mode = base.prediction.residual_wave_model, base.mode
     omega_d = mode.omega * math.sqrt(1.0 - mode.zeta**2)
     for name, omega, zeta in (("box (eq. 13)", omega_d, 0.0), ("exponential", None, None)):
         r = design.design(replace(spec, method="fir", omega=omega, zeta=zeta))

@@ -8,12 +8,11 @@ on the result (``prediction``).
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from planner import defaults, spill, tilt
+from planner import defaults, shaping, spill, tilt
 from planner.errors import InvalidInput, VerificationFailed, WouldSpill
 from planner.motion import filters, laws
 from planner.motion.prediction import Prediction, predict
@@ -188,9 +187,10 @@ def _too_short(spec: MotionSpec, filt, known: float | None) -> str:
     )
 
 
-def _verify(positions: np.ndarray, spec: MotionSpec, j: np.ndarray) -> None:
+def _verify(positions: np.ndarray, spec: MotionSpec, j: np.ndarray, legs, reports) -> None:
     """The independent end checks: the samples start and end at the first and last point and at
-    rest there, and every waypoint with a stop is held for its stop."""
+    rest there, and every waypoint with a stop is held for its stop (``legs``: the points and
+    stop of each leg, ``reports``: where each starts)."""
     pts = np.asarray(spec.points, dtype=float)
     scale = max(float(np.max(np.abs(pts))), 1.0)
     faults = []
@@ -205,6 +205,10 @@ def _verify(positions: np.ndarray, spec: MotionSpec, j: np.ndarray) -> None:
         faults.append("the motion is not at rest at its ends (a step in its first or last sample)")
     if not np.all(np.isfinite(positions)):
         faults.append("the motion has non-finite samples")
+    for (points, dwell), nxt in zip(legs[:-1], reports[1:], strict=True):
+        held = positions[nxt.start - int(round(dwell / spec.dt)) : nxt.start + 1]
+        if np.max(np.abs(held - points[-1])) > 1e-9 * scale:
+            faults.append(f"the motion is not at rest at {points[-1]} for its {dwell} s stop")
     if faults:
         raise VerificationFailed("; ".join(faults), field="motion")
 
@@ -233,7 +237,7 @@ def design(spec: MotionSpec) -> MotionLaw:
         )
     omega = mode.omega if spec.omega is None else spec.omega
     zeta = mode.zeta if spec.zeta is None else spec.zeta
-    period = 2.0 * math.pi / (omega * math.sqrt(1.0 - zeta**2))
+    period = shaping.damped_period(omega, zeta)
     filt = None
     if spec.method not in ("none", "fir"):
         filt = filters.design(spec.method, omega, zeta, spec.tau)
@@ -268,7 +272,7 @@ def design(spec: MotionSpec) -> MotionLaw:
     pos3 = _spatial(positions)
     pend = Pendulum.from_mode(mode, spec.container.gravity)
     axes = tilt.compensation_axes(times, pos3, pend) if spec.tilt else None
-    _verify(positions, spec, j)
+    _verify(positions, spec, j, legs, reports)
     prediction = predict(times, pos3, axes, spec.container, pend, reports, spec)
     rim = spill.check(prediction.wave, spec.container, spec.spill_margin)
     if not (rim.ok or spec.allow_spill):

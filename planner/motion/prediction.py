@@ -80,13 +80,14 @@ def predict(times, positions, axes, container: Container, pend: Pendulum, legs, 
         angles = relative_angles(sway.directions, np.vstack([axes, rest]))
     angles = np.interp(wave.times, sway.times, angles)
     stops = []
+    inner = [k for k, s in enumerate(spec.stops) if s is not None and 0 < k < len(spec.stops) - 1]
     for i, (leg, nxt) in enumerate(zip(legs[:-1], legs[1:], strict=True)):
         arrival = leg.start * spec.dt + leg.duration
         departure = nxt.start * spec.dt
         inside = (wave.times >= arrival - 1e-12) & (wave.times <= departure + 1e-12)
         stops.append(
             StopReport(
-                waypoint=_stop_waypoint(spec, i),
+                waypoint=inner[i],
                 arrival=arrival,
                 departure=departure,
                 wave=float(wave.height[inside].max()) if inside.any() else math.nan,
@@ -94,9 +95,3 @@ def predict(times, positions, axes, container: Container, pend: Pendulum, legs, 
             )
         )
     return Prediction(wave, sway, angles, tuple(stops))
-
-
-def _stop_waypoint(spec, i: int) -> int:
-    """Index of the waypoint of the i-th inner stop."""
-    inner = [k for k, s in enumerate(spec.stops) if s is not None and 0 < k < len(spec.stops) - 1]
-    return inner[i]

@@ -43,11 +43,12 @@ def plan(spec: PlanSpec) -> PlanResult:
     """Plan, suppress, verify: a trajectory is returned only after every check passed."""
     t_begin = time.perf_counter()
     deadline = t_begin + spec.deadline
-    p = inputs.prepare(spec)
+    p = inputs.prepare(spec, deadline)
+    ctx = p.context
     t_ik = time.perf_counter()
-    cands = candidates.solve_nlp(p.robot, p.q0, p.qf, p.spec, p.lim, deadline)
+    cands = candidates.solve_nlp(ctx.robot, ctx.q0, ctx.qf, ctx.spec, ctx.lim, deadline)
     t_nlp = time.perf_counter()
-    outcome, wave, notes = rim.keep_in(p.context(deadline), cands)
+    outcome, wave, notes = rim.keep_in(ctx, cands)
     marks = (t_begin, t_ik, t_nlp, time.perf_counter())
     return result.assemble(p, outcome, wave, notes, marks)
 

@@ -187,26 +187,13 @@ def check_freeboard(spec: PlanSpec) -> None:
 
 @dataclass(frozen=True)
 class Prepared:
-    """A request made ready to plan: robot (``loaded``: the note of a newly loaded custom robot,
-    else empty), spec (its segments filled in), joint limits, the liquid's pendulum, start and
-    goal joints q0, qf: (n_joints,) [rad], the dense grid's period dt [s] and the response's
-    stride k on it."""
+    """A request made ready to plan: the context every later step reads (its spec with the
+    segments filled in), ``loaded``: the note of a newly loaded custom robot (else empty), and
+    the response's stride k on the dense grid."""
 
-    robot: Robot
+    context: Context
     loaded: str
-    spec: PlanSpec
-    lim: nlp.Limits
-    pend: Pendulum
-    q0: np.ndarray
-    qf: np.ndarray
-    dt: float
     k: int
-
-    def context(self, deadline: float) -> Context:
-        """The context of the suppression steps, against ``deadline`` (a perf_counter time)."""
-        return Context(
-            self.robot, self.spec, self.lim, self.pend, self.q0, self.qf, self.dt, deadline
-        )
 
 
 def _check_names(spec: PlanSpec) -> None:
@@ -224,8 +211,9 @@ def _check_names(spec: PlanSpec) -> None:
         )
 
 
-def prepare(spec: PlanSpec) -> Prepared:
-    """Step 1: every check of the request that needs no NLP, in the order a user fixes them."""
+def prepare(spec: PlanSpec, deadline: float) -> Prepared:
+    """Step 1: every check of the request that needs no NLP, in the order a user fixes them;
+    ``deadline``: the plan's (a perf_counter time)."""
     _check_names(spec)
     robot, loaded = robot_of(spec.robot)
     if spec.segments is None:
@@ -241,4 +229,4 @@ def prepare(spec: PlanSpec) -> Prepared:
             "start and goal are the same configuration: nothing to plan", field="goal"
         )
     dt, k = fine_dt(spec.sample_period)
-    return Prepared(robot, loaded, spec, lim, pend, q0, qf, dt, k)
+    return Prepared(Context(robot, spec, lim, pend, q0, qf, dt, deadline), loaded, k)

@@ -20,7 +20,8 @@ def assemble(p: Prepared, outcome, wave, spill_notes: list, marks: tuple) -> Pla
     """The PlanResult of a verified outcome; ``wave``: its spill report (None for a pendulum);
     ``marks``: perf_counter times of the plan's start, and of the end of its input checks, of
     its NLP and of its suppression."""
-    robot, spec, pend, dt, k = p.robot, p.spec, p.pend, p.dt, p.k
+    ctx = p.context
+    robot, spec, pend, dt, k = ctx.robot, ctx.spec, ctx.pend, ctx.dt, p.k
     best, final, unshaped, report, sway = (
         outcome.candidate,
         outcome.final,

@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from planner.errors import InvalidInput, WouldSpill
+from planner.errors import InvalidInput, VerificationFailed, WouldSpill
 from planner.motion import design
 from planner.slosh import Container
 
@@ -116,3 +116,16 @@ def test_a_motion_that_would_spill_is_refused_unless_asked_for():
     assert "mm wave" in e.value.message and "allow_spill" in e.value.message
     r = _law("none", duration=0.5, allow_spill=True)
     assert not r.spill.ok and r.spill.worst > LARGE.freeboard
+
+
+def test_the_end_checks_catch_a_stop_that_is_not_held():
+    pts = np.array([[0.0, 0.0, 0.0], [0.5, 0.0, 0.0], [0.5, 0.5, 0.0]])
+    spec = design.MotionSpec(points=pts, stops=(None, 1.0, None), container=LARGE, method="zv")
+    r = design.design(spec)
+    legs = design._legs(spec)
+    design._verify(r.positions, spec, r.jerks, legs, r.legs)  # the real motion passes
+    moved = r.positions.copy()
+    moved[r.legs[1].start - 10] += 1e-3  # a millimetre off during the stop
+    with pytest.raises(VerificationFailed) as e:
+        design._verify(moved, spec, r.jerks, legs, r.legs)
+    assert "1.0 s stop" in e.value.message
