@@ -69,7 +69,19 @@ def _motion_law(args) -> int:
     )
 
 
+def single_threaded_blas() -> None:
+    """One BLAS/OpenMP thread unless the caller chose otherwise: the NLP's sparse linear algebra
+    (MUMPS) is small and fast single-threaded, and threaded BLAS on a 2-core machine only spins
+    (measured: ~10x the system time, no wall-time gain). Effective only before numpy is first
+    imported, so the entry points call it first; the worker processes inherit it."""
+    import os
+
+    for var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS"):
+        os.environ.setdefault(var, "1")
+
+
 def main(argv: list[str] | None = None) -> int:
+    single_threaded_blas()
     from planner import defaults
 
     fmt = argparse.ArgumentDefaultsHelpFormatter

@@ -24,8 +24,9 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 import robots
 import robots.registry
 from api import convert, motion, schemas
-from planner import defaults, nlp, pipeline, slosh, workers
+from planner import defaults, nlp, pipeline, slosh
 from planner.errors import DeadlineExceeded, PlannerError
+from planner.runtime import Runtime
 
 log = logging.getLogger("slosh_planner")
 
@@ -51,8 +52,9 @@ class Settings:
 
 
 class _State:
-    def __init__(self, settings: Settings) -> None:
+    def __init__(self, settings: Settings, rt: Runtime) -> None:
         self.settings = settings
+        self.runtime = rt  # the build caches and the guess workers of every plan
         self.executor = ThreadPoolExecutor(max_workers=settings.workers, thread_name_prefix="plan")
         self.in_flight = 0
         self.ready = asyncio.Event()
@@ -66,37 +68,36 @@ def _warm_shapes() -> list[tuple[str, nlp.Shape]]:
     return out
 
 
-def _warm_up() -> None:
+def _warm_up(rt: Runtime) -> None:
     """Build the default shapes here and in every guess worker (they build theirs meanwhile)."""
-    workers.start(wait=False)
-    for robot_name, shape in _warm_shapes():
-        nlp.get(robots.get(robot_name), shape)
-    workers.start()
+    rt.workers.start(wait=False)
+    for robot_name, shape in rt.warm:
+        nlp.get(robots.get(robot_name), shape, rt)
+    rt.workers.start()
 
 
 @asynccontextmanager
 async def lifespan(app: FastAPI):
-    state = _State(Settings())
+    settings = Settings()
+    if settings.robots_dir:
+        added = robots.registry.load_directory(settings.robots_dir)
+        log.info("robots from %s: %s", settings.robots_dir, ", ".join(added) or "none")
+    warm = _warm_shapes() if settings.warmup else ()
+    rt = Runtime(settings.guess_processes, warm=warm, robots_dir=settings.robots_dir)
+    state = _State(settings, rt)
     app.state.planner = state
-    if state.settings.robots_dir:
-        added = robots.registry.load_directory(state.settings.robots_dir)
-        log.info("robots from %s: %s", state.settings.robots_dir, ", ".join(added) or "none")
-    warm = _warm_shapes() if state.settings.warmup else ()
-    workers.configure(
-        state.settings.guess_processes, warm=warm, robots_dir=state.settings.robots_dir
-    )
     loop = asyncio.get_running_loop()
 
     async def warm():
         if state.settings.warmup:
-            await loop.run_in_executor(state.executor, _warm_up)
+            await loop.run_in_executor(state.executor, _warm_up, rt)
         state.ready.set()
 
     task = asyncio.create_task(warm())
     yield
     task.cancel()
     state.executor.shutdown(wait=False, cancel_futures=True)
-    workers.shutdown()
+    rt.close()
 
 
 app = FastAPI(
@@ -299,7 +300,9 @@ PLAN_METRICS = {
 }
 QUEUE_DEPTH = Gauge("slosh_queue_depth", "plans in progress or waiting")
 NLP_CACHE = Gauge("slosh_nlp_cache_size", "NLPs built and kept by the server process")
-NLP_CACHE.set_function(nlp.cache_size)
+NLP_CACHE.set_function(
+    lambda: len(app.state.planner.runtime.nlps) if hasattr(app.state, "planner") else 0
+)
 
 
 @app.get(
@@ -403,7 +406,7 @@ async def plans(req: schemas.PlanRequest, request: Request):
     state.in_flight += 1
     QUEUE_DEPTH.set(state.in_flight)
     t0 = time.perf_counter()
-    future = loop.run_in_executor(state.executor, pipeline.plan, spec)
+    future = loop.run_in_executor(state.executor, pipeline.plan, spec, state.runtime)
 
     def release(done):
         state.in_flight -= 1

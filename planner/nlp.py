@@ -31,16 +31,16 @@ from __future__ import annotations
 import math
 import threading
 import time
-from collections import OrderedDict
 from dataclasses import dataclass, field, replace
 from enum import Enum
 
 import casadi as ca
 import numpy as np
 
-from planner import defaults
+from planner import cache, defaults, runtime
 from planner.defaults import GRAVITY
 from planner.geometry import Capsule, segment_distance_casadi
+from planner.runtime import Runtime
 from planner.spline import SplineTrajectory
 from robots.base import ContainerGeometry, Robot
 
@@ -912,11 +912,6 @@ def _polynomial_hold() -> ca.Function:
     )
 
 
-_CACHE: OrderedDict[tuple, BuiltNLP] = OrderedDict()  # least recently used first
-_CACHE_LOCK = threading.Lock()  # guards _CACHE and _BUILDING, never held during a build
-_BUILDING: dict[tuple, threading.Lock] = {}
-
-
 def coarse(shape: Shape) -> Shape:
     """The same NLP with COARSE_SAMPLES_PER_SEGMENT collision and tilt samples a segment and the
     exact Hessian: solved first from a structured guess, its solution starts the full NLP (see
@@ -928,22 +923,32 @@ def coarse(shape: Shape) -> Shape:
 
 
 def solve_staged(
-    robot: Robot, shape: Shape, prob: Problem, guess: SplineTrajectory, deadline: float = math.inf
+    robot: Robot,
+    shape: Shape,
+    prob: Problem,
+    guess: SplineTrajectory,
+    deadline: float = math.inf,
+    rt: Runtime | None = None,
 ) -> Solution:
     """Solve ``shape`` from a rough guess in two stages: its coarse NLP from the guess, then the
     full NLP from that solution (from the guess if the coarse one fails). The coarse NLP has a
     third of the FK rows and finds the homotopy class cheaply; the full one then only polishes.
     Measured on the seed reference case: 42 + 25 iterations (0.19 s) instead of 128 (0.70 s)
     and a better optimum (bench/latency.py). See coarse_stage and full_stage."""
-    pre = coarse_stage(robot, shape, prob, guess, deadline)
-    return full_stage(robot, shape, prob, guess, pre, deadline)
+    pre = coarse_stage(robot, shape, prob, guess, deadline, rt)
+    return full_stage(robot, shape, prob, guess, pre, deadline, rt)
 
 
 def coarse_stage(
-    robot: Robot, shape: Shape, prob: Problem, guess: SplineTrajectory, deadline: float = math.inf
+    robot: Robot,
+    shape: Shape,
+    prob: Problem,
+    guess: SplineTrajectory,
+    deadline: float = math.inf,
+    rt: Runtime | None = None,
 ) -> Solution:
     """The first stage of :func:`solve_staged`: the coarse NLP of ``shape`` from ``guess``."""
-    rough, hit = get(robot, coarse(shape))
+    rough, hit = get(robot, coarse(shape), rt)
     return rough.solve(prob, guess, cache_hit=hit, deadline=deadline)
 
 
@@ -954,13 +959,14 @@ def full_stage(
     guess: SplineTrajectory,
     pre: Solution,
     deadline: float = math.inf,
+    rt: Runtime | None = None,
 ) -> Solution:
     """The second stage of :func:`solve_staged`: the full NLP from the coarse solution ``pre``
     (from ``guess`` if ``pre`` failed). The stats add up both stages (iterations, time); a coarse
     solve stopped by the deadline is returned as it is (the full NLP would stop too)."""
     if pre.stats.status is SolveStatus.TIME_LIMIT:
         return pre
-    full, hit = get(robot, shape)
+    full, hit = get(robot, shape, rt)
     start = pre.trajectory if pre.stats.success else guess
     # the approximate Hessian polishes a coarse solution well, but from a raw guess it may
     # stall where the exact one converges (measured: 12 segments, guess inward-deep)
@@ -987,33 +993,9 @@ def same_optimum(a: Solution, b: Solution) -> bool:
     )
 
 
-def get(robot: Robot, shape: Shape) -> tuple[BuiltNLP, bool]:
-    """The NLP of ``shape`` for ``robot``, built on first use; returns (nlp, cache_hit).
-
-    One bounded cache (NLP_CACHE_SIZE entries, the least recently used evicted) keyed by the
-    robot instance and the shape; a build holds only its own key's lock, so a long build never
-    blocks the lookups of other shapes, and two requests of one new shape build it once."""
-    key = (robot.name, id(robot), shape)
-    with _CACHE_LOCK:
-        built = _CACHE.get(key)
-        if built is not None:
-            _CACHE.move_to_end(key)
-            return built, True
-        lock = _BUILDING.setdefault(key, threading.Lock())
-    with lock:
-        with _CACHE_LOCK:
-            built = _CACHE.get(key)
-        if built is not None:  # built meanwhile by the request that held the lock
-            return built, True
-        built = BuiltNLP(robot, shape)
-        with _CACHE_LOCK:
-            _CACHE[key] = built
-            _BUILDING.pop(key, None)
-            while len(_CACHE) > defaults.NLP_CACHE_SIZE:
-                _CACHE.popitem(last=False)
-        return built, False
-
-
-def cache_size() -> int:
-    """How many NLPs this process holds (GET /metrics)."""
-    return len(_CACHE)
+def get(robot: Robot, shape: Shape, rt: Runtime | None = None) -> tuple[BuiltNLP, bool]:
+    """The NLP of ``shape`` for ``robot``, built on first use in ``rt``'s cache (default: this
+    process's runtime); returns (nlp, cache_hit). See planner.cache for the bound, the per-key
+    lock and the key."""
+    rt = rt or runtime.default()
+    return rt.nlps.get(cache.key(robot, shape), lambda: BuiltNLP(robot, shape))

@@ -12,7 +12,6 @@ n = (sin th cos ph, sin ph, -cos th cos ph): th sways in the x-z plane, ph out o
 
 from __future__ import annotations
 
-import functools
 import math
 from dataclasses import dataclass
 
@@ -21,7 +20,7 @@ import numpy as np
 from scipy.integrate import solve_ivp
 from scipy.interpolate import CubicSpline
 
-from planner import defaults
+from planner import cache, defaults
 from planner.errors import InvalidInput
 from planner.slosh import SloshMode
 
@@ -148,7 +147,7 @@ def integrate(
     return sol.y.T
 
 
-@functools.lru_cache(maxsize=8)
+@cache.memo(8)
 def _chunk(substeps: int, n: int) -> ca.Function:
     """(y0 (6,), a (3, n + 1), [1/L, 2 zeta omega, g, h]) -> states (6, n) after each of n
     intervals of length h: ``substeps`` classic RK4 steps an interval, the support acceleration

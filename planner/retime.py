@@ -24,7 +24,6 @@ recursion's gains), repeated until the cost settles.
 
 from __future__ import annotations
 
-import functools
 import math
 import time
 from dataclasses import dataclass
@@ -32,8 +31,9 @@ from dataclasses import dataclass
 import casadi as ca
 import numpy as np
 
-from planner import defaults
+from planner import cache, defaults, runtime
 from planner.pendulum import Pendulum, nonlinear_rhs
+from planner.runtime import Runtime
 from planner.spline import SplineTrajectory
 from robots.base import Robot
 
@@ -128,8 +128,14 @@ class _Model:
     rollout: ca.Function  # (x0, ubar, xbar, K, kff, alpha, par) -> X (7, N), U (1, N)
 
 
-@functools.lru_cache(maxsize=16)
-def _model(robot: Robot, n_segments: int, n_steps: int, n_band: int = 0) -> _Model:
+def _model(robot: Robot, n_segments: int, n_steps: int, n_band: int, rt: Runtime | None) -> _Model:
+    """The compiled model of this structure from ``rt``'s cache (default: this process's)."""
+    rt = rt or runtime.default()
+    key = cache.key(robot, n_segments, n_steps, n_band)
+    return rt.models.get(key, lambda: _build_model(robot, n_segments, n_steps, n_band))[0]
+
+
+def _build_model(robot: Robot, n_segments: int, n_steps: int, n_band: int) -> _Model:
     """The step, its linearisation and the closed-loop roll-out; with ``n_band`` more
     pendulums (detuned to a frequency band's ends, states 7 + 4 b .. 10 + 4 b) driven by the
     same pivot acceleration."""
@@ -234,6 +240,7 @@ def retime(
     deadline: float = math.inf,
     band: tuple[Pendulum, ...] = (),
     band_tolerance: float = math.inf,
+    rt: Runtime | None = None,
 ) -> Retiming:
     """The minimum-energy re-timing of ``traj``'s path over ``horizon`` seconds that leaves the
     pendulum at rest (seed 002), starting from the uniform slow-down (u = 0); the iteration
@@ -242,13 +249,14 @@ def retime(
     velocity, jerk: (n_joints,) joint limits, held by :func:`limit_penalty` (seed 002 needs
     none: its crane had no joint limits). band: more pendulums (the frequency band's ends)
     simulated alongside, their end states in the terminal penalty of eq. 29 in units of
-    ``band_tolerance`` [rad]: a re-timing calm over the band, not only at the nominal."""
+    ``band_tolerance`` [rad]: a re-timing calm over the band, not only at the nominal. rt: the
+    runtime whose cache holds the compiled model (default: this process's)."""
     t0 = traj.duration
     n_steps = defaults.DP_STEP_MULTIPLE * max(
         math.ceil(horizon / (defaults.DP_DT * defaults.DP_STEP_MULTIPLE)), 1
     )
     dt = horizon / n_steps
-    model = _model(robot, traj.n_segments, n_steps, len(band))
+    model = _model(robot, traj.n_segments, n_steps, len(band), rt)
     par = np.concatenate(
         [
             [dt, pend.length, 2 * pend.damping_ratio * pend.omega, pend.gravity],

@@ -30,18 +30,16 @@ from the q_m, not from s, so that does no harm.
 
 from __future__ import annotations
 
-import concurrent.futures
 import math
 import threading
 import time
-from collections import OrderedDict
 from dataclasses import dataclass
 
 import casadi as ca
 import numpy as np
 from scipy.interpolate import BSpline
 
-from planner import defaults, shaping
+from planner import cache, defaults, runtime, shaping
 from planner.nlp import (
     IPOPT_STATUS,
     DeadlineCallback,
@@ -52,6 +50,7 @@ from planner.nlp import (
     worst_row,
 )
 from planner.retime import spline_casadi, spline_parameters
+from planner.runtime import Runtime
 from planner.spline import SplineTrajectory
 from robots.base import Robot
 
@@ -263,21 +262,16 @@ class _Built:
         return lbx, ubx, lbg, ubg
 
 
-_BUILT: OrderedDict[tuple, _Built] = OrderedDict()  # least recently used first
-_BUILD_LOCK = threading.Lock()
-
-
-def built(robot: Robot, n_segments: int, n_steps: int, trans_steps, rot_steps) -> _Built:
-    """The NLP of this structure, built on first use and cached (SHAPE_TIMING_CACHE_SIZE of
-    them, the least recently used evicted: bench/soak.py's server grew without the bound)."""
-    key = (robot.name, n_segments, n_steps, trans_steps, rot_steps)
-    with _BUILD_LOCK:
-        if key not in _BUILT:
-            _BUILT[key] = _Built(robot, n_segments, n_steps, trans_steps, rot_steps)
-            while len(_BUILT) > defaults.SHAPE_TIMING_CACHE_SIZE:
-                _BUILT.popitem(last=False)
-        _BUILT.move_to_end(key)
-        return _BUILT[key]
+def built(
+    robot: Robot, n_segments: int, n_steps: int, trans_steps, rot_steps, rt: Runtime | None = None
+) -> _Built:
+    """The NLP of this structure, built on first use in ``rt``'s cache (default: this process's
+    runtime; SHAPE_TIMING_CACHE_SIZE of them, the least recently used evicted)."""
+    rt = rt or runtime.default()
+    key = cache.key(robot, n_segments, n_steps, trans_steps, rot_steps)
+    return rt.timings.get(key, lambda: _Built(robot, n_segments, n_steps, trans_steps, rot_steps))[
+        0
+    ]
 
 
 def structure(traj: SplineTrajectory, trans, rot, half_period: float, stretch: float):
@@ -293,24 +287,20 @@ def _key_args(robot: Robot, traj: SplineTrajectory, trans, rot, half_period, str
     return robot, traj.n_segments, n_steps, c_steps, r_steps
 
 
-def is_built(robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch) -> bool:
+def is_built(
+    robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch, rt: Runtime
+) -> bool:
     """Whether :func:`fastest` with these arguments would find its NLP built already."""
-    robot, *rest = _key_args(robot, traj, trans, rot, half_period, stretch)
-    return (robot.name, *rest) in _BUILT
+    return cache.key(*_key_args(robot, traj, trans, rot, half_period, stretch)) in rt.timings
 
 
-_BACKGROUND = concurrent.futures.ThreadPoolExecutor(1, thread_name_prefix="shapetime-build")
-
-
-def build_in_background(robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch):
+def build_in_background(
+    robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch, rt: Runtime
+) -> None:
     """Start building the NLP that :func:`fastest` with these arguments needs, for a later
     request (a request without the time for a build goes on without it)."""
-    _BACKGROUND.submit(built, *_key_args(robot, traj, trans, rot, half_period, stretch))
-
-
-def wait_for_background_builds() -> None:
-    """Return once every build started by :func:`build_in_background` so far has finished."""
-    _BACKGROUND.submit(lambda: None).result()
+    args = _key_args(robot, traj, trans, rot, half_period, stretch)
+    rt.in_background(lambda: built(*args, rt=rt))
 
 
 def _path_numeric(robot: Robot, traj: SplineTrajectory, s: np.ndarray) -> np.ndarray:
@@ -322,13 +312,13 @@ def _path_numeric(robot: Robot, traj: SplineTrajectory, s: np.ndarray) -> np.nda
 class _Problem:
     """One re-timing problem: the built NLP, its parameters, and a guess from any input."""
 
-    def __init__(self, robot, traj, trans, rot, lim, half_period, stretch):
+    def __init__(self, robot, traj, trans, rot, lim, half_period, stretch, rt=None):
         self.robot, self.traj, self.lim = robot, traj, lim
         self.n_end, n_steps, self.h, c, r = structure(traj, trans, rot, half_period, stretch)
         (c_steps, c_weights), (r_steps, r_weights) = c, r
         self.trans, self.rot = trans, rot
         self.q0, self.qf = traj.positions[0], traj.positions[-1]
-        self.nlp = built(robot, traj.n_segments, n_steps, c_steps, r_steps)
+        self.nlp = built(robot, traj.n_segments, n_steps, c_steps, r_steps, rt)
         yaw = _path_numeric(robot, traj, np.linspace(0.0, traj.duration, 200))[:, 3]
         self.par = np.concatenate(
             [
@@ -395,12 +385,14 @@ def fastest(
     half_period: float,
     stretch: float,
     deadline: float = math.inf,
+    rt: Runtime | None = None,
 ) -> ShapedTiming:
     """The re-timing of ``traj``'s path whose shaped motion ends first within ``stretch`` x its
     duration (see the module's docstring); its status says whether IPOPT solved it.
 
     trans, rot: the translation and yaw shapers (planner.shaping); half_period: half the damped
     period of the mode [s]; stretch: a uniform slow-down that holds every limit after shaping;
-    deadline: a time.perf_counter() value at which IPOPT stops (status TIME_LIMIT)."""
-    prob = _Problem(robot, traj, trans, rot, lim, half_period, stretch)
+    deadline: a time.perf_counter() value at which IPOPT stops (status TIME_LIMIT); rt: the
+    runtime whose cache holds the NLP (default: this process's)."""
+    prob = _Problem(robot, traj, trans, rot, lim, half_period, stretch, rt)
     return prob.timing(*prob.solve(prob.n_end, prob.uniform(prob.n_end), deadline))

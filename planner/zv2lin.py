@@ -18,20 +18,19 @@ from __future__ import annotations
 
 import math
 import time
-from functools import lru_cache
 
 import casadi as ca
 import numpy as np
 from scipy.optimize import minimize
 
-from planner import defaults
+from planner import cache, defaults
 from planner.errors import InvalidInput
 from planner.shaping import Shaper, damped_period, k_factor
 
 DURATION_WEIGHT = 1e-6  # price of one more period of shaper, in units of the unshaped residual^2
 
 
-@lru_cache(maxsize=1)
+@cache.memo(1)
 def _integrator() -> ca.Function:
     """CVODES over one piece of constant yaw rate, time scaled to [0, 1]:
     x = [n, n'], p = [duration, rate, gamma0, radius, length, 2 zeta omega0, g]."""
@@ -104,9 +103,10 @@ def command_residual(
     return math.acos(max(-1.0, 1.0 - energy / (g * length)))
 
 
-@lru_cache(maxsize=256)
+_DESIGNS: cache.BuildCache = cache.BuildCache("zv2lin", 256)  # by the rounded inputs
+
+
 def _design(omega0: float, zeta: float, rate: float, radius: float, travel: float):
-    t0 = time.perf_counter()
     period = damped_period(omega0, zeta)
 
     def unpack(x):
@@ -138,7 +138,7 @@ def _design(omega0: float, zeta: float, rate: float, radius: float, travel: floa
         if best is None or res.fun < best.fun:
             best = res
     amps, times = unpack(best.x)
-    return tuple(amps / amps.sum()), tuple(times), time.perf_counter() - t0
+    return tuple(amps / amps.sum()), tuple(times)
 
 
 def zv2lin(
@@ -150,7 +150,7 @@ def zv2lin(
 ) -> Shaper:
     """ZV2lin for the pendulum (omega [rad/s], zeta) at ``radius`` [m] from the yaw axis, for a
     yaw of ``travel`` [rad] at ``angular_velocity`` [rad/s]. Designs are cached by the rounded
-    parameters; the design time of an uncached call is in ``params["design_time_s"]``."""
+    parameters; ``params["design_time_s"]`` is the time this call spent designing (0: cached)."""
     for name, v, lo, unit in (
         ("omega", omega, defaults.MIN_OMEGA, "rad/s"),
         ("angular_velocity", abs(angular_velocity), defaults.MIN_ANGULAR_VELOCITY, "rad/s"),
@@ -180,16 +180,16 @@ def zv2lin(
         round(radius, 4),
         round(abs(travel), 4),
     )
-    hit = _design.cache_info().hits
+    t0 = time.perf_counter()
     try:
-        amps, times, took = _design(*key)
+        (amps, times), cached = _DESIGNS.get(key, lambda: _design(*key))
     except RuntimeError as e:  # CVODES gave up on the pendulum over the yaw
         raise InvalidInput(
             f"zv2lin: the pendulum over the yaw could not be simulated for omega {omega:g} "
             f"rad/s, {angular_velocity:g} rad/s, radius {radius:g} m ({str(e)[-80:]})",
             field="omega",
         ) from None
-    cached = _design.cache_info().hits > hit
+    took = time.perf_counter() - t0
     return Shaper(
         "zv2lin",
         np.array(amps),

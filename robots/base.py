@@ -8,6 +8,7 @@ in planner/ changes.
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Protocol, runtime_checkable
@@ -173,6 +174,11 @@ class Robot(Protocol):
     def floor_ends(self) -> np.ndarray:
         """(k, 2) bool: the capsule ends (a, b) that the floor is checked against."""
 
+    @property
+    def digest(self) -> str:
+        """A hash of what a compiled NLP bakes in of this robot (its kinematics and capsules):
+        the key of its builds in planner.cache, equal for two instances of one model."""
+
     def describe(self) -> dict:
         """base_frame, tool_frame, mount (robots.urdf.Mount), limit_sources {kind: text}."""
 
@@ -200,6 +206,20 @@ class CapsuleArm:
     @property
     def capsule_names(self) -> tuple[str, ...]:
         return tuple(c.name for c in self.link_capsules) + ("container",)
+
+    @cached_property
+    def digest(self) -> str:
+        """sha256 of the FK's CasADi graph (serialised: every joint placement, axis and fixed
+        transform), the link capsules, the floor-checked ends and the joint names."""
+        text = "\n".join(
+            [
+                self.fk_casadi().serialize(),
+                repr(self.link_capsules),
+                repr(self.floor_ends.tolist()),
+                repr(tuple(self.joint_names)),
+            ]
+        )
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
 
     @cached_property
     def floor_ends(self) -> np.ndarray:

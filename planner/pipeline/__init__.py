@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import time
 
+from planner import runtime
 from planner.errors import PlannerError
 from planner.pipeline import candidates, inputs, result, rim
 from planner.pipeline.candidates import reachable, resolve_with, solve_nlp, tightened
@@ -36,17 +37,19 @@ from planner.pipeline.method_shape import (
     shapers_for,
     timed_for_shaping,
 )
+from planner.runtime import Runtime
 from planner.spec import PlanResult, PlanSpec
 
 
-def plan(spec: PlanSpec) -> PlanResult:
-    """Plan, suppress, verify: a trajectory is returned only after every check passed."""
+def plan(spec: PlanSpec, rt: Runtime | None = None) -> PlanResult:
+    """Plan, suppress, verify: a trajectory is returned only after every check passed. ``rt``:
+    the build caches and worker pool to use (the service's; default: this process's)."""
     t_begin = time.perf_counter()
     deadline = t_begin + spec.deadline
-    p = inputs.prepare(spec, deadline)
+    p = inputs.prepare(spec, deadline, rt or runtime.default())
     ctx = p.context
     t_ik = time.perf_counter()
-    cands = candidates.solve_nlp(ctx.robot, ctx.q0, ctx.qf, ctx.spec, ctx.lim, deadline)
+    cands = candidates.solve_nlp(ctx.robot, ctx.q0, ctx.qf, ctx.spec, ctx.lim, deadline, ctx.rt)
     t_nlp = time.perf_counter()
     outcome, wave, notes = rim.keep_in(ctx, cands)
     marks = (t_begin, t_ik, t_nlp, time.perf_counter())

@@ -14,8 +14,8 @@ from planner import (
     defaults,
     guess,
     nlp,
+    runtime,
     verify,
-    workers,
 )
 from planner.errors import (
     DeadlineExceeded,
@@ -24,6 +24,7 @@ from planner.errors import (
 )
 from planner.geometry import segment_distance
 from planner.pipeline.checks import Candidate, dense_check
+from planner.runtime import Runtime
 from planner.spec import (
     PlanSpec,
 )
@@ -47,15 +48,22 @@ def reachable(robot: Robot, spec: PlanSpec, margin: float) -> tuple:
 
 
 def solve_nlp(
-    robot: Robot, q0, qf, spec: PlanSpec, lim: nlp.Limits, deadline: float
+    robot: Robot,
+    q0,
+    qf,
+    spec: PlanSpec,
+    lim: nlp.Limits,
+    deadline: float,
+    rt: Runtime | None = None,
 ) -> list[Candidate]:
     """Solve from every structured guess; the trajectories that pass the dense check, fastest
     first (distinct local optima: post-shaping may favour a slower one).
 
-    The guesses are solved side by side (planner.workers) in two rounds: every coarse stage,
+    The guesses are solved side by side (``rt``'s workers) in two rounds: every coarse stage,
     then the full stage and the dense check of each distinct coarse optimum (a guess whose coarse
     stage meets an earlier guess's would only repeat its full stage: on the reference case two
     of the three guesses meet there)."""
+    rt = rt or runtime.default()
     prob = problem(robot, q0, qf, spec, lim)
     near = prob.obstacles
     shape = nlp.Shape(robot.name, spec.segments, len(near))
@@ -65,16 +73,14 @@ def solve_nlp(
     # a worker finds the robot by name: one the registry does not hold is solved here
     here = not _registered(robot)
     who = robot if here else robot.name
-    pres = workers.map_ordered(
-        _coarse_task, [(who, shape, prob, g, deadline) for _, g in cands], here=here
-    )
+    pres = rt.map(_coarse_task, [(who, shape, prob, g, deadline) for _, g in cands], here=here)
     distinct = []
     for (name, g), pre in zip(cands, pres, strict=True):
         if not any(nlp.same_optimum(pre, k[2]) for k in distinct):
             distinct.append((name, g, pre))
     tasks = [(who, shape, prob, g, pre, spec, lim, deadline) for _, g, pre in distinct]
     found, last, statuses = [], None, []
-    outs = workers.map_ordered(_full_task, tasks, here=here)
+    outs = rt.map(_full_task, tasks, here=here)
     for (name, _, _), (sol, checked) in zip(distinct, outs, strict=True):
         last = sol
         statuses.append(sol.stats.status)
@@ -123,21 +129,22 @@ def _robot(who) -> Robot:
     return robots.get(who) if isinstance(who, str) else who
 
 
-def _coarse_task(task) -> nlp.Solution:
-    """Round one of solve_nlp (in a worker): the coarse stage from one guess."""
+def _coarse_task(task, rt: Runtime | None = None) -> nlp.Solution:
+    """Round one of solve_nlp (in a worker: its own runtime): the coarse stage from a guess."""
     who, shape, prob, g, deadline = task
-    return nlp.coarse_stage(_robot(who), shape, prob, g, deadline)
+    return nlp.coarse_stage(_robot(who), shape, prob, g, deadline, rt)
 
 
-def _full_task(task) -> tuple:
-    """Round two of solve_nlp (in a worker): the full stage from one coarse solution and, if it
-    succeeded, the dense check (with its re-solves); returns (solution, checked or None)."""
+def _full_task(task, rt: Runtime | None = None) -> tuple:
+    """Round two of solve_nlp (in a worker: its own runtime): the full stage from one coarse
+    solution and, if it succeeded, the dense check (with its re-solves); returns (solution,
+    checked or None)."""
     who, shape, prob, g, pre, spec, lim, deadline = task
     robot = _robot(who)
-    sol = nlp.full_stage(robot, shape, prob, g, pre, deadline)
+    sol = nlp.full_stage(robot, shape, prob, g, pre, deadline, rt)
     if not sol.stats.success:
         return sol, None
-    return sol, _verified(robot, shape, prob, sol, spec, lim, deadline)
+    return sol, _verified(robot, shape, prob, sol, spec, lim, deadline, rt)
 
 
 def tightened(used: nlp.Limits, lim: nlp.Limits, report: verify.Report) -> nlp.Limits | None:
@@ -156,7 +163,7 @@ def tightened(used: nlp.Limits, lim: nlp.Limits, report: verify.Report) -> nlp.L
     return out
 
 
-def _verified(robot: Robot, shape: nlp.Shape, prob: nlp.Problem, sol, spec, lim, deadline):
+def _verified(robot: Robot, shape: nlp.Shape, prob: nlp.Problem, sol, spec, lim, deadline, rt):
     """The dense check of an NLP solution; one whose path fails between the NLP's samples (a
     tilt or a clearance the samples do not see) is solved again from itself with that bound
     tightened, at most NLP_TIGHTEN_ATTEMPTS times. Returns (solution, its NLP's limits, the
@@ -172,7 +179,7 @@ def _verified(robot: Robot, shape: nlp.Shape, prob: nlp.Problem, sol, spec, lim,
         tight = None if rep.ok or time.perf_counter() > deadline else tightened(used, lim, rep)
         if tight is None:
             break
-        built, hit = nlp.get(robot, shape)
+        built, hit = nlp.get(robot, shape, rt)
         again = built.solve(replace(prob, limits=tight), sol.trajectory, hit, deadline=deadline)
         if not again.stats.success:
             break
@@ -185,10 +192,20 @@ def _verified(robot: Robot, shape: nlp.Shape, prob: nlp.Problem, sol, spec, lim,
     return sol, used, rep, tuple(notes)
 
 
-def resolve_with(robot: Robot, q0, qf, spec: PlanSpec, lim: nlp.Limits, warm, deadline: float):
+def resolve_with(
+    robot: Robot,
+    q0,
+    qf,
+    spec: PlanSpec,
+    lim: nlp.Limits,
+    warm,
+    deadline: float,
+    rt: Runtime | None = None,
+):
     """One solve warm-started from a previous trajectory (a repair with other limits)."""
     prob = problem(robot, q0, qf, spec, lim)
-    built, hit = nlp.get(robot, nlp.Shape(robot.name, spec.segments, len(prob.obstacles)))
+    shape = nlp.Shape(robot.name, spec.segments, len(prob.obstacles))
+    built, hit = nlp.get(robot, shape, rt)
     sol = built.solve(prob, warm, cache_hit=hit, deadline=deadline)
     if sol.stats.status is nlp.SolveStatus.TIME_LIMIT:
         raise DeadlineExceeded(f"repair solve stopped at the {spec.deadline:.1f} s deadline")

@@ -18,6 +18,7 @@ from planner import (
     verify,
 )
 from planner.pendulum import Pendulum, SwayHistory, simulate
+from planner.runtime import Runtime
 from planner.spec import (
     PlanSpec,
 )
@@ -42,7 +43,7 @@ class Context:
     """What the suppression steps of one plan read: the robot; the request (``spec``; a re-plan
     makes it gentler, "auto" sets its method); its joint limits; the liquid's pendulum; start
     and goal q0, qf: (n_joints,) [rad]; the dense grid's period dt [s]; the deadline (a
-    time.perf_counter time)."""
+    time.perf_counter time); the runtime (planner.runtime)."""
 
     robot: Robot
     spec: PlanSpec
@@ -52,6 +53,7 @@ class Context:
     qf: np.ndarray
     dt: float
     deadline: float
+    rt: Runtime  # the build caches and the worker pool the plan uses
 
     @property
     def parts(self) -> tuple:

@@ -29,6 +29,7 @@ from planner.errors import (
 from planner.geometry import capsule_clearance
 from planner.pendulum import Pendulum
 from planner.pipeline.checks import Context, fine_dt
+from planner.runtime import Runtime
 from planner.spec import (
     DECOMPOSITIONS,
     METHODS,
@@ -211,9 +212,9 @@ def _check_names(spec: PlanSpec) -> None:
         )
 
 
-def prepare(spec: PlanSpec, deadline: float) -> Prepared:
+def prepare(spec: PlanSpec, deadline: float, rt: Runtime) -> Prepared:
     """Step 1: every check of the request that needs no NLP, in the order a user fixes them;
-    ``deadline``: the plan's (a perf_counter time)."""
+    ``deadline``: the plan's (a perf_counter time); ``rt``: the runtime the plan uses."""
     _check_names(spec)
     robot, loaded = robot_of(spec.robot)
     if spec.segments is None:
@@ -229,4 +230,4 @@ def prepare(spec: PlanSpec, deadline: float) -> Prepared:
             "start and goal are the same configuration: nothing to plan", field="goal"
         )
     dt, k = fine_dt(spec.sample_period)
-    return Prepared(Context(robot, spec, lim, pend, q0, qf, dt, deadline), loaded, k)
+    return Prepared(Context(robot, spec, lim, pend, q0, qf, dt, deadline, rt), loaded, k)

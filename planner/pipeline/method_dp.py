@@ -54,6 +54,7 @@ def retime_and_verify(ctx: Context, cand: Candidate) -> Outcome:
             deadline=deadline,
             band=ends,
             band_tolerance=band_tol,
+            rt=ctx.rt,
         )
         if ret.terminal_sway > tol:
             tried.append(

@@ -32,6 +32,7 @@ from planner.pipeline.checks import (
     dense_check,
     sway_of,
 )
+from planner.runtime import Runtime
 from planner.spec import (
     PlanSpec,
 )
@@ -89,7 +90,12 @@ def sway_model(spec: PlanSpec, pend: Pendulum) -> nlp.SwayModel:
 
 
 def sway_warm_start(
-    robot: Robot, prob: nlp.Problem, traj: spline.SplineTrajectory, n: int, deadline=math.inf
+    robot: Robot,
+    prob: nlp.Problem,
+    traj: spline.SplineTrajectory,
+    n: int,
+    deadline=math.inf,
+    rt: Runtime | None = None,
 ) -> spline.SplineTrajectory:
     """The plain NLP solution ``traj`` on ``n`` segments, solved plain again there: refined
     exactly when it has fewer, its states at n + 1 evenly spaced knots (a guess) when more."""
@@ -100,7 +106,7 @@ def sway_warm_start(
     else:
         t = np.linspace(0.0, traj.duration, n + 1)
         start = spline.from_samples(t, *traj.evaluate(t)[:3])
-    plain, hit = nlp.get(robot, nlp.Shape(robot.name, n, len(prob.obstacles)))
+    plain, hit = nlp.get(robot, nlp.Shape(robot.name, n, len(prob.obstacles)), rt)
     sol = plain.solve(prob, start, cache_hit=hit, deadline=deadline)
     return sol.trajectory if sol.stats.success else start
 
@@ -124,11 +130,11 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
     n = defaults.SWAY_SEGMENTS
     prob = problem(robot, q0, qf, spec, cand.limits)
     near = prob.obstacles
-    warm = sway_warm_start(robot, prob, cand.solution.trajectory, n, deadline)
+    warm = sway_warm_start(robot, prob, cand.solution.trajectory, n, deadline, ctx.rt)
     notes = [*cand.notes, f"nlp: pendulum inside the NLP, {n} segments"]
     asked = spec.suppression.omega_range
     shape = nlp.Shape(robot.name, n, len(near), sway=True, sway_band=0 if asked is None else 2)
-    built, hit = nlp.get(robot, shape)
+    built, hit = nlp.get(robot, shape, ctx.rt)
     tol = math.radians(spec.suppression.residual_tolerance_deg)
     model = sway_model(spec, pend)
     original = verify.Samples.of_spline(cand.solution.trajectory.on_grid(spec.sample_period), dt)

@@ -223,14 +223,17 @@ def retime_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, window: int
     return (*found[0], first)
 
 
-def timed_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, need, limit_sway, deadline):
+def timed_for_shaping(
+    robot, traj, spec, lim, pend, dt, trans, rot, need, limit_sway, deadline, rt=None
+):
     """Repair of a shaped motion that exceeds a velocity or jerk limit: the re-timing of the
     NLP's path whose shaped motion ends first (planner.shapetime), within the uniform slow-down
     ``need`` that would hold the limits. Returns ((final, report, timing, sway), "") once the
     dense check passes and the simulated residual is at most ``limit_sway`` [rad], else
     (None, why not)."""
     try:
-        timing = shapetime.fastest(robot, traj, trans, rot, lim, 0.5 * pend.period, need, deadline)
+        half = 0.5 * pend.period
+        timing = shapetime.fastest(robot, traj, trans, rot, lim, half, need, deadline, rt)
     except UnreachableError:
         return None, "the re-timing NLP's guess left the workspace"
     if timing.status not in (nlp.SolveStatus.SOLVED, nlp.SolveStatus.ACCEPTABLE):
@@ -256,7 +259,7 @@ def timed_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, need, limit_
     return (final, report, timing, sway), ""
 
 
-def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadline):
+def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadline, rt):
     """The faster of the two re-timings of the NLP motion for a shaped motion ``shaped`` that
     breaks a velocity or jerk limit: the NLP of planner.shapetime (tried when the uniform
     slow-down ``need`` is at most MAX_UNIFORM_STRETCH, its residual held to
@@ -283,13 +286,13 @@ def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadl
         return found[0] if found else None
     half = 0.5 * pend.period
     budget = defaults.SHAPE_TIMING_SOLVE_BUDGET
-    ready = shapetime.is_built(robot, traj, trans, rot, half, need)
+    ready = shapetime.is_built(robot, traj, trans, rot, half, need, rt)
     if not ready:
         budget += defaults.SHAPE_TIMING_BUILD_BUDGET
     left = deadline - time.perf_counter()
     if left < budget:  # a build cannot be stopped once under way
         if not ready:
-            shapetime.build_in_background(robot, traj, trans, rot, half, need)
+            shapetime.build_in_background(robot, traj, trans, rot, half, need, rt)
         if not found:
             return None
         final, report, sway, how = found[0]
@@ -298,7 +301,7 @@ def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadl
         return final, report, sway, f"{how}; {skipped}, {budget:.0f} s needed{later}"
     limit = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * sway_of(robot, shaped.q, dt, pend).residual
     timed, why = timed_for_shaping(
-        robot, traj, spec, lim, pend, dt, trans, rot, need, limit, deadline
+        robot, traj, spec, lim, pend, dt, trans, rot, need, limit, deadline, rt
     )
     if timed is not None:
         final, report, timing, sway = timed
@@ -355,7 +358,17 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
         need = uniform_need(report) if report is not None else math.inf
         if limits_only and shaping_on and stretch == 1.0:
             repaired = repair_shaped(
-                robot, traj, spec, lim, pend, dt, (trans, rot, window), final, need, deadline
+                robot,
+                traj,
+                spec,
+                lim,
+                pend,
+                dt,
+                (trans, rot, window),
+                final,
+                need,
+                deadline,
+                ctx.rt,
             )
             if repaired is not None:
                 final, report, sway, how = repaired
@@ -380,7 +393,7 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
         else:
             margin += defaults.CLEARANCE_MARGIN
             tight = replace(cand.limits, clearance_margin=margin)
-            traj = resolve_with(robot, q0, qf, spec, tight, traj, deadline)
+            traj = resolve_with(robot, q0, qf, spec, tight, traj, deadline, ctx.rt)
             stretch = 1.0
             notes.append(
                 f"repair {attempt + 1}: re-solved with clearance margin {margin * 1000:.0f} mm "

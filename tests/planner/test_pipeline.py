@@ -182,20 +182,21 @@ def test_a_request_no_guess_solves_ends_at_its_deadline():
     the guess workers are stopped too (before, one ran on, up to IPOPT's own 10 s limit)."""
 
     import robots
-    from planner import nlp, workers
+    from planner import defaults, nlp
+    from planner.runtime import Runtime
 
     spec = two_posts_spec(SCENE_14, deadline=2.0)
     shape = nlp.Shape("pa10", spec.segments, 2)
     warm = [("pa10", s) for s in (shape, nlp.coarse(shape))]
+    rt = Runtime(defaults.GUESS_PROCESSES, warm=warm)
     for _, s in warm:  # built beforehand, here and in the workers: a build cannot be stopped
-        nlp.get(robots.get("pa10"), s)
-    workers.configure(workers.processes(), warm=warm)
-    workers.start()
+        nlp.get(robots.get("pa10"), s, rt)
+    rt.workers.start()
     try:
         with pytest.raises(errors.DeadlineExceeded):
-            pipeline.plan(spec)
+            pipeline.plan(spec, rt)
     finally:
-        workers.configure(workers.processes())
+        rt.close()
 
 
 @pytest.mark.slow
@@ -228,12 +229,14 @@ def test_with_the_default_deadline_the_retiming_nlp_serves_from_the_next_request
     """With the default 10 s deadline a first request may have no time for the re-timing NLP's
     build (it depends on the machine); it is then built in the background, and the next request
     of the same structure is re-timed by it: 3.67 s on the reference case with ZVD."""
-    from planner import shapetime
+    from planner import runtime
 
+    rt = runtime.default()
+    rt.timings.clear()  # no re-timing NLP built yet, whatever ran before
     spec = seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd"), deadline=10.0)
-    pipeline.plan(spec)
-    shapetime.wait_for_background_builds()
-    res = pipeline.plan(spec)
+    pipeline.plan(spec, rt)
+    rt.wait_for_background()
+    res = pipeline.plan(spec, rt)
     assert any("its shaped motion ends first" in n for n in res.notes), res.notes
     assert res.metrics.motion_time - res.metrics.motion_time_unshaped <= SEED_PENDULUM.period
 

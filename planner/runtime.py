@@ -1,0 +1,105 @@
+"""What a process keeps between plans: the build caches of the robots' compiled objects and the
+worker pool, in one object that the service creates and passes down (``plan(spec, rt)``).
+
+Library use (the CLI, the benches, the tests) and each worker process take :func:`default`,
+made on first use; nothing here changes the process's environment.
+"""
+
+from __future__ import annotations
+
+import atexit
+import concurrent.futures as cf
+import threading
+from collections.abc import Callable, Sequence
+
+from planner import defaults
+from planner.cache import BuildCache
+from planner.workers import Workers
+
+
+class Runtime:
+    """Build caches and a worker pool.
+
+    nlps: trajectory NLPs (planner.nlp.get); timings: shaped re-timing NLPs
+    (planner.shapetime); models: the DP's compiled dynamics (planner.retime). ``processes``
+    workers solve a plan's guesses side by side; each builds ``warm`` ((robot name, nlp.Shape)
+    pairs) when it starts, after adding the robot descriptions of ``robots_dir`` to its
+    registry (robots.registry.load_directory) as the service did."""
+
+    def __init__(
+        self,
+        processes: int = defaults.GUESS_PROCESSES,
+        warm: Sequence = (),
+        robots_dir: str | None = None,
+    ) -> None:
+        self.nlps: BuildCache = BuildCache("nlp", defaults.NLP_CACHE_SIZE)
+        self.timings: BuildCache = BuildCache("shapetime", defaults.SHAPE_TIMING_CACHE_SIZE)
+        self.models: BuildCache = BuildCache("dp", defaults.DP_MODEL_CACHE_SIZE)
+        self.workers = Workers(processes, _start_worker, (tuple(warm), robots_dir))
+        self.warm = tuple(warm)
+        # a build for a later request (one without the time for it goes on without it)
+        self._background = cf.ThreadPoolExecutor(1, thread_name_prefix="build")
+
+    def map(self, fn: Callable, tasks: Sequence, here: bool = False) -> list:
+        """``[fn(t, rt) for t in tasks]``: in the worker processes (each with its own default
+        runtime; ``fn`` and the tasks must pickle) when there are two tasks or more and more
+        than one process, else (or with ``here``: tasks a worker could not run) in this process
+        with this runtime."""
+        if here or len(tasks) < 2 or self.workers.processes < 2:
+            return [fn(t, self) for t in tasks]
+        return self.workers.map_ordered(fn, tasks)
+
+    def in_background(self, build: Callable[[], object]) -> cf.Future:
+        """Run ``build()`` on this runtime's one build thread."""
+        return self._background.submit(build)
+
+    def wait_for_background(self) -> None:
+        """Return once every build started by :meth:`in_background` so far has finished."""
+        self._background.submit(lambda: None).result()
+
+    def close(self) -> None:
+        """End the workers and the build thread (a build under way finishes)."""
+        self.workers.shutdown()
+        self._background.shutdown(wait=True, cancel_futures=True)
+
+
+_DEFAULT: Runtime | None = None
+_DEFAULT_LOCK = threading.Lock()
+
+
+def default() -> Runtime:
+    """This process's runtime for library use and in a worker process, made on first use."""
+    global _DEFAULT
+    with _DEFAULT_LOCK:
+        if _DEFAULT is None:
+            _DEFAULT = Runtime()
+        return _DEFAULT
+
+
+def close_default() -> None:
+    """End the default runtime's workers (at exit, before the interpreter tears down what the
+    pool's threads use)."""
+    global _DEFAULT
+    with _DEFAULT_LOCK:
+        rt, _DEFAULT = _DEFAULT, None
+    if rt is not None:
+        rt.close()
+
+
+def _start_worker(warm, robots_dir=None) -> None:
+    """A worker process's initializer: its robots, then its warm NLP shapes, built into its
+    own default runtime (with one process: a worker never starts workers)."""
+    global _DEFAULT
+    import robots
+    import robots.registry
+    from planner import nlp
+
+    if robots_dir:
+        robots.registry.load_directory(robots_dir)
+    with _DEFAULT_LOCK:
+        _DEFAULT = Runtime(processes=1)
+    for robot_name, shape in warm:
+        nlp.get(robots.get(robot_name), shape, _DEFAULT)
+
+
+atexit.register(close_default)
