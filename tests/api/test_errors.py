@@ -5,7 +5,7 @@ not_found, method_not_allowed (test_contract.py), invalid_robot (test_custom_rob
 
 import pytest
 
-from tests.factories import seed_reference_request
+from tests.factories import TEST_DEADLINE, seed_reference_request
 
 CUP = {"container": {"radius": 0.075, "fill_height": 0.17, "height": 0.25}}
 
@@ -72,3 +72,51 @@ def test_a_motion_law_that_would_spill_names_the_rim(client):
     r = client.post("/v1/motion-laws", json=body)
     assert r.status_code == 422 and r.json()["error"]["code"] == "would_spill"
     assert "freeboard" in r.json()["error"]["message"]
+
+
+def _planner_errors(cls=None) -> list[type]:
+    """Every error class of planner.errors that is raised: the leaves of the hierarchy (its
+    inner classes, UnreachablePose and InCollision, only group them); a new one is tested
+    without a new line."""
+    from planner import errors
+
+    cls = cls or errors.PlannerError
+    subs = cls.__subclasses__()
+    return [x for sub in subs for x in _planner_errors(sub)] if subs else [cls]
+
+
+@pytest.mark.parametrize("error", _planner_errors(), ids=lambda e: e.code)
+def test_every_planner_error_reaches_the_client_with_its_status_and_code(
+    client, monkeypatch, error
+):
+    """The service's side of each error (no cheap request makes the planner raise
+    solver_failed, verification_failed or infeasible on every machine; their causes are tested
+    in tests/planner): the status, the stable code, the message as raised, and the code in the
+    README's table of errors."""
+    import pathlib
+
+    from planner import pipeline
+
+    message = f"{error.code}: field segments, 3 (a count) is too few"
+
+    def refuse(spec, rt=None):
+        raise error(message)
+
+    monkeypatch.setattr(pipeline, "plan", refuse)
+    r = client.post("/v1/plans", json=seed_reference_request())
+    assert r.status_code == (504 if error.code == "deadline_exceeded" else 422), r.text
+    assert r.json() == {"error": {"code": error.code, "message": message}}
+    readme = pathlib.Path(__file__).resolve().parents[2] / "README.md"
+    assert f"`{error.code}`" in readme.read_text(encoding="utf-8")
+
+
+@pytest.mark.slow
+def test_too_few_segments_round_the_post_is_refused_naming_the_field(client):
+    """A real request the planner cannot solve (3 cubic segments cannot take the upright
+    container round the post from any guess): 422 solver_failed or infeasible, saying to use
+    more segments."""
+    req = seed_reference_request(segments=3, deadline=TEST_DEADLINE)  # its NLPs built first
+    r = client.post("/v1/plans", json=req)
+    assert r.status_code == 422, r.text
+    err = r.json()["error"]
+    assert err["code"] in ("solver_failed", "infeasible") and "segments" in err["message"], err
