@@ -300,122 +300,215 @@ VARIABLE_SCALE = {"h": 0.5, "P": 1.0, "V": 1.0, "A": 4.0, "J": 10.0}
 SWAY_SCALE = np.array([0.1, 1.0, 0.1, 1.0])
 
 
+BLOCKS = (
+    "continuity",
+    "velocity",
+    "position",
+    "sample",
+    "tilt",
+    "floor",
+    "clearance",
+    "pivot",
+    "sway",
+    "residual",
+)  # the constraint blocks, in the order of g
+
+
+@dataclass(frozen=True)
+class _Symbols:
+    """The NLP's decision variables as IPOPT sees them (scaled: h_s (n,), p_s, v_s, a_s
+    (nj, n - 1), j_s (nj, n)), the durations h [s] and jerks [rad/s^3] in SI units, the
+    spline's knot states P, V, A (nj, n + 1) [rad, rad/s, rad/s^2] with the start and the goal,
+    and the problem's parameters."""
+
+    h_s: ca.SX
+    p_s: ca.SX
+    v_s: ca.SX
+    a_s: ca.SX
+    j_s: ca.SX
+    h: ca.SX
+    jerk: ca.SX
+    P: ca.SX
+    V: ca.SX
+    A: ca.SX
+    q0: ca.SX
+    qf: ca.SX
+    obs: ca.SX  # (7, n_obstacles): a, b [m], radius [m]
+    w_a: ca.SX  # the acceleration weight of the objective
+    c_radius: ca.SX  # [m]
+    c_half: ca.SX  # [m]
+
+    @staticmethod
+    def of(nj: int, n: int, n_obstacles: int) -> _Symbols:
+        sc = VARIABLE_SCALE
+        h_s, p_s = ca.SX.sym("h", n), ca.SX.sym("P", nj, n - 1)
+        v_s, a_s = ca.SX.sym("V", nj, n - 1), ca.SX.sym("A", nj, n - 1)
+        j_s = ca.SX.sym("J", nj, n)
+        q0, qf = ca.SX.sym("q_start", nj), ca.SX.sym("q_goal", nj)
+        zeros = ca.SX.zeros(nj, 1)
+        return _Symbols(
+            h_s,
+            p_s,
+            v_s,
+            a_s,
+            j_s,
+            h=sc["h"] * h_s,
+            jerk=sc["J"] * j_s,
+            P=ca.horzcat(q0, sc["P"] * p_s, qf),
+            V=ca.horzcat(zeros, sc["V"] * v_s, zeros),
+            A=ca.horzcat(zeros, sc["A"] * a_s, zeros),
+            q0=q0,
+            qf=qf,
+            obs=ca.SX.sym("obstacles", 7, n_obstacles),
+            w_a=ca.SX.sym("w_a"),
+            c_radius=ca.SX.sym("container_radius"),
+            c_half=ca.SX.sym("container_half_segment"),
+        )
+
+    def segment(self, i: int) -> tuple:
+        """(duration, q, q', q'', jerk) of segment i, at its start."""
+        return self.h[i], self.P[:, i], self.V[:, i], self.A[:, i], self.jerk[:, i]
+
+
+@dataclass
+class _Samples:
+    """The lifted configurations (nj,) of the collision and tilt samples and their labels;
+    for method "nlp" their lifted pivot velocities (3,) and the pendulum's grid."""
+
+    configs: list = field(default_factory=list)
+    labels: list = field(default_factory=list)
+    velocities: list = field(default_factory=list)
+    pivot: list = field(default_factory=list)  # ((variable, expression), step [s], label)
+
+
 class BuiltNLP:
-    """An IPOPT solver for one :class:`Shape`; call :meth:`solve` with a :class:`Problem`."""
+    """An IPOPT solver for one :class:`Shape`; call :meth:`solve` with a :class:`Problem`.
+
+    Built once per shape, one method per block of constraint rows (``_continuity_rows`` to
+    ``_sway_rows``), every number a parameter."""
 
     def __init__(self, robot: Robot, shape: Shape):
         t0 = time.perf_counter()
         self.robot, self.shape = robot, shape
-        n, nj, m = shape.n_segments, robot.n_joints, shape.samples_per_segment
-        self.n, self.nj = n, nj
-        sc = VARIABLE_SCALE
-        h_s = ca.SX.sym("h", n)
-        p_s = ca.SX.sym("P", nj, n - 1)
-        v_s = ca.SX.sym("V", nj, n - 1)
-        a_s = ca.SX.sym("A", nj, n - 1)
-        j_s = ca.SX.sym("J", nj, n)
-        h, p_int, v_int = sc["h"] * h_s, sc["P"] * p_s, sc["V"] * v_s
-        a_int, jerk = sc["A"] * a_s, sc["J"] * j_s
-        q0 = ca.SX.sym("q_start", nj)
-        qf = ca.SX.sym("q_goal", nj)
-        obs = ca.SX.sym("obstacles", 7, shape.n_obstacles)
-        w_a = ca.SX.sym("w_a")
-        c_radius, c_half = ca.SX.sym("container_radius"), ca.SX.sym("container_half_segment")
-        zeros = ca.SX.zeros(nj, 1)
-        P = ca.horzcat(q0, p_int, qf)
-        V = ca.horzcat(zeros, v_int, zeros)
-        A = ca.horzcat(zeros, a_int, zeros)
+        self.n, self.nj = shape.n_segments, robot.n_joints
+        v = _Symbols.of(self.nj, self.n, shape.n_obstacles)
+        blocks = {k: _Block(k) for k in BLOCKS}
+        self._continuity_rows(v, blocks["continuity"])
+        self._velocity_rows(v, blocks["velocity"])
+        self._position_rows(v, blocks["position"])
+        samples = self._sample_rows(v, blocks)
+        configs = [v.q0, *samples.configs, v.qf]
+        caps = [robot.capsules_casadi(q, v.c_radius, v.c_half) for q in configs]
+        self._floor_rows(samples, caps, blocks["floor"])
+        self._clearance_rows(v, samples, caps, blocks["clearance"])
+        self._assemble(v, samples, blocks)
+        self._stop = DeadlineCallback(self.n_x, self.n_g, self.n_p)
+        self._opts = {**self._options(), "iteration_callback": self._stop}
+        self._build_variants()
+        self._lock = threading.Lock()
+        self.build_time = time.perf_counter() - t0
 
-        blocks = {
-            k: _Block(k)
-            for k in (
-                "continuity",
-                "velocity",
-                "position",
-                "sample",
-                "tilt",
-                "floor",
-                "clearance",
-                "pivot",
-                "sway",
-                "residual",
-            )
-        }
-        lifted, sample_labels, pivot, lifted_vel = [], [], [], []
-        names = robot.joint_names
-        objective = ca.sum1(h)
-        for i in range(n):
-            hi, p, v, a, j = h[i], P[:, i], V[:, i], A[:, i], jerk[:, i]
-            objective += w_a * ca.sum1(a**2 * hi + a * j * hi**2 + j**2 * hi**3 / 3)
+    # --- the objective and one method per block of rows --------------------------------------
+    def _objective(self, v: _Symbols):
+        """The total time plus w_a times the integral of the squared acceleration (exact for
+        the cubic pieces)."""
+        objective = ca.sum1(v.h)
+        for i in range(self.n):
+            hi, _, _, a, j = v.segment(i)
+            objective += v.w_a * ca.sum1(a**2 * hi + a * j * hi**2 + j**2 * hi**3 / 3)
+        return objective
+
+    def _continuity_rows(self, v: _Symbols, block: _Block) -> None:
+        """The position, velocity and acceleration at each segment's end equal the next knot's."""
+        names = self.robot.joint_names
+        for i in range(self.n):
+            hi, p, vel, a, j = v.segment(i)
             ends = (
-                p + v * hi + a * hi**2 / 2 + j * hi**3 / 6 - P[:, i + 1],
-                v + a * hi + j * hi**2 / 2 - V[:, i + 1],
-                a + j * hi - A[:, i + 1],
+                p + vel * hi + a * hi**2 / 2 + j * hi**3 / 6 - v.P[:, i + 1],
+                vel + a * hi + j * hi**2 / 2 - v.V[:, i + 1],
+                a + j * hi - v.A[:, i + 1],
             )
             for what, e in zip(("q", "q'", "q''"), ends, strict=True):
-                for jj in range(nj):
-                    self._add(blocks["continuity"], e[jj], f"segment {i} {what} {names[jj]}", "eq")
-            # velocity: Bernstein control points of each piece of the quadratic q'(t)
-            pieces = shape.velocity_pieces
+                for jj in range(self.nj):
+                    self._add(block, e[jj], f"segment {i} {what} {names[jj]}", "eq")
+
+    def _velocity_rows(self, v: _Symbols, block: _Block) -> None:
+        """The velocity limits on the Bernstein control points of each of the
+        ``velocity_pieces`` pieces of a segment's quadratic velocity (sound: the curve lies in
+        their hull)."""
+        names, pieces = self.robot.joint_names, self.shape.velocity_pieces
+        for i in range(self.n):
+            hi, _, vel, a, j = v.segment(i)
             for k in range(pieces):
                 ta, tb = hi * k / pieces, hi * (k + 1) / pieces
-                va = v + a * ta + j * ta**2 / 2
+                va = vel + a * ta + j * ta**2 / 2
                 aa = a + j * ta
                 ctrl = [va + aa * (tb - ta) / 2] + ([va] if k > 0 else [])
                 for c in ctrl:
-                    for jj in range(nj):
-                        self._add(
-                            blocks["velocity"], c[jj], f"segment {i} {names[jj]}", ("vel", jj)
-                        )
-            # position: Bernstein control points of the cubic q(t)
-            b1 = p + v * hi / 3
-            b2 = p + 2 * v * hi / 3 + a * hi**2 / 6
+                    for jj in range(self.nj):
+                        self._add(block, c[jj], f"segment {i} {names[jj]}", ("vel", jj))
+
+    def _position_rows(self, v: _Symbols, block: _Block) -> None:
+        """The position limits on the inner Bernstein control points of each cubic."""
+        names = self.robot.joint_names
+        for i in range(self.n):
+            hi, p, vel, a, _ = v.segment(i)
+            b1 = p + vel * hi / 3
+            b2 = p + 2 * vel * hi / 3 + a * hi**2 / 6
             for c in (b1, b2):
-                for jj in range(nj):
-                    self._add(blocks["position"], c[jj], f"segment {i} {names[jj]}", ("pos", jj))
-            # samples for tilt and clearance, on lifted configurations q_s (decision variables
-            # tied to the spline by the "sample" block): the FK-heavy rows then depend on a few
-            # variables each, which keeps the Lagrangian Hessian small and cheap
+                for jj in range(self.nj):
+                    self._add(block, c[jj], f"segment {i} {names[jj]}", ("pos", jj))
+
+    def _sample_rows(self, v: _Symbols, blocks: dict[str, _Block]) -> _Samples:
+        """Blocks "sample", "tilt" and "pivot": ``samples_per_segment`` samples a segment for
+        the tilt and the clearance, on lifted configurations q_s (decision variables tied to
+        the spline by the "sample" block): the FK-heavy rows then depend on a few variables
+        each, which keeps the Lagrangian Hessian small and cheap. Method "nlp" lifts the
+        pivot's velocity J(q) q' at each sample too."""
+        names, m, nj = self.robot.joint_names, self.shape.samples_per_segment, self.nj
+        out = _Samples()
+        for i in range(self.n):
+            hi, p, vel, a, j = v.segment(i)
             for s in range(1, m + 1):
-                if i == n - 1 and s == m:
+                if i == self.n - 1 and s == m:
                     continue  # the goal itself is fixed and checked before solving
                 tau = hi * s / m
                 q = ca.SX.sym(f"q_{i}_{s}", nj)
-                lifted.append(q)
+                out.configs.append(q)
                 label = f"segment {i} sample {s}/{m}"
-                tied = p + v * tau + a * tau**2 / 2 + j * tau**3 / 6 - q
+                tied = p + vel * tau + a * tau**2 / 2 + j * tau**3 / 6 - q
                 for jj in range(nj):
                     self._add(blocks["sample"], tied[jj], f"{label} {names[jj]}", "eq")
-                frames, rot = robot.fk_casadi()(q)
+                frames, rot = self.robot.fk_casadi()(q)
                 self._add(blocks["tilt"], rot[2, 2], label, "tilt")
-                sample_labels.append(label)
-                if shape.sway:  # the pivot's velocity J(q) q' at the sample, lifted
-                    qd = v + a * tau + j * tau**2 / 2
-                    vel = ca.SX.sym(f"pivot velocity {label}", 3)
-                    lifted_vel.append(vel)
+                out.labels.append(label)
+                if self.shape.sway:  # the pivot's velocity J(q) q' at the sample, lifted
+                    qd = vel + a * tau + j * tau**2 / 2
+                    pv = ca.SX.sym(f"pivot velocity {label}", 3)
+                    out.velocities.append(pv)
                     expr = ca.jtimes(frames[:, -1], q, qd)
                     for c in range(3):
-                        self._add(blocks["pivot"], vel[c] - expr[c], f"{label} v_{'xyz'[c]}", "eq")
-                    pivot.append(((vel, expr), hi / m, label))
-        # clearance over every interval between consecutive samples (start and goal included):
-        # the capsule swept between two samples lies within half the larger endpoint travel of
-        # the capsule through the midpoints (exact for a linear sweep), so a thin obstacle cannot
-        # slip between samples
-        configs = [q0, *lifted, qf]
-        caps = [robot.capsules_casadi(q, c_radius, c_half) for q in configs]
-        checked = [
-            k
-            for k, name in enumerate(robot.capsule_names)
-            if shape.checked_capsules is None or name in shape.checked_capsules
+                        self._add(blocks["pivot"], pv[c] - expr[c], f"{label} v_{'xyz'[c]}", "eq")
+                    out.pivot.append(((pv, expr), hi / m, label))
+        return out
+
+    def _checked(self) -> list[int]:
+        """The indices of the capsules kept clear (``Shape.checked_capsules``)."""
+        only = self.shape.checked_capsules
+        return [
+            k for k, name in enumerate(self.robot.capsule_names) if only is None or name in only
         ]
-        for s, label in enumerate(sample_labels):
-            # one row per distinct capsule end that moves (links share their joint ends), with
-            # the largest radius at that end
+
+    def _floor_rows(self, samples: _Samples, caps: list, block: _Block) -> None:
+        """Every capsule end that moves stays above the floor at every sample: one row per
+        distinct end (links share their joint ends), with the largest radius at that end."""
+        robot = self.robot
+        for s, label in enumerate(samples.labels):
             ends: list[list] = []
-            for k in checked:
+            for k in self._checked():
                 a_, b_, cr = caps[s + 1][k]
                 for e_idx, (end, z) in enumerate((("a", a_[2]), ("b", b_[2]))):
-                    if not (robot.floor_ends[k, e_idx] and ca.depends_on(z, lifted[s])):
+                    if not (robot.floor_ends[k, e_idx] and ca.depends_on(z, samples.configs[s])):
                         continue
                     same = next((e for e in ends if ca.is_equal(e[0], z)), None)
                     if same is None:
@@ -423,31 +516,43 @@ class BuiltNLP:
                     elif cr > same[1]:
                         same[1:] = [cr, f"{label} {robot.capsule_names[k]} end {end}"]
             for z, cr, name in ends:
-                self._add(blocks["floor"], z - cr, name, "floor")
-        for s in range(len(configs) - 1):
-            label = f"interval {s} ({'start' if s == 0 else sample_labels[s - 1]} -> "
-            label += f"{'goal' if s == len(configs) - 2 else sample_labels[s]})"
-            for k in checked:
+                self._add(block, z - cr, name, "floor")
+
+    def _clearance_rows(self, v: _Symbols, samples: _Samples, caps: list, block: _Block) -> None:
+        """The clearance over every interval between consecutive samples (start and goal
+        included): the capsule swept between two samples lies within half the larger endpoint
+        travel of the capsule through the midpoints (exact for a linear sweep), so a thin
+        obstacle cannot slip between samples."""
+        names, labels, obs = self.robot.capsule_names, samples.labels, v.obs
+        for s in range(len(caps) - 1):
+            label = f"interval {s} ({'start' if s == 0 else labels[s - 1]} -> "
+            label += f"{'goal' if s == len(caps) - 2 else labels[s]})"
+            for k in self._checked():
                 (a0, b0, cr), (a1, b1, _) = caps[s][k], caps[s + 1][k]
                 sweep = 0.5 * ca.sqrt(ca.sumsqr(a1 - a0) + ca.sumsqr(b1 - b0) + 1e-12)
-                for o in range(shape.n_obstacles):
+                for o in range(self.shape.n_obstacles):
                     d = segment_distance_casadi(
                         (a0 + a1) / 2, (b0 + b1) / 2, obs[0:3, o], obs[3:6, o]
                     )
-                    self._add(
-                        blocks["clearance"],
-                        d - cr - obs[6, o] - sweep,
-                        f"{label} {robot.capsule_names[k]} vs obstacle {o}",
-                        "clear",
-                    )
+                    name = f"{label} {names[k]} vs obstacle {o}"
+                    self._add(block, d - cr - obs[6, o] - sweep, name, "clear")
+
+    def _assemble(self, v: _Symbols, samples: _Samples, blocks: dict[str, _Block]) -> None:
+        """The pendulum's blocks (method "nlp"), then x, p, f, g and the decision layout."""
+        shape, n, nj, sc = self.shape, self.n, self.nj, VARIABLE_SCALE
         self._n_sway_par = 8 + 5 * shape.sway_band + (1 if shape.sway_band else 0)
         sway_par = ca.SX.sym("sway", self._n_sway_par)
-        x_main = ca.vertcat(h_s, ca.vec(p_s), ca.vec(v_s), ca.vec(a_s), ca.vec(j_s), *lifted)
-        sway_vars, pivot_vel = [], ca.vertcat(*lifted_vel)
+        lifted = samples.configs
+        x_main = ca.vertcat(
+            v.h_s, ca.vec(v.p_s), ca.vec(v.v_s), ca.vec(v.a_s), ca.vec(v.j_s), *lifted
+        )
+        sway_vars, pivot_vel = [], ca.vertcat(*samples.velocities)
         if shape.sway:
             rest = ca.SX.zeros(3)
-            pivot.append(((rest, rest), h[n - 1] / m, "goal"))  # at rest at the goal
-            sway_vars, explicit, band_ends = self._sway_rows(pivot, blocks, sway_par)
+            goal = ((rest, rest), v.h[n - 1] / shape.samples_per_segment, "goal")  # at rest
+            sway_vars, explicit, band_ends = self._sway_rows(
+                [*samples.pivot, goal], blocks, sway_par
+            )
         self.blocks = [b for b in blocks.values() if b.rows]
         g = ca.vertcat(*[r for b in self.blocks for r in b.rows])
         self.n_samples = len(lifted)
@@ -471,7 +576,7 @@ class BuiltNLP:
         )
         assert self.layout.size == x.numel()
         self._scale = self.layout.scale
-        par = ca.vertcat(q0, qf, ca.vec(obs), w_a, c_radius, c_half)
+        par = ca.vertcat(v.q0, v.qf, ca.vec(v.obs), v.w_a, v.c_radius, v.c_half)
         if shape.sway:
             self._sway_fn = ca.Function("sway_states", [x_main, par, sway_par], explicit)
             par = ca.vertcat(par, sway_par)
@@ -479,6 +584,11 @@ class BuiltNLP:
                 self._band_fn = ca.Function("band_ends", [x, par], [ca.horzcat(*band_ends)])
         self.n_x, self.n_g, self.n_p = x.numel(), g.numel(), par.numel()
         self._g_fn = ca.Function("g", [x, par], [g])
+        self._problem = {"x": x, "p": par, "f": self._objective(v), "g": g}
+
+    # --- IPOPT --------------------------------------------------------------------------------
+    def _options(self) -> dict:
+        """IPOPT's options for this NLP (the caller adds its iteration callback)."""
         opts = ipopt_options(
             defaults.IPOPT_MAX_ITER,
             **{
@@ -492,7 +602,7 @@ class BuiltNLP:
                 "ipopt.fast_step_computation": "yes",
             },
         )
-        if not shape.sway:
+        if not self.shape.sway:
             # IPOPT's barrier update never falls back to its monotone mode. Measured on the 14
             # two-post scenes of bench/scenes.py: 14 solved instead of 13, median plan 7.7
             # instead of 8.4 s, the 13 motions 2 % faster in all; the reference plan 0.63
@@ -503,24 +613,21 @@ class BuiltNLP:
             # measured: 60-70 iterations from the plain solution instead of 70-130 on the
             # reference cases (the plain NLP lands on poorer local optima with it)
             opts["ipopt.alpha_for_y"] = "safer-min-dual-infeas"
-        self._problem = {"x": x, "p": par, "f": objective, "g": g}
-        self._stop = DeadlineCallback(self.n_x, self.n_g, self.n_p)
-        opts["iteration_callback"] = self._stop
-        self._opts = opts
-        # every variant IPOPT runs on this NLP, built here so that a cache hit never calls
-        # nlpsol; they share the derivative functions (each alone costs 0.2-0.7 s to build)
+        return opts
+
+    def _build_variants(self) -> None:
+        """Every variant IPOPT runs on this NLP, built here so that a cache hit never calls
+        nlpsol; they share the derivative functions (each alone costs 0.2-0.7 s to build)."""
         self._solvers: dict[tuple[bool, bool], ca.Function] = {}
         hessians = {True: self._hessian(curvature=True)}
-        if not shape.clearance_curvature:
+        if not self.shape.clearance_curvature:
             hessians[False] = self._hessian(curvature=False)
         shared: dict[str, ca.Function] = {}
         for exact, hess in hessians.items():
             for warm in (False, True):
                 built = self._build_solver(warm, exact, {"hess_lag": hess, **shared})
                 shared = shared or {k: built.get_function(f"nlp_{k}") for k in ("jac_g", "grad_f")}
-        self.solver = self._solvers[False, shape.clearance_curvature]
-        self._lock = threading.Lock()
-        self.build_time = time.perf_counter() - t0
+        self.solver = self._solvers[False, self.shape.clearance_curvature]
 
     def _hessian(self, curvature: bool) -> ca.Function:
         """The Lagrangian Hessian (upper triangle, as IPOPT takes it), exact or, without
