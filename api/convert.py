@@ -170,7 +170,7 @@ def plan_response(
             cache_hit=r.solver.cache_hit,
         ),
         timings=schemas.TimingsOut(**r.timings),
-        notes=list(r.notes),
+        notes=[str(n) for n in r.notes],
         capsules=schemas.CapsulesOut(
             names=list(r.capsule_names),
             radii=r.capsule_radii.tolist(),

@@ -38,7 +38,7 @@ def main() -> None:
             f"{r.method} | {r.metrics.motion_time:.3f} | {ends} |",
             flush=True,
         )
-        notes += [f"{name}: {n}" for n in r.notes if n.startswith("auto:")]
+        notes += [f"{name}: {n}" for n in r.notes if n.kind == "auto_choice"]
     print()
     for n in notes:
         print(f"- {n}")

@@ -62,7 +62,7 @@ def main() -> None:
                 continue
             m = r.metrics
             base = base or m.motion_time
-            again = sum(n.startswith("spill:") for n in r.notes)
+            again = sum(n.kind == "spill_replanned" for n in r.notes)
             print(
                 f"| {method} | {free:.0f} | {m.motion_time:.3f} | {m.motion_time / base:.2f} | "
                 f"{m.max_wave_height * 1000:.1f} | {m.residual_wave_height * 1000:.2f} | "

@@ -102,7 +102,7 @@ def main() -> None:
                 if base is None or not on
                 else f"{100 * (1 - m.max_relative_sway_deg / base.max_relative_sway_deg):.1f} %"
             )
-            replans = sum("planned again from the NLP motion" in n for n in r.notes if "tilt" in n)
+            replans = sum(n.kind == "tilt_replanned" for n in r.notes)
             wave = (
                 "-"
                 if m.max_wave_height is None

@@ -13,6 +13,7 @@ import numpy as np
 from planner import defaults
 from planner.geometry import Capsule
 from planner.nlp import SolveStats
+from planner.notes import Note
 from planner.pendulum import Pendulum
 from planner.slosh import Container
 from robots.base import ContainerGeometry, ContainerPose
@@ -151,7 +152,7 @@ class PlanResult:
     slosh_model: SloshModel
     metrics: Metrics
     solver: SolveStats
-    notes: tuple[str, ...] = ()
+    notes: tuple[Note, ...] = ()  # rendered by str() for the response
     # what a viewer draws: every capsule (the container last) at each returned sample,
     # capsule_a, capsule_b (m, k, 3) [m], capsule_radii (k,) [m], capsule_names (k,);
     # the simulated sway of the returned and of the NLP motion (motion, then the rest window),

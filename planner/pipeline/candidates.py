@@ -23,6 +23,7 @@ from planner.errors import (
     SolverFailed,
 )
 from planner.geometry import segment_distance
+from planner.notes import Note
 from planner.pipeline.checks import Candidate, dense_check
 from planner.runtime import Runtime
 from planner.spec import (
@@ -183,11 +184,12 @@ def _verified(robot: Robot, shape: nlp.Shape, prob: nlp.Problem, sol, spec, lim,
         again = built.solve(replace(prob, limits=tight), sol.trajectory, hit, deadline=deadline)
         if not again.stats.success:
             break
-        notes.append(
+        text = (
             f"NLP solved again with tilt tolerance {math.degrees(tight.tilt_tolerance):.3f} deg "
-            f"and clearance margin {tight.clearance_margin * 1000:.0f} mm "
-            f"({'; '.join(rep.failures)} between its samples)"
+            f"and clearance margin {tight.clearance_margin * 1000:.0f} mm, for what failed "
+            "between its samples"
         )
+        notes.append(Note("nlp_tightened", text, rep.faults))
         sol, used, rep = again, tight, check(again)
     return sol, used, rep, tuple(notes)
 

@@ -17,6 +17,7 @@ from planner import (
     spill,
     verify,
 )
+from planner.notes import Note
 from planner.pendulum import Pendulum, SwayHistory, simulate
 from planner.runtime import Runtime
 from planner.spec import (
@@ -34,7 +35,7 @@ class Candidate:
     solution: nlp.Solution
     name: str
     limits: nlp.Limits
-    notes: tuple[str, ...] = ()
+    notes: tuple[Note, ...] = ()
     method: str = ""  # the suppression method that made the final motion ("auto" chooses)
 
 
@@ -79,7 +80,7 @@ class Outcome:
     final: verify.Samples
     unshaped: verify.Samples
     report: verify.Report
-    notes: tuple[str, ...]
+    notes: tuple[Note, ...]
     sway: SwayHistory | None = None
 
 

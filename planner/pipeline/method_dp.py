@@ -18,6 +18,7 @@ from planner.errors import (
     DeadlineExceeded,
     VerificationFailed,
 )
+from planner.notes import Note
 from planner.pipeline.checks import Candidate, Context, Outcome, dense_check, sway_of
 from planner.pipeline.method_nlp import band_allowance
 
@@ -80,13 +81,15 @@ def retime_and_verify(ctx: Context, cand: Candidate) -> Outcome:
                 f"{horizon:.2f} s: simulated residual {math.degrees(sway.residual):.3f} deg"
             )
             continue
-        notes = [*cand.notes, f"dp: re-timed over {horizon:.2f} s in {ret.iterations} iterations"]
+        did = f"dp: re-timed over {horizon:.2f} s in {ret.iterations} iterations"
+        notes = [*cand.notes, Note("method", did)]
         if ends:
-            notes.append(
+            calm = (
                 f"dp: calm over {asked[0]:.2f}-{asked[1]:.2f} rad/s (model residual at its ends "
                 + ", ".join(f"{math.degrees(b):.3f}" for b in ret.band_sway)
                 + " deg)"
             )
+            notes.append(Note("robust_band", calm))
         return Outcome(cand, final, original, report, tuple(notes), sway)
     raise VerificationFailed(
         "dp: no re-timing of the NLP path met the limits and the residual tolerance "

@@ -22,6 +22,7 @@ from planner.errors import (
     DeadlineExceeded,
     VerificationFailed,
 )
+from planner.notes import Note
 from planner.pendulum import Pendulum, simulate
 from planner.pipeline.candidates import problem
 from planner.pipeline.checks import (
@@ -131,7 +132,7 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
     prob = problem(robot, q0, qf, spec, cand.limits)
     near = prob.obstacles
     warm = sway_warm_start(robot, prob, cand.solution.trajectory, n, deadline, ctx.rt)
-    notes = [*cand.notes, f"nlp: pendulum inside the NLP, {n} segments"]
+    notes = [*cand.notes, Note("method", f"nlp: pendulum inside the NLP, {n} segments")]
     asked = spec.suppression.omega_range
     shape = nlp.Shape(robot.name, n, len(near), sway=True, sway_band=0 if asked is None else 2)
     built, hit = nlp.get(robot, shape, ctx.rt)
@@ -146,11 +147,12 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
         model = replace(
             model, band=tuple(asked), band_residual=defaults.BAND_MODEL_FRACTION * allowed
         )
-        notes.append(
+        text = (
             f"nlp: robust over {asked[0]:.2f}-{asked[1]:.2f} rad/s (pendulums at both ends "
             f"within {math.degrees(allowed):.3f} deg, {100 * defaults.ROBUST_RESIDUAL:.0f} % of "
             f"the unsuppressed residual)"
         )
+        notes.append(Note("robust_band", text))
     sol, passed, tried = None, None, []
     for attempt in range(defaults.SWAY_CORRECTIONS + 1):
         if time.perf_counter() > deadline:
@@ -220,4 +222,5 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
             raise DeadlineExceeded(f"{why}) within the {spec.deadline:.1f} s deadline")
         raise VerificationFailed(why + ")")
     best, final, original, report, sway = passed
-    return Outcome(best, final, original, report, tuple(notes + tried), sway)
+    solves = [Note("nlp_solve", t) for t in tried]
+    return Outcome(best, final, original, report, (*notes, *solves), sway)

@@ -22,6 +22,7 @@ from planner import (
 from planner.errors import (
     VerificationFailed,
 )
+from planner.notes import Note, path_fault
 from planner.pendulum import Pendulum
 from planner.pipeline.candidates import resolve_with
 from planner.pipeline.checks import (
@@ -324,7 +325,9 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
     too fast after shaping re-times the unshaped motion (repair_shaped; a uniform slow-down if
     that finds nothing); lost clearance re-solves the NLP with a larger margin."""
     robot, q0, qf, spec, lim, pend, dt, deadline = ctx.parts
-    notes = [] if cand.name == "straight" else [f"initial guess: {cand.name}"]
+    notes = (
+        [] if cand.name == "straight" else [Note("initial_guess", f"initial guess: {cand.name}")]
+    )
     notes += cand.notes
     original = verify.Samples.of_spline(cand.solution.trajectory.on_grid(spec.sample_period), dt)
     traj, margin = cand.solution.trajectory, cand.limits.clearance_margin
@@ -332,7 +335,7 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
     shaping_on = spec.suppression.method == "shape"
     if shaping_on:  # designed once, for the NLP's own timing
         trans, rot, chosen = _shapers(robot, spec, pend, original)
-        notes += [chosen] if chosen else []
+        notes += [Note("shaper_chosen", chosen)] if chosen else []
         wrist = spec.suppression.decomposition == "wrist_and_yaw"
         extra = 2 * yaw_smoothing(robot, original, rot) if wrist else 0.0
         window = int(math.ceil((max(trans.duration, rot.duration) + extra) / dt))
@@ -347,9 +350,10 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
         try:
             final = post_shape(robot, unshaped, spec, dt, trans, rot) if shaping_on else unshaped
             report = dense_check(robot, final, spec, lim)
-            failures = report.failures
+            faults = report.faults
         except VerificationFailed as e:
-            report, failures = None, (str(e),)
+            report, faults = None, (path_fault(str(e)),)
+        failures = tuple(f.message for f in faults)
         if not failures:
             return Outcome(cand, final, original, report, tuple(notes))
         if attempt == REPAIR_ATTEMPTS or time.perf_counter() > deadline:
@@ -372,10 +376,9 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
             )
             if repaired is not None:
                 final, report, sway, how = repaired
-                notes.append(
-                    f"repair {attempt + 1}: {how}, {final.times[-1] - original.times[-1]:+.3f} s "
-                    f"with the shaper ({'; '.join(failures)})"
-                )
+                added = final.times[-1] - original.times[-1]
+                text = f"repair {attempt + 1}: {how}, {added:+.3f} s with the shaper"
+                notes.append(Note("shaping_retimed", text, faults))
                 return Outcome(cand, final, original, report, tuple(notes), sway)
         if limits_only:
             if stretch * need > defaults.MAX_UNIFORM_STRETCH:
@@ -386,19 +389,15 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
                 )
                 break
             stretch *= need
-            notes.append(
-                f"repair {attempt + 1}: slowed the NLP motion uniformly by {stretch:.3f} "
-                f"({'; '.join(failures)})"
-            )
+            text = f"repair {attempt + 1}: slowed the NLP motion uniformly by {stretch:.3f}"
+            notes.append(Note("slowed", text, faults))
         else:
             margin += defaults.CLEARANCE_MARGIN
             tight = replace(cand.limits, clearance_margin=margin)
             traj = resolve_with(robot, q0, qf, spec, tight, traj, deadline, ctx.rt)
             stretch = 1.0
-            notes.append(
-                f"repair {attempt + 1}: re-solved with clearance margin {margin * 1000:.0f} mm "
-                f"({'; '.join(failures)})"
-            )
+            text = f"repair {attempt + 1}: re-solved with clearance margin {margin * 1000:.0f} mm"
+            notes.append(Note("resolved", text, faults))
     raise VerificationFailed(
         f"no verified trajectory after {attempt} repair{'' if attempt == 1 else 's'}: "
         + "; ".join(failures)

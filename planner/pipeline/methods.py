@@ -10,6 +10,7 @@ from dataclasses import dataclass, replace
 
 from planner import defaults
 from planner.errors import DeadlineExceeded, SolverFailed, VerificationFailed
+from planner.notes import Note
 from planner.pipeline import method_dp, method_nlp, method_shape
 from planner.pipeline.checks import (
     Candidate,
@@ -133,9 +134,10 @@ def run_auto(ctx: Context, candidates: list[Candidate]) -> Outcome:
         min(calm, key=lambda f: f[1].final.times[-1]) if calm else min(found, key=lambda f: f[2])
     )
     why = "the fastest within" if calm else "none within; the calmest over the band, against"
-    note = (
+    note = Note(
+        "auto_choice",
         f"auto: {name} won ({why} the {math.degrees(tol):.3f} deg residual tolerance; "
         + "; ".join(tried)
-        + ")"
+        + ")",
     )
     return replace(out, candidate=replace(out.candidate, method=name), notes=(*out.notes, note))

@@ -10,6 +10,7 @@ import time
 import numpy as np
 
 from planner import slosh, tilt
+from planner.notes import Note
 from planner.pipeline.checks import band_sways, motion_band, sway_of, vertical_acceleration
 from planner.pipeline.inputs import Prepared
 from planner.pipeline.methods import own_timing
@@ -29,12 +30,14 @@ def assemble(p: Prepared, outcome, wave, spill_notes: list, marks: tuple) -> Pla
         outcome.report,
         outcome.sway,
     )
-    notes = [*([p.loaded] if p.loaded else []), *outcome.notes, *spill_notes]
+    notes = [*([Note("robot_loaded", p.loaded)] if p.loaded else []), *outcome.notes, *spill_notes]
     if not best.solution.stats.cache_hit:
         took = best.solution.stats.build_time
-        notes.append(f"the NLP of this problem shape was built for this request ({took:.1f} s)")
+        built = f"the NLP of this problem shape was built for this request ({took:.1f} s)"
+        notes.append(Note("nlp_built", built))
     if wave is None:
-        notes.append("pendulum only: no container rim was given, so no wave height was checked")
+        no_rim = "pendulum only: no container rim was given, so no wave height was checked"
+        notes.append(Note("no_rim", no_rim))
     # without suppression (and no repair) the final motion is the unshaped one: simulated once
     sway_unshaped = sway if unshaped is final else sway_of(robot, unshaped.q, dt, pend)
     kin = robot.fk(final.q)  # once, on the dense grid; the response takes every k-th sample

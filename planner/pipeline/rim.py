@@ -17,6 +17,7 @@ from planner.errors import (
     VerificationFailed,
     WouldSpill,
 )
+from planner.notes import Note
 from planner.pendulum import Pendulum
 from planner.pipeline.checks import Candidate, Context, liquid_check, slowed
 from planner.pipeline.method_nlp import requested_sway, sway_bound
@@ -79,7 +80,7 @@ def keep_in(ctx: Context, candidates: list[Candidate]):
             if spec.suppression.method == "nlp"
             else f"from the NLP motion {slow:.2f} x slower"
         )
-        notes.append(f"spill: {report.message()}; planned again {how}")
+        notes.append(Note("spill_replanned", f"spill: {report.message()}; planned again {how}"))
         gentle_spec, cands = _gentler(spec, pend, candidates, slow, scale)
         try:
             outcome, more = run_tilted(replace(ctx, spec=gentle_spec), cands)

@@ -18,6 +18,7 @@ from planner.errors import (
     DeadlineExceeded,
     VerificationFailed,
 )
+from planner.notes import Note
 from planner.pipeline.checks import (
     Candidate,
     Context,
@@ -51,7 +52,7 @@ def tilted(ctx: Context, outcome: Outcome) -> tuple[Outcome, verify.Report]:
     motion = derivatives(q, dt)
     report = dense_check(robot, motion, spec, ctx.lim, axes=axes)
     peak = math.degrees(float(np.arccos(np.clip(axes[:, 2], -1.0, 1.0)).max()))
-    note = f"tilt: the container follows its liquid, up to {peak:.1f} deg off upright"
+    note = Note("tilt", f"tilt: the container follows its liquid, up to {peak:.1f} deg off upright")
     return replace(outcome, final=motion, report=report, notes=(*outcome.notes, note)), report
 
 
@@ -82,10 +83,8 @@ def run_tilted(ctx: Context, candidates: list[Candidate]) -> tuple[Outcome, list
         ):
             break
         slow *= min(max(1.02 * uniform_need(report), 1.05), defaults.TILT_MAX_SLOWDOWN)
-        notes.append(
-            f"tilt: {'; '.join(report.failures)}; planned again from the NLP motion "
-            f"{slow:.2f} x slower"
-        )
+        text = f"tilt: planned again from the NLP motion {slow:.2f} x slower"
+        notes.append(Note("tilt_replanned", text, report.faults))
         outcome = run_method(ctx, slowed(candidates, slow))
     raise VerificationFailed(
         f"tilt: no tilted motion passed the dense check ({'; '.join(report.failures)})"

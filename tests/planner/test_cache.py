@@ -33,7 +33,7 @@ def test_two_callers_of_one_new_key_build_it_once():
     def build():
         calls.append(1)
         started.set()
-        time.sleep(0.2)  # synchronisation only: the second caller arrives during the build
+        time.sleep(0.2)  # lets the second caller arrive during the build; passes either way
         return object()
 
     out = []

@@ -265,7 +265,7 @@ def test_a_tilt_between_the_samples_is_solved_again_tighter():
     best, _ = _solve(spec)
     assert best.limits.tilt_tolerance < lim.tilt_tolerance
     assert best.limits.clearance_margin == lim.clearance_margin
-    assert any("between its samples" in n for n in best.notes)
+    assert any(n.kind == "nlp_tightened" and n.faults for n in best.notes)
     _independent_dense_check(best.solution.trajectory, spec.obstacles, lim)
     assert best.solution.trajectory.duration < plain.trajectory.duration + 0.05
 

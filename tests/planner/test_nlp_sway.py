@@ -126,7 +126,7 @@ def test_nlp_beats_post_shaping_with_zvd(liquid):
     assert m.max_velocity_ratio <= 1.0 + 1e-6 and m.max_jerk_ratio <= 1.0 + 1e-6
     assert m.min_clearance >= 0.0
     assert m.max_tilt_deg <= defaults.TILT_TOLERANCE_DEG
-    assert any(n.startswith("nlp:") for n in nlp_res.notes)
+    assert any(n.kind == "method" for n in nlp_res.notes)
 
 
 def test_sway_bound_keeps_a_container_wave_below_its_rim():

@@ -172,7 +172,7 @@ def test_a_plan_whose_nlp_tilts_between_samples_is_returned_verified():
     assert result.metrics.max_velocity_ratio <= 1.0 + 1e-6
     assert result.metrics.max_jerk_ratio <= 1.0 + 1e-6
     assert result.metrics.residual_sway_deg <= 0.05 * result.metrics.residual_sway_unshaped_deg
-    assert any("between its samples" in n for n in result.notes)
+    assert any(n.kind == "nlp_tightened" and n.faults for n in result.notes)
 
 
 @pytest.mark.slow
@@ -217,8 +217,10 @@ def test_without_time_for_the_retiming_nlp_the_iteration_alone_repairs(monkeypat
 
     monkeypatch.setattr(defaults, "SHAPE_TIMING_SOLVE_BUDGET", 1e6)
     res = pipeline.plan(seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd")))
-    assert any("the re-timing NLP was skipped" in n for n in res.notes)
-    assert any("re-timed the NLP motion before shaping" in n for n in res.notes)
+    (repair,) = [n for n in res.notes if n.kind == "shaping_retimed"]
+    assert {f.kind for f in repair.faults} <= {"velocity", "jerk"} and repair.faults
+    assert "re-timed the NLP motion before shaping" in repair.text
+    assert "the re-timing NLP was skipped" in repair.text
     m = res.metrics
     assert m.max_velocity_ratio <= 1.0 + 1e-6 and m.max_jerk_ratio <= 1.0 + 1e-6
     assert m.residual_sway_deg < 0.01 * m.residual_sway_unshaped_deg
@@ -237,7 +239,8 @@ def test_with_the_default_deadline_the_retiming_nlp_serves_from_the_next_request
     pipeline.plan(spec, rt)
     rt.wait_for_background()
     res = pipeline.plan(spec, rt)
-    assert any("its shaped motion ends first" in n for n in res.notes), res.notes
+    repairs = [n.text for n in res.notes if n.kind == "shaping_retimed"]
+    assert any("its shaped motion ends first" in t for t in repairs), res.notes
     assert res.metrics.motion_time - res.metrics.motion_time_unshaped <= SEED_PENDULUM.period
 
 
@@ -254,7 +257,8 @@ def test_a_retiming_nlp_whose_guess_leaves_the_workspace_is_passed_over(monkeypa
 
     monkeypatch.setattr(shapetime._Problem, "shaped_ik", unreachable)
     res = pipeline.plan(seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd")))
-    assert any("re-timed the NLP motion before shaping" in n for n in res.notes)
+    repairs = [n.text for n in res.notes if n.kind == "shaping_retimed"]
+    assert any("re-timed the NLP motion before shaping" in t for t in repairs)
     assert res.metrics.max_velocity_ratio <= 1.0 + 1e-6
 
 
@@ -281,5 +285,5 @@ def test_auto_returns_the_fastest_calm_method_else_the_calmest(monkeypatch, tole
     assert r.method == winner
     alone = pipeline.plan(seed_reference_spec(suppression=Suppression(winner)))
     assert r.metrics.motion_time == alone.metrics.motion_time
-    note = next(n for n in r.notes if n.startswith("auto:"))
+    note = str(next(n for n in r.notes if n.kind == "auto_choice"))
     assert f"auto: {winner} won" in note and "none: 2.890 s" in note and "shape:" in note

@@ -130,4 +130,4 @@ def test_a_tilted_plan_keeps_the_liquid_still_relative_to_the_container():
     np.testing.assert_allclose(tilted.container_axes[[0, -1]], [[0, 0, 1.0]] * 2, atol=1e-6)
     robot = registry.get("pa10")
     assert np.all(np.abs(tilted.qd) <= robot.velocity_limits * (1 + 1e-6))
-    assert any(n.startswith("tilt:") for n in tilted.notes)
+    assert any(n.kind == "tilt" for n in tilted.notes)
