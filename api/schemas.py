@@ -12,7 +12,7 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field
 
-from planner import defaults
+from planner import defaults, shaping
 from planner.spec import DECOMPOSITIONS, METHODS
 
 
@@ -44,9 +44,8 @@ def Integer(description: str, optional: bool = False, **kw) -> Any:  # noqa: N80
 Finite = Annotated[float, Field(allow_inf_nan=False), NoBool]
 Vec3 = Annotated[list[Finite], Field(min_length=3, max_length=3)]
 Pair = Annotated[list[Finite], Field(min_length=2, max_length=2)]
-ShaperName = Literal["zv", "zvd", "zvdd", "ei", "ei2", "exp"]
-PlanShaperName = Literal["auto", "zv", "zvd", "zvdd", "ei", "ei2", "exp"]
-RotationShaperName = Literal["zv", "zvd", "zvdd", "ei", "ei2", "exp", "zv2lin"]
+PlanShaperName = Literal[("auto", *shaping.TRANSLATION_SHAPERS)]  # type: ignore[valid-type]
+RotationShaperName = Literal[shaping.YAW_SHAPERS]  # type: ignore[valid-type]
 MethodName = Literal[METHODS]  # type: ignore[valid-type]
 DecompositionName = Literal[DECOMPOSITIONS]  # type: ignore[valid-type]
 

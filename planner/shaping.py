@@ -262,6 +262,9 @@ DESIGNERS: dict[str, Callable[..., Filter]] = {
     "ei2": ei2,
     "exp": exponential,
 }
+# the shapers of a translation ("zv2lin" shapes a yaw only: its design needs the yaw's rate)
+TRANSLATION_SHAPERS = tuple(k for k in DESIGNERS if k != "zv2lin")
+YAW_SHAPERS = (*TRANSLATION_SHAPERS, "zv2lin")
 
 
 def design(kind: str, omega: float, zeta: float = 0.0, **params) -> Filter:
