@@ -38,7 +38,8 @@ WARMUP_SHAPES = ((defaults.SEGMENTS, 0), (defaults.SEGMENTS, 1))
 class Settings:
     """From the environment: SLOSH_DEADLINE [s], SLOSH_WORKERS, SLOSH_QUEUE, SLOSH_WARMUP (0/1),
     SLOSH_GUESS_PROCESSES (the processes that solve a plan's guesses side by side),
-    SLOSH_ROBOTS_DIR (a folder of robot descriptions NAME.json added at start)."""
+    SLOSH_ROBOTS_DIR (a folder of robot descriptions NAME.json added at start),
+    SLOSH_NLP_CACHE_MB (the estimated memory of the NLPs each process keeps [MB])."""
 
     def __init__(self) -> None:
         self.deadline = float(os.environ.get("SLOSH_DEADLINE", defaults.DEADLINE))
@@ -49,6 +50,9 @@ class Settings:
             os.environ.get("SLOSH_GUESS_PROCESSES", defaults.GUESS_PROCESSES)
         )
         self.robots_dir = os.environ.get("SLOSH_ROBOTS_DIR") or None
+        self.nlp_cache_mb = float(
+            os.environ.get("SLOSH_NLP_CACHE_MB", defaults.NLP_CACHE_BYTES / 1e6)
+        )
 
 
 class _State:
@@ -83,7 +87,12 @@ async def lifespan(app: FastAPI):
         added = robots.registry.load_directory(settings.robots_dir)
         log.info("robots from %s: %s", settings.robots_dir, ", ".join(added) or "none")
     warm = _warm_shapes() if settings.warmup else ()
-    rt = Runtime(settings.guess_processes, warm=warm, robots_dir=settings.robots_dir)
+    rt = Runtime(
+        settings.guess_processes,
+        warm=warm,
+        robots_dir=settings.robots_dir,
+        nlp_budget=settings.nlp_cache_mb * 1e6,
+    )
     state = _State(settings, rt)
     app.state.planner = state
     loop = asyncio.get_running_loop()
@@ -302,6 +311,12 @@ QUEUE_DEPTH = Gauge("slosh_queue_depth", "plans in progress or waiting")
 NLP_CACHE = Gauge("slosh_nlp_cache_size", "NLPs built and kept by the server process")
 NLP_CACHE.set_function(
     lambda: len(app.state.planner.runtime.nlps) if hasattr(app.state, "planner") else 0
+)
+NLP_CACHE_BYTES = Gauge(
+    "slosh_nlp_cache_bytes", "estimated bytes of the NLPs the server process keeps"
+)
+NLP_CACHE_BYTES.set_function(
+    lambda: app.state.planner.runtime.nlps.weight if hasattr(app.state, "planner") else 0
 )
 
 

@@ -1,7 +1,8 @@
 """Memory and build time of one cached NLP per shape (the basis of NLP_CACHE_SIZE).
 
-Prints the resident-set growth of this process when each shape is built: the NLP cache holds
-at most NLP_CACHE_SIZE of them, in the server and in each guess worker.
+Prints the resident-set growth of this process when each shape is built, next to the NLP's own
+estimate (BuiltNLP.memory_estimate, which the cache's byte bound counts): the NLP cache holds at
+most NLP_CACHE_SIZE of them and NLP_CACHE_BYTES, in the server and in each guess worker.
 
     python bench/nlp_memory.py
 """
@@ -31,18 +32,22 @@ def main() -> None:
     ]
     print(
         f"{'robot':6s} {'segments':>8s} {'obstacles':>9s} {'samples':>7s} {'sway':>5s} "
-        f"{'RSS +MB':>8s} {'build s':>8s}"
+        f"{'RSS +MB':>8s} {'estimate MB':>11s} {'ratio':>6s} {'build s':>8s}"
     )
     for name, shape in cases:
         robot = robots.get(name)
         before, t0 = rss_mb(), time.perf_counter()
-        nlp.get(robot, shape)
+        built, _ = nlp.get(robot, shape)
+        grown, estimate = rss_mb() - before, built.memory_estimate / 1e6
         print(
             f"{name:6s} {shape.n_segments:8d} {shape.n_obstacles:9d} "
-            f"{shape.samples_per_segment:7d} {str(shape.sway):>5s} {rss_mb() - before:8.0f} "
-            f"{time.perf_counter() - t0:8.1f}"
+            f"{shape.samples_per_segment:7d} {str(shape.sway):>5s} {grown:8.0f} "
+            f"{estimate:11.0f} {estimate / grown:6.2f} {time.perf_counter() - t0:8.1f}"
         )
-    print(f"cache bound: {defaults.NLP_CACHE_SIZE} NLPs per process")
+    print(
+        f"cache bound: {defaults.NLP_CACHE_SIZE} NLPs and {defaults.NLP_CACHE_BYTES / 1e6:.0f} MB "
+        "(estimated) per process"
+    )
 
 
 if __name__ == "__main__":

@@ -28,16 +28,28 @@ T = TypeVar("T")
 
 
 class BuildCache(Generic[T]):
-    """At most ``size`` built values by key, the least recently used evicted."""
+    """At most ``size`` built values by key and, with ``budget`` and ``weigh`` (a value's
+    memory estimate [bytes]), at most ``budget`` bytes of them: the least recently used are
+    evicted (the newest value is always kept, however large)."""
 
-    def __init__(self, name: str, size: int) -> None:
+    def __init__(
+        self,
+        name: str,
+        size: int,
+        budget: float | None = None,
+        weigh: Callable[[T], float] | None = None,
+    ) -> None:
         if size < 1:
             raise ValueError(f"{name}: a cache of {size} entries holds nothing")
-        self.name, self.size = name, size
+        if (budget is None) != (weigh is None):
+            raise ValueError(f"{name}: a byte budget needs a weight of each value, and back")
+        self.name, self.size, self.budget, self._weigh = name, size, budget, weigh
         self._values: OrderedDict[Hashable, T] = OrderedDict()  # least recently used first
+        self._weights: dict[Hashable, float] = {}
         self._building: dict[Hashable, threading.Lock] = {}
-        self._lock = threading.Lock()  # guards both dicts; never held during a build
+        self._lock = threading.Lock()  # guards the dicts; never held during a build
         self.builds = 0  # how many values were built (a hit builds none)
+        self.evictions = 0
 
     def get(self, key: Hashable, build: Callable[[], T]) -> tuple[T, bool]:
         """The value of ``key``, built by ``build()`` on first use; returns (value, hit)."""
@@ -52,13 +64,26 @@ class BuildCache(Generic[T]):
                     self._values.move_to_end(key)
                     return self._values[key], True
             value = build()
+            weight = self._weigh(value) if self._weigh is not None else 0.0
             with self._lock:
                 self._values[key] = value
+                self._weights[key] = weight
                 self._building.pop(key, None)
                 self.builds += 1
-                while len(self._values) > self.size:
-                    self._values.popitem(last=False)
+                while len(self._values) > 1 and (
+                    len(self._values) > self.size
+                    or (self.budget is not None and sum(self._weights.values()) > self.budget)
+                ):
+                    old, _ = self._values.popitem(last=False)
+                    self._weights.pop(old, None)
+                    self.evictions += 1
             return value, False
+
+    @property
+    def weight(self) -> float:
+        """The estimated bytes of the values held (0 without ``weigh``)."""
+        with self._lock:
+            return float(sum(self._weights.values()))
 
     def __contains__(self, key: Hashable) -> bool:
         with self._lock:
@@ -71,6 +96,7 @@ class BuildCache(Generic[T]):
     def clear(self) -> None:
         with self._lock:
             self._values.clear()
+            self._weights.clear()
 
 
 def key(robot, *structure: Hashable) -> tuple:

@@ -39,6 +39,8 @@ VELOCITY_PIECES = 2  # Bernstein subdivisions of each segment's velocity (sound 
 SEGMENTS = 6
 NLP_CACHE_SIZE = 12  # built NLPs kept per process (server and each worker), LRU evicted;
 # bench/nlp_memory.py: 25-280 MB each (6 segments, 1 post: 106 MB; the pendulum NLP 283 MB)
+NLP_CACHE_BYTES = 1.0e9  # ... and at most this many bytes of them (BuiltNLP.memory_estimate)
+NLP_BYTES_PER_INSTRUCTION = 45.0  # bench/nlp_memory.py: resident bytes an instruction
 IPOPT_MAX_ITER = 300
 APPROX_HESSIAN_MAX_ITER = 60  # then the exact Hessian finishes (BuiltNLP.solve)
 IPOPT_TOL = 1e-6

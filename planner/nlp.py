@@ -615,6 +615,17 @@ class BuiltNLP:
             opts["ipopt.alpha_for_y"] = "safer-min-dual-infeas"
         return opts
 
+    @property
+    def memory_estimate(self) -> float:
+        """The bytes this NLP holds [B]: NLP_BYTES_PER_INSTRUCTION times the instructions of
+        the functions of its IPOPT variants (bench/nlp_memory.py: 41-45 B an instruction over
+        25-280 MB, pa10, ur5 and panda, with and without the pendulum)."""
+        count = 0
+        for solver in self._solvers.values():
+            for name in ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l"):
+                count += solver.get_function(name).n_instructions()
+        return defaults.NLP_BYTES_PER_INSTRUCTION * count
+
     def _build_variants(self) -> None:
         """Every variant IPOPT runs on this NLP, built here so that a cache hit never calls
         nlpsol; they share the derivative functions (each alone costs 0.2-0.7 s to build)."""

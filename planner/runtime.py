@@ -21,7 +21,8 @@ class Runtime:
     """Build caches and a worker pool.
 
     nlps: trajectory NLPs (planner.nlp.get); timings: shaped re-timing NLPs
-    (planner.shapetime); models: the DP's compiled dynamics (planner.retime). ``processes``
+    (planner.shapetime); models: the DP's compiled dynamics (planner.retime); the NLPs held
+    are bounded in count and by ``nlp_budget`` [bytes] (in each worker too). ``processes``
     workers solve a plan's guesses side by side; each builds ``warm`` ((robot name, nlp.Shape)
     pairs) when it starts, after adding the robot descriptions of ``robots_dir`` to its
     registry (robots.registry.load_directory) as the service did."""
@@ -31,11 +32,14 @@ class Runtime:
         processes: int = defaults.GUESS_PROCESSES,
         warm: Sequence = (),
         robots_dir: str | None = None,
+        nlp_budget: float = defaults.NLP_CACHE_BYTES,
     ) -> None:
-        self.nlps: BuildCache = BuildCache("nlp", defaults.NLP_CACHE_SIZE)
+        self.nlps: BuildCache = BuildCache(
+            "nlp", defaults.NLP_CACHE_SIZE, nlp_budget, lambda built: built.memory_estimate
+        )
         self.timings: BuildCache = BuildCache("shapetime", defaults.SHAPE_TIMING_CACHE_SIZE)
         self.models: BuildCache = BuildCache("dp", defaults.DP_MODEL_CACHE_SIZE)
-        self.workers = Workers(processes, _start_worker, (tuple(warm), robots_dir))
+        self.workers = Workers(processes, _start_worker, (tuple(warm), robots_dir, nlp_budget))
         self.warm = tuple(warm)
         # a build for a later request (one without the time for it goes on without it)
         self._background = cf.ThreadPoolExecutor(1, thread_name_prefix="build")
@@ -86,7 +90,7 @@ def close_default() -> None:
         rt.close()
 
 
-def _start_worker(warm, robots_dir=None) -> None:
+def _start_worker(warm, robots_dir=None, nlp_budget=defaults.NLP_CACHE_BYTES) -> None:
     """A worker process's initializer: its robots, then its warm NLP shapes, built into its
     own default runtime (with one process: a worker never starts workers)."""
     global _DEFAULT
@@ -97,7 +101,7 @@ def _start_worker(warm, robots_dir=None) -> None:
     if robots_dir:
         robots.registry.load_directory(robots_dir)
     with _DEFAULT_LOCK:
-        _DEFAULT = Runtime(processes=1)
+        _DEFAULT = Runtime(processes=1, nlp_budget=nlp_budget)
     for robot_name, shape in warm:
         nlp.get(robots.get(robot_name), shape, _DEFAULT)
 

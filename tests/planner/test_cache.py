@@ -103,3 +103,27 @@ def test_memo_builds_once_per_distinct_arguments():
 
     assert [square(3), square(3), square(4)] == [9, 9, 16]
     assert calls == [3, 4] and len(square.cache) == 2
+
+
+def test_a_byte_budget_evicts_the_oldest_until_the_rest_fits():
+    c = BuildCache("t", 10, budget=100.0, weigh=lambda v: v)
+    for k, w in (("a", 40.0), ("b", 40.0), ("c", 40.0)):
+        c.get(k, lambda w=w: w)
+    assert "a" not in c and "b" in c and "c" in c and c.weight == 80.0 and c.evictions == 1
+    c.get("big", lambda: 500.0)  # the newest is kept, however large
+    assert len(c) == 1 and "big" in c and c.weight == 500.0
+
+
+def test_a_budget_needs_a_weight():
+    with pytest.raises(ValueError, match="budget"):
+        BuildCache("t", 2, budget=1.0)
+
+
+def test_an_nlp_estimates_its_memory_from_its_instructions():
+    """The weight the byte budget counts: positive and larger for a larger NLP (the bench
+    compares it with the resident memory a build adds)."""
+    rt = Runtime(processes=1)
+    small, _ = nlp.get(PA10(), nlp.Shape("pa10", 3, 0, samples_per_segment=2), rt)
+    large, _ = nlp.get(PA10(), nlp.Shape("pa10", 3, 1, samples_per_segment=2), rt)
+    assert 0 < small.memory_estimate < large.memory_estimate
+    assert rt.nlps.weight == pytest.approx(small.memory_estimate + large.memory_estimate)
