@@ -61,6 +61,8 @@ SAMPLE_PERIOD = 0.01  # [s] of a returned trajectory
 DEADLINE = 10.0  # [s] per request
 MAX_DEADLINE = 120.0  # [s] the longest deadline a request may ask for; also IPOPT's own wall-time
 # cap, a backstop only: a solve stops at its request's deadline (nlp.DeadlineCallback)
+GUESS_GRACE_FACTOR = 4.0  # once a guess has won a round, the others go on this x its time ...
+GUESS_GRACE_MIN = 1.0  # [s] ... and at least this long, then stop (planner.runtime.race)
 GUESS_PROCESSES = min(4, os.cpu_count() or 1)  # worker processes that solve a plan's guesses
 # side by side (planner.workers): one per core, at most 4 (the reference case has 3 guesses)
 

@@ -38,6 +38,7 @@ import casadi as ca
 import numpy as np
 
 from planner import cache, defaults, runtime
+from planner.cancel import Cancel
 from planner.defaults import GRAVITY
 from planner.geometry import Capsule, segment_distance_casadi
 from planner.runtime import Runtime
@@ -158,13 +159,15 @@ IPOPT_STATUS = {
 
 class DeadlineCallback(ca.Callback):
     """IPOPT's iteration callback: asks it to stop at its next iteration once ``deadline``
-    (time.perf_counter) has passed, so a request's deadline also bounds the solve under way
-    when it passes. Set by BuiltNLP.solve under the NLP's lock."""
+    (time.perf_counter) has passed or ``cancel`` (planner.cancel.Cancel) is set, so a
+    request's deadline, or its end, also bounds the solve under way. Set by BuiltNLP.solve
+    under the NLP's lock."""
 
     def __init__(self, n_x: int, n_g: int, n_p: int):
         ca.Callback.__init__(self)
         self._sizes = {"x": n_x, "lam_x": n_x, "g": n_g, "lam_g": n_g, "lam_p": n_p, "f": 1}
         self.deadline = math.inf
+        self.cancel: Cancel | None = None
         self.construct("deadline", {})
 
     def get_n_in(self):
@@ -183,7 +186,8 @@ class DeadlineCallback(ca.Callback):
         return ca.Sparsity.dense(self._sizes[ca.nlpsol_out(i)], 1)
 
     def eval(self, arg):
-        return [1 if time.perf_counter() > self.deadline else 0]
+        late = time.perf_counter() > self.deadline
+        return [1 if late or (self.cancel is not None and self.cancel.is_set()) else 0]
 
 
 @dataclass(frozen=True)
@@ -947,13 +951,14 @@ class BuiltNLP:
         warm: Solution | None = None,
         deadline: float = math.inf,
         exact: bool = False,
+        cancel: Cancel | None = None,
     ) -> Solution:
         """Solve from ``guess`` (a trajectory with this shape's segments), or from the primal and
         dual solution ``warm`` of a previous solve of this NLP (``guess`` is then ignored), with
         the exact Hessian if ``exact``. A solve with the approximate Hessian that runs out of
         iterations is finished by the exact one from where it stopped (near some optima the
         approximate one converges only linearly). IPOPT stops at its first iteration after
-        ``deadline`` (time.perf_counter), status TIME_LIMIT."""
+        ``deadline`` (time.perf_counter) or once ``cancel`` is set, status TIME_LIMIT."""
         lbx, ubx, lbg, ubg = self.bounds(prob)
         par = self.parameters(prob)
         with self._lock:
@@ -962,7 +967,7 @@ class BuiltNLP:
             else:
                 start = {"x0": warm.x, "lam_x0": warm.lam_x, "lam_g0": warm.lam_g}
             exact = exact or self.shape.clearance_curvature
-            self._stop.deadline = deadline
+            self._stop.deadline, self._stop.cancel = deadline, cancel
             t0 = time.perf_counter()
             solver = self._solvers[warm is not None, exact]
             res = solver(p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **start)
@@ -1064,10 +1069,11 @@ def coarse_stage(
     guess: SplineTrajectory,
     deadline: float = math.inf,
     rt: Runtime | None = None,
+    cancel: Cancel | None = None,
 ) -> Solution:
     """The first stage of :func:`solve_staged`: the coarse NLP of ``shape`` from ``guess``."""
     rough, hit = get(robot, coarse(shape), rt)
-    return rough.solve(prob, guess, cache_hit=hit, deadline=deadline)
+    return rough.solve(prob, guess, cache_hit=hit, deadline=deadline, cancel=cancel)
 
 
 def full_stage(
@@ -1078,6 +1084,7 @@ def full_stage(
     pre: Solution,
     deadline: float = math.inf,
     rt: Runtime | None = None,
+    cancel: Cancel | None = None,
 ) -> Solution:
     """The second stage of :func:`solve_staged`: the full NLP from the coarse solution ``pre``
     (from ``guess`` if ``pre`` failed). The stats add up both stages (iterations, time); a coarse
@@ -1088,7 +1095,9 @@ def full_stage(
     start = pre.trajectory if pre.stats.success else guess
     # the approximate Hessian polishes a coarse solution well, but from a raw guess it may
     # stall where the exact one converges (measured: 12 segments, guess inward-deep)
-    sol = full.solve(prob, start, cache_hit=hit, deadline=deadline, exact=not pre.stats.success)
+    sol = full.solve(
+        prob, start, cache_hit=hit, deadline=deadline, exact=not pre.stats.success, cancel=cancel
+    )
     stats = replace(
         sol.stats,
         iterations=pre.stats.iterations + sol.stats.iterations,

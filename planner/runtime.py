@@ -10,10 +10,12 @@ from __future__ import annotations
 import atexit
 import concurrent.futures as cf
 import threading
+import time
 from collections.abc import Callable, Sequence
 
 from planner import defaults
 from planner.cache import BuildCache
+from planner.cancel import Cancel
 from planner.workers import Workers
 
 
@@ -45,13 +47,52 @@ class Runtime:
         self._background = cf.ThreadPoolExecutor(1, thread_name_prefix="build")
 
     def map(self, fn: Callable, tasks: Sequence, here: bool = False) -> list:
-        """``[fn(t, rt) for t in tasks]``: in the worker processes (each with its own default
+        """``[fn(t, rt=rt) for t in tasks]``: in the worker processes (each with its own default
         runtime; ``fn`` and the tasks must pickle) when there are two tasks or more and more
         than one process, else (or with ``here``: tasks a worker could not run) in this process
         with this runtime."""
         if here or len(tasks) < 2 or self.workers.processes < 2:
-            return [fn(t, self) for t in tasks]
+            return [fn(t, rt=self) for t in tasks]
         return self.workers.map_ordered(fn, tasks)
+
+    def race(
+        self,
+        fn: Callable,
+        tasks: Sequence,
+        won: Callable[[object], bool],
+        grace: Callable[[float], float],
+        here: bool = False,
+        parent: Cancel | None = None,
+    ) -> list:
+        """``[fn(t, cancel, rt=rt) for t in tasks]`` side by side as :meth:`map`, where the tasks
+        still running ``grace(elapsed)`` seconds after the first result that ``won`` (elapsed:
+        the seconds that result took from the start) are asked to stop: ``cancel``, the one
+        flag every task gets, is then set (also when ``parent`` is). A stopped solve ends at
+        its next IPOPT iteration with status TIME_LIMIT."""
+        cancel = Cancel(parent)
+        t0 = time.perf_counter()
+        timer: threading.Timer | None = None
+
+        def seen(result) -> None:
+            nonlocal timer
+            if timer is None and won(result):
+                wait = grace(time.perf_counter() - t0)
+                timer = threading.Timer(min(wait, 1e6), cancel.set)  # inf: no stop in time
+                timer.daemon = True
+                timer.start()
+
+        try:
+            if here or len(tasks) < 2 or self.workers.processes < 2:
+                out = []
+                for t in tasks:
+                    out.append(fn(t, cancel, rt=self))
+                    seen(out[-1])
+                return out
+            return self.workers.map_as_completed(fn, tasks, (cancel,), seen)
+        finally:
+            if timer is not None:
+                timer.cancel()
+            cancel.close()
 
     def in_background(self, build: Callable[[], object]) -> cf.Future:
         """Run ``build()`` on this runtime's one build thread."""

@@ -11,6 +11,7 @@ SolverFailed rather than crash this process.
 from __future__ import annotations
 
 import concurrent.futures as cf
+import functools
 import multiprocessing as mp
 import os
 import threading
@@ -71,6 +72,24 @@ class Workers:
                 self._drop(pool)
         raise SolverFailed("a solver process died twice on this request (its NLP crashed IPOPT)")
 
+    def map_as_completed(
+        self, fn: Callable, tasks: Sequence, args: tuple, seen: Callable[[object], None]
+    ) -> list:
+        """``[fn(t, *args) for t in tasks]`` in the worker processes, in order, calling
+        ``seen(result)`` in this process as each result arrives (first come, first seen). A
+        broken pool is replaced and the tasks run again as :meth:`map_ordered` runs them."""
+        pool = self._get_pool()
+        futures = {pool.submit(fn, t, *args): i for i, t in enumerate(tasks)}
+        out: list = [None] * len(tasks)
+        try:
+            for fut in cf.as_completed(futures):
+                out[futures[fut]] = fut.result()
+                seen(out[futures[fut]])
+        except cf.process.BrokenProcessPool:
+            self._drop(pool)
+            return self.map_ordered(functools.partial(_call, fn, args), tasks)
+        return out
+
     def _get_pool(self) -> cf.ProcessPoolExecutor | None:
         with self._lock:
             if self._pool is None and self.processes > 1:
@@ -89,3 +108,8 @@ class Workers:
             if self._pool is pool:
                 self._pool = None
         pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _call(fn: Callable, args: tuple, task):
+    """``fn(task, *args)``: a task of map_as_completed run again by map_ordered."""
+    return fn(task, *args)

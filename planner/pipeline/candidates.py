@@ -63,7 +63,10 @@ def solve_nlp(
     The guesses are solved side by side (``rt``'s workers) in two rounds: every coarse stage,
     then the full stage and the dense check of each distinct coarse optimum (a guess whose coarse
     stage meets an earlier guess's would only repeat its full stage: on the reference case two
-    of the three guesses meet there)."""
+    of the three guesses meet there). Each round is a race (Runtime.race): once a guess has
+    won it, the others go on for GUESS_GRACE_FACTOR times its time (at least GUESS_GRACE_MIN),
+    then stop; a guess that slow has not been the fastest motion on any bench case, and on the
+    UR5 example two of them ran to IPOPT's iteration limit (bench/racing.py)."""
     rt = rt or runtime.default()
     prob = problem(robot, q0, qf, spec, lim)
     near = prob.obstacles
@@ -74,14 +77,15 @@ def solve_nlp(
     # a worker finds the robot by name: one the registry does not hold is solved here
     here = not _registered(robot)
     who = robot if here else robot.name
-    pres = rt.map(_coarse_task, [(who, shape, prob, g, deadline) for _, g in cands], here=here)
+    coarse = [(who, shape, prob, g, deadline) for _, g in cands]
+    pres = rt.race(_coarse_task, coarse, _coarse_won, _grace, here=here)
     distinct = []
     for (name, g), pre in zip(cands, pres, strict=True):
         if not any(nlp.same_optimum(pre, k[2]) for k in distinct):
             distinct.append((name, g, pre))
     tasks = [(who, shape, prob, g, pre, spec, lim, deadline) for _, g, pre in distinct]
     found, last, statuses = [], None, []
-    outs = rt.map(_full_task, tasks, here=here)
+    outs = rt.race(_full_task, tasks, _full_won, _grace, here=here)
     for (name, _, _), (sol, checked) in zip(distinct, outs, strict=True):
         last = sol
         statuses.append(sol.stats.status)
@@ -130,19 +134,37 @@ def _robot(who) -> Robot:
     return robots.get(who) if isinstance(who, str) else who
 
 
-def _coarse_task(task, rt: Runtime | None = None) -> nlp.Solution:
-    """Round one of solve_nlp (in a worker: its own runtime): the coarse stage from a guess."""
+def _grace(elapsed: float) -> float:
+    """How long [s] the other guesses of a round may go on once one has won (Runtime.race):
+    GUESS_GRACE_FACTOR times the winner's time, at least GUESS_GRACE_MIN. On the UR5 example
+    two full stages from solved coarse stages run to IPOPT's iteration limit (86 and 21 s on
+    a slow day) while the third converges in 0.6 s; a round waits for its slowest task."""
+    return max(defaults.GUESS_GRACE_MIN, defaults.GUESS_GRACE_FACTOR * elapsed)
+
+
+def _coarse_won(pre: nlp.Solution) -> bool:
+    return pre.stats.success
+
+
+def _full_won(out: tuple) -> bool:
+    _, checked = out
+    return checked is not None and checked[2].ok
+
+
+def _coarse_task(task, cancel=None, rt: Runtime | None = None) -> nlp.Solution:
+    """Round one of solve_nlp (in a worker: its own runtime): the coarse stage from a guess,
+    stopped once ``cancel`` is set."""
     who, shape, prob, g, deadline = task
-    return nlp.coarse_stage(_robot(who), shape, prob, g, deadline, rt)
+    return nlp.coarse_stage(_robot(who), shape, prob, g, deadline, rt, cancel)
 
 
-def _full_task(task, rt: Runtime | None = None) -> tuple:
+def _full_task(task, cancel=None, rt: Runtime | None = None) -> tuple:
     """Round two of solve_nlp (in a worker: its own runtime): the full stage from one coarse
-    solution and, if it succeeded, the dense check (with its re-solves); returns (solution,
-    checked or None)."""
+    solution (stopped once ``cancel`` is set) and, if it succeeded, the dense check (with its
+    re-solves); returns (solution, checked or None)."""
     who, shape, prob, g, pre, spec, lim, deadline = task
     robot = _robot(who)
-    sol = nlp.full_stage(robot, shape, prob, g, pre, deadline, rt)
+    sol = nlp.full_stage(robot, shape, prob, g, pre, deadline, rt, cancel)
     if not sol.stats.success:
         return sol, None
     return sol, _verified(robot, shape, prob, sol, spec, lim, deadline, rt)

@@ -7,6 +7,7 @@ import pytest
 
 import robots
 from planner import defaults, guess, nlp, pipeline, verify
+from planner.cancel import Cancel
 from planner.geometry import Capsule, capsule_clearance
 from robots.base import ContainerGeometry, ContainerPose
 from tests.factories import (
@@ -304,6 +305,13 @@ def test_a_solve_stops_at_its_deadline():
     assert late.stats.return_status == "User_Requested_Stop"
     assert late.stats.iterations <= 1 and not late.stats.success
     assert built.solve(prob, g).stats.success
+    stop = Cancel()
+    stop.set()
+    try:
+        stopped = built.solve(prob, g, cancel=stop)  # a request given up stops its solves too
+    finally:
+        stop.close()
+    assert stopped.stats.status is nlp.SolveStatus.TIME_LIMIT and stopped.stats.iterations <= 1
 
 
 @pytest.mark.slow

@@ -4,12 +4,15 @@ processes, each with its own builds."""
 from __future__ import annotations
 
 import os
+import pickle
 import signal
+import time
 
 import pytest
 
 import robots
 from planner import errors, nlp, pipeline
+from planner.cancel import Cancel
 from planner.geometry import capsule_clearance
 from planner.runtime import Runtime
 from planner.workers import Workers
@@ -71,6 +74,38 @@ def test_a_runtime_runs_tasks_here_with_itself_and_in_workers_with_theirs(two_pr
     assert {r for _, r in out} == {None}
 
 
+@pytest.mark.parametrize(
+    ("processes", "tasks", "expected"),
+    [
+        (1, ["fast", "slow"], ["fast", "stopped"]),
+        (2, ["slow", "fast", "slow"], ["stopped", "fast", "stopped"]),
+    ],
+)
+def test_a_race_stops_the_others_once_one_has_won(processes, tasks, expected):
+    """Runtime.race: once a task's result has won, the tasks still running after the grace
+    (none here) see their flag set, in this process or in a worker, and stop; the results
+    keep the tasks' order."""
+    rt = Runtime(processes=processes)
+    try:
+        out = rt.race(_wait_for_stop, tasks, lambda r: r == "fast", lambda _elapsed: 0.0)
+    finally:
+        rt.close()
+    assert out == expected
+
+
+def test_a_cancel_crosses_processes_by_its_name():
+    stop = Cancel()
+    try:
+        assert not stop.is_set()
+        copy = pickle.loads(pickle.dumps(stop))
+        child = Cancel(parent=stop)
+        stop.set()
+        assert copy.is_set() and child.is_set() and not Cancel().is_set()
+    finally:
+        stop.close()
+    assert not copy.is_set()
+
+
 def test_guesses_solved_side_by_side_give_the_plan_of_one_process(two_process_runtime):
     """The reference case through two workers and through this process alone: the same
     verified motions from the same guesses (IPOPT is deterministic; the workers build their own
@@ -97,10 +132,11 @@ def test_a_robot_the_registry_does_not_hold_is_solved_here(two_process_runtime, 
     robot = PA10()
     rt = two_process_runtime
 
-    def never(fn, tasks):
+    def never(*args):
         raise AssertionError("sent to a worker")
 
     monkeypatch.setattr(rt.workers, "map_ordered", never)
+    monkeypatch.setattr(rt.workers, "map_as_completed", never)
     spec = seed_reference_spec()
     lim = pipeline.limits_of(robot, spec)
     q0, qf = pipeline.endpoints(robot, spec, lim)
@@ -134,6 +170,17 @@ def test_a_pool_of_no_process_is_refused():
 
 def _pid_and_square(x: int) -> tuple[int, int]:
     return os.getpid(), x * x
+
+
+def _wait_for_stop(kind: str, cancel=None, rt=None) -> str:
+    """A fast task, or a slow one that ends when its flag is set (or after 30 s: "ran out")."""
+    if kind == "fast":
+        return "fast"
+    for _ in range(3000):
+        if cancel.is_set():
+            return "stopped"
+        time.sleep(0.01)  # polling the flag, as IPOPT's callback does each iteration
+    return "ran out"
 
 
 def _runtime_of(_x: int, rt=None) -> tuple[int, int | None]:
