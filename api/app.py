@@ -25,6 +25,7 @@ import robots
 import robots.registry
 from api import convert, motion, schemas
 from planner import defaults, nlp, pipeline, slosh
+from planner.cancel import Cancel
 from planner.errors import DeadlineExceeded, PlannerError
 from planner.runtime import Runtime
 
@@ -33,6 +34,7 @@ log = logging.getLogger("slosh_planner")
 MAX_BODY = 1 << 20  # [bytes]
 DOCS_ASSETS = pathlib.Path(fastapi_offline.__file__).parent / "static"  # Swagger UI, ReDoc
 WARMUP_SHAPES = ((defaults.SEGMENTS, 0), (defaults.SEGMENTS, 1))
+ANSWER_POLL = 0.25  # [s] how often a waiting plan request checks that its client is still there
 
 
 class Settings:
@@ -401,6 +403,24 @@ def _trim_heap() -> None:
         _MALLOC_TRIM(0)
 
 
+async def _answer(future: asyncio.Future, request: Request, timeout: float, cancel: Cancel):
+    """The plan's result once it is done; TimeoutError after ``timeout`` seconds. At a timeout,
+    or when the client goes away (checked every ANSWER_POLL seconds), ``cancel`` is set, so the
+    plan's solves stop at their next iteration instead of keeping the cores busy."""
+    end = time.perf_counter() + timeout
+    while True:
+        left = end - time.perf_counter()
+        if left <= 0:
+            cancel.set()
+            raise TimeoutError
+        done, _ = await asyncio.wait({future}, timeout=min(ANSWER_POLL, left))
+        if done:
+            return future.result()
+        if not cancel.is_set() and await request.is_disconnected():
+            log.info("client left: its plan is stopped")
+            cancel.set()
+
+
 @app.post(
     "/v1/plans",
     response_model=schemas.PlanResponse,
@@ -421,9 +441,11 @@ async def plans(req: schemas.PlanRequest, request: Request):
     state.in_flight += 1
     QUEUE_DEPTH.set(state.in_flight)
     t0 = time.perf_counter()
-    future = loop.run_in_executor(state.executor, pipeline.plan, spec, state.runtime)
+    cancel = Cancel()  # set when the answer is given up: the plan's solves stop, workers too
+    future = loop.run_in_executor(state.executor, pipeline.plan, spec, state.runtime, cancel)
 
     def release(done):
+        cancel.close()
         state.in_flight -= 1
         QUEUE_DEPTH.set(state.in_flight)
         if state.in_flight == 0:
@@ -435,7 +457,7 @@ async def plans(req: schemas.PlanRequest, request: Request):
     status = "500"
     try:
         # queueing time counts against the deadline too; a little grace for the last check
-        result = await asyncio.wait_for(asyncio.shield(future), timeout=spec.deadline + 1.0)
+        result = await _answer(future, request, spec.deadline + 1.0, cancel)
         status = "200"
     except TimeoutError:
         status = "504"

@@ -17,6 +17,7 @@ from __future__ import annotations
 import time
 
 from planner import runtime
+from planner.cancel import Cancel
 from planner.errors import PlannerError
 from planner.pipeline import candidates, inputs, result, rim
 from planner.pipeline.candidates import reachable, resolve_with, solve_nlp, tightened
@@ -41,15 +42,19 @@ from planner.runtime import Runtime
 from planner.spec import PlanResult, PlanSpec
 
 
-def plan(spec: PlanSpec, rt: Runtime | None = None) -> PlanResult:
+def plan(spec: PlanSpec, rt: Runtime | None = None, cancel: Cancel | None = None) -> PlanResult:
     """Plan, suppress, verify: a trajectory is returned only after every check passed. ``rt``:
-    the build caches and worker pool to use (the service's; default: this process's)."""
+    the build caches and worker pool to use (the service's; default: this process's);
+    ``cancel``: a flag whose setting stops the plan's NLP solves (in the workers too) at their
+    next iteration, and the plan with DeadlineExceeded."""
     t_begin = time.perf_counter()
     deadline = t_begin + spec.deadline
-    p = inputs.prepare(spec, deadline, rt or runtime.default())
+    p = inputs.prepare(spec, deadline, rt or runtime.default(), cancel)
     ctx = p.context
     t_ik = time.perf_counter()
-    cands = candidates.solve_nlp(ctx.robot, ctx.q0, ctx.qf, ctx.spec, ctx.lim, deadline, ctx.rt)
+    cands = candidates.solve_nlp(
+        ctx.robot, ctx.q0, ctx.qf, ctx.spec, ctx.lim, deadline, ctx.rt, ctx.cancel
+    )
     t_nlp = time.perf_counter()
     outcome, wave, notes = rim.keep_in(ctx, cands)
     marks = (t_begin, t_ik, t_nlp, time.perf_counter())

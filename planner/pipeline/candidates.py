@@ -17,6 +17,7 @@ from planner import (
     runtime,
     verify,
 )
+from planner.cancel import Cancel
 from planner.errors import (
     DeadlineExceeded,
     Infeasible,
@@ -56,6 +57,7 @@ def solve_nlp(
     lim: nlp.Limits,
     deadline: float,
     rt: Runtime | None = None,
+    cancel: Cancel | None = None,
 ) -> list[Candidate]:
     """Solve from every structured guess; the trajectories that pass the dense check, fastest
     first (distinct local optima: post-shaping may favour a slower one).
@@ -78,14 +80,16 @@ def solve_nlp(
     here = not _registered(robot)
     who = robot if here else robot.name
     coarse = [(who, shape, prob, g, deadline) for _, g in cands]
-    pres = rt.race(_coarse_task, coarse, _coarse_won, _grace, here=here)
+    pres = rt.race(_coarse_task, coarse, _coarse_won, _grace, here, cancel)
+    given_up(cancel)
     distinct = []
     for (name, g), pre in zip(cands, pres, strict=True):
         if not any(nlp.same_optimum(pre, k[2]) for k in distinct):
             distinct.append((name, g, pre))
     tasks = [(who, shape, prob, g, pre, spec, lim, deadline) for _, g, pre in distinct]
     found, last, statuses = [], None, []
-    outs = rt.race(_full_task, tasks, _full_won, _grace, here=here)
+    outs = rt.race(_full_task, tasks, _full_won, _grace, here, cancel)
+    given_up(cancel)
     for (name, _, _), (sol, checked) in zip(distinct, outs, strict=True):
         last = sol
         statuses.append(sol.stats.status)
@@ -132,6 +136,12 @@ def _registered(robot: Robot) -> bool:
 def _robot(who) -> Robot:
     """A task's robot: its registry name (in a worker), or the robot itself (solved here)."""
     return robots.get(who) if isinstance(who, str) else who
+
+
+def given_up(cancel: Cancel | None) -> None:
+    """DeadlineExceeded once the plan's request is given up (its ``cancel`` set)."""
+    if cancel is not None and cancel.is_set():
+        raise DeadlineExceeded("the plan was given up (its deadline passed or its client left)")
 
 
 def _grace(elapsed: float) -> float:

@@ -17,6 +17,7 @@ from planner import (
     spill,
     verify,
 )
+from planner.cancel import Cancel
 from planner.notes import Note
 from planner.pendulum import Pendulum, SwayHistory, simulate
 from planner.runtime import Runtime
@@ -55,6 +56,7 @@ class Context:
     dt: float
     deadline: float
     rt: Runtime  # the build caches and the worker pool the plan uses
+    cancel: Cancel | None = None  # set when the plan's request is given up (504, disconnect)
 
     @property
     def parts(self) -> tuple:

@@ -212,9 +212,10 @@ def _check_names(spec: PlanSpec) -> None:
         )
 
 
-def prepare(spec: PlanSpec, deadline: float, rt: Runtime) -> Prepared:
+def prepare(spec: PlanSpec, deadline: float, rt: Runtime, cancel=None) -> Prepared:
     """Step 1: every check of the request that needs no NLP, in the order a user fixes them;
-    ``deadline``: the plan's (a perf_counter time); ``rt``: the runtime the plan uses."""
+    ``deadline``: the plan's (a perf_counter time); ``rt``: the runtime the plan uses;
+    ``cancel``: set when the request is given up (planner.cancel)."""
     _check_names(spec)
     robot, loaded = robot_of(spec.robot)
     if spec.segments is None:
@@ -230,4 +231,5 @@ def prepare(spec: PlanSpec, deadline: float, rt: Runtime) -> Prepared:
             "start and goal are the same configuration: nothing to plan", field="goal"
         )
     dt, k = fine_dt(spec.sample_period)
-    return Prepared(Context(robot, spec, lim, pend, q0, qf, dt, deadline, rt), loaded, k)
+    ctx = Context(robot, spec, lim, pend, q0, qf, dt, deadline, rt, cancel)
+    return Prepared(ctx, loaded, k)

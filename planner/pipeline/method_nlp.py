@@ -172,7 +172,12 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
                 left if last else min(left / 2, defaults.SWAY_START_BUDGET)
             )
             sol_k = built.solve(
-                replace(prob, sway=model), start, cache_hit=hit, warm=sol, deadline=share
+                replace(prob, sway=model),
+                start,
+                cache_hit=hit,
+                warm=sol,
+                deadline=share,
+                cancel=ctx.cancel,
             )
             hit = True
             if sol_k.stats.success:

@@ -12,6 +12,7 @@ from planner import defaults
 from planner.errors import DeadlineExceeded, SolverFailed, VerificationFailed
 from planner.notes import Note
 from planner.pipeline import method_dp, method_nlp, method_shape
+from planner.pipeline.candidates import given_up
 from planner.pipeline.checks import (
     Candidate,
     Context,
@@ -67,6 +68,7 @@ def run_method(ctx: Context, candidates: list[Candidate]) -> Outcome:
     method = REGISTRY[spec.suppression.method]
     outcome, errors = None, []
     for cand in candidates[: method.candidates]:
+        given_up(ctx.cancel)
         if outcome is not None and time.perf_counter() > deadline:
             break
         try:

@@ -5,6 +5,7 @@ not_found, method_not_allowed (test_contract.py), invalid_robot (test_custom_rob
 
 import pytest
 
+from planner import errors
 from tests.factories import TEST_DEADLINE, seed_reference_request
 
 CUP = {"container": {"radius": 0.075, "fill_height": 0.17, "height": 0.25}}
@@ -120,3 +121,27 @@ def test_too_few_segments_round_the_post_is_refused_naming_the_field(client):
     assert r.status_code == 422, r.text
     err = r.json()["error"]
     assert err["code"] in ("solver_failed", "infeasible") and "segments" in err["message"], err
+
+
+def test_a_504_stops_the_plan_behind_it(client, monkeypatch):
+    """When the answer is given up (the deadline passed) the plan's flag is set, so its solves
+    stop at their next iteration instead of keeping the cores busy (the plan here waits for it,
+    at most 60 s)."""
+    import threading
+
+    from planner import pipeline
+
+    seen = threading.Event()
+
+    def plan_until_stopped(spec, rt=None, cancel=None):
+        for _ in range(6000):
+            if cancel.is_set():
+                seen.set()
+                break
+            threading.Event().wait(0.01)
+        raise errors.DeadlineExceeded("stopped")
+
+    monkeypatch.setattr(pipeline, "plan", plan_until_stopped)
+    r = client.post("/v1/plans", json=seed_reference_request(deadline=0.2))
+    assert r.status_code == 504 and r.json()["error"]["code"] == "deadline_exceeded"
+    assert seen.wait(60.0), "the plan behind the 504 was not asked to stop"

@@ -287,3 +287,17 @@ def test_auto_returns_the_fastest_calm_method_else_the_calmest(monkeypatch, tole
     assert r.metrics.motion_time == alone.metrics.motion_time
     note = str(next(n for n in r.notes if n.kind == "auto_choice"))
     assert f"auto: {winner} won" in note and "none: 2.890 s" in note and "shape:" in note
+
+
+def test_a_plan_given_up_stops_with_deadline_exceeded():
+    """A plan whose flag is set (its request given up) stops its NLP solves at their first
+    iteration and ends with DeadlineExceeded, never with a trajectory."""
+    from planner.cancel import Cancel
+
+    stop = Cancel()
+    stop.set()
+    try:
+        with pytest.raises(errors.DeadlineExceeded, match="given up"):
+            pipeline.plan(seed_reference_spec(), cancel=stop)
+    finally:
+        stop.close()
