@@ -24,7 +24,7 @@ from planner.errors import (
 )
 from planner.notes import Note, path_fault
 from planner.pendulum import Pendulum
-from planner.pipeline.candidates import resolve_with
+from planner.pipeline.candidates import given_up, resolve_with
 from planner.pipeline.checks import (
     Candidate,
     Context,
@@ -140,7 +140,9 @@ def post_shape(
     return derivatives(q, dt)
 
 
-def retime_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, window: int, deadline: float):
+def retime_for_shaping(
+    robot, traj, spec, lim, pend, dt, trans, rot, window: int, deadline: float, cancel=None
+):
     """Repair of a shaped motion that exceeds a velocity or jerk limit: re-time the unshaped NLP
     motion by a smooth stretch sigma(u) = dt'/dt, then shape again (the shaping still cancels the
     sway: it acts on whatever motion it is given).
@@ -179,7 +181,7 @@ def retime_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, window: int
         return post_shape(robot, u, spec, dt, trans, rot), u
 
     for it in range(1, defaults.SHAPE_RETIME_ITERATIONS + 1):
-        if time.perf_counter() > deadline:
+        if time.perf_counter() > deadline or (cancel is not None and cancel.is_set()):
             break
         try:
             final, unshaped = shaped(sigma)
@@ -260,7 +262,7 @@ def timed_for_shaping(
     return (final, report, timing, sway), ""
 
 
-def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadline, rt):
+def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadline, rt, cancel):
     """The faster of the two re-timings of the NLP motion for a shaped motion ``shaped`` that
     breaks a velocity or jerk limit: the NLP of planner.shapetime (tried when the uniform
     slow-down ``need`` is at most MAX_UNIFORM_STRETCH, its residual held to
@@ -275,7 +277,10 @@ def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadl
     built in the background for the next request of the same structure)."""
     trans, rot, window = shapers
     found = []
-    retimed = retime_for_shaping(robot, traj, spec, lim, pend, dt, trans, rot, window, deadline)
+    retimed = retime_for_shaping(
+        robot, traj, spec, lim, pend, dt, trans, rot, window, deadline, cancel
+    )
+    given_up(cancel)
     if retimed is not None:
         final, report, _, iterations, sway = retimed
         how = (
@@ -340,6 +345,7 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
         extra = 2 * yaw_smoothing(robot, original, rot) if wrist else 0.0
         window = int(math.ceil((max(trans.duration, rot.duration) + extra) / dt))
     for attempt in range(REPAIR_ATTEMPTS + 1):
+        given_up(ctx.cancel)
         if traj is cand.solution.trajectory and stretch == 1.0:
             unshaped = original  # the NLP solution as solved: already sampled above
         elif stretch == 1.0:
@@ -373,6 +379,7 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
                 need,
                 deadline,
                 ctx.rt,
+                ctx.cancel,
             )
             if repaired is not None:
                 final, report, sway, how = repaired
