@@ -227,16 +227,21 @@ def test_without_time_for_the_retiming_nlp_the_iteration_alone_repairs(monkeypat
 
 
 @pytest.mark.slow
-def test_with_the_default_deadline_the_retiming_nlp_serves_from_the_next_request_on():
-    """With the default 10 s deadline a first request may have no time for the re-timing NLP's
-    build (it depends on the machine); it is then built in the background, and the next request
-    of the same structure is re-timed by it: 3.67 s on the reference case with ZVD."""
-    from planner import runtime
+def test_a_retiming_nlp_without_time_for_its_build_serves_the_next_request(monkeypatch):
+    """A request without the time for the re-timing NLP's build (forced here: the build would
+    need more than any deadline leaves; with the default 10 s deadline that depends on the
+    machine) goes on without it and builds it in the background; the next request of the same
+    structure is re-timed by it: 3.67 s on the reference case with ZVD."""
+    from planner import defaults, runtime
 
     rt = runtime.default()
     rt.timings.clear()  # no re-timing NLP built yet, whatever ran before
-    spec = seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd"), deadline=10.0)
-    pipeline.plan(spec, rt)
+    spec = seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd"))
+    with monkeypatch.context() as m:
+        m.setattr(defaults, "SHAPE_TIMING_BUILD_BUDGET", 1e6)
+        first = pipeline.plan(spec, rt)
+    (skipped,) = [n.text for n in first.notes if n.kind == "shaping_retimed"]
+    assert "being built for the next request" in skipped
     rt.wait_for_background()
     res = pipeline.plan(spec, rt)
     repairs = [n.text for n in res.notes if n.kind == "shaping_retimed"]
