@@ -40,6 +40,7 @@ import numpy as np
 from scipy.interpolate import BSpline
 
 from planner import cache, defaults, runtime, shaping
+from planner.cancel import Cancel
 from planner.nlp import (
     IPOPT_STATUS,
     DeadlineCallback,
@@ -345,13 +346,13 @@ class _Problem:
         y = at_rest(shaping.shape(path[:, 3], self.h, self.rot))
         return self.robot.ik_path(x, y, reference=self.q0)
 
-    def solve(self, n_end: int, clock: np.ndarray, deadline: float):
+    def solve(self, n_end: int, clock: np.ndarray, deadline: float, cancel=None):
         """One IPOPT run with the input at S from step n_end, from the input ``clock``."""
         nlp = self.nlp
         lbx, ubx, lbg, ubg = nlp.bounds(n_end, self.traj.duration, self.lim)
         x0 = np.clip(np.concatenate([clock[1:-1], self.shaped_ik(clock).ravel()]), lbx, ubx)
         with nlp.lock:
-            nlp.stop.deadline = deadline
+            nlp.stop.deadline, nlp.stop.cancel = deadline, cancel
             t0 = time.perf_counter()
             res = nlp.solver(x0=x0, p=self.par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
             elapsed = time.perf_counter() - t0
@@ -386,6 +387,7 @@ def fastest(
     stretch: float,
     deadline: float = math.inf,
     rt: Runtime | None = None,
+    cancel: Cancel | None = None,
 ) -> ShapedTiming:
     """The re-timing of ``traj``'s path whose shaped motion ends first within ``stretch`` x its
     duration (see the module's docstring); its status says whether IPOPT solved it.
@@ -393,6 +395,7 @@ def fastest(
     trans, rot: the translation and yaw shapers (planner.shaping); half_period: half the damped
     period of the mode [s]; stretch: a uniform slow-down that holds every limit after shaping;
     deadline: a time.perf_counter() value at which IPOPT stops (status TIME_LIMIT); rt: the
-    runtime whose cache holds the NLP (default: this process's)."""
+    runtime whose cache holds the NLP (default: this process's); cancel: a flag that stops
+    IPOPT too (planner.cancel)."""
     prob = _Problem(robot, traj, trans, rot, lim, half_period, stretch, rt)
-    return prob.timing(*prob.solve(prob.n_end, prob.uniform(prob.n_end), deadline))
+    return prob.timing(*prob.solve(prob.n_end, prob.uniform(prob.n_end), deadline, cancel))

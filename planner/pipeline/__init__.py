@@ -52,11 +52,15 @@ def plan(spec: PlanSpec, rt: Runtime | None = None, cancel: Cancel | None = None
     p = inputs.prepare(spec, deadline, rt or runtime.default(), cancel)
     ctx = p.context
     t_ik = time.perf_counter()
-    cands = candidates.solve_nlp(
-        ctx.robot, ctx.q0, ctx.qf, ctx.spec, ctx.lim, deadline, ctx.rt, ctx.cancel
-    )
-    t_nlp = time.perf_counter()
-    outcome, wave, notes = rim.keep_in(ctx, cands)
+    try:
+        cands = candidates.solve_nlp(
+            ctx.robot, ctx.q0, ctx.qf, ctx.spec, ctx.lim, deadline, ctx.rt, ctx.cancel
+        )
+        t_nlp = time.perf_counter()
+        outcome, wave, notes = rim.keep_in(ctx, cands)
+    except PlannerError:
+        candidates.given_up(cancel)  # a stopped solve fails: the plan says why it stopped
+        raise
     marks = (t_begin, t_ik, t_nlp, time.perf_counter())
     return result.assemble(p, outcome, wave, notes, marks)
 

@@ -227,7 +227,7 @@ def retime_for_shaping(
 
 
 def timed_for_shaping(
-    robot, traj, spec, lim, pend, dt, trans, rot, need, limit_sway, deadline, rt=None
+    robot, traj, spec, lim, pend, dt, trans, rot, need, limit_sway, deadline, rt=None, cancel=None
 ):
     """Repair of a shaped motion that exceeds a velocity or jerk limit: the re-timing of the
     NLP's path whose shaped motion ends first (planner.shapetime), within the uniform slow-down
@@ -236,7 +236,7 @@ def timed_for_shaping(
     (None, why not)."""
     try:
         half = 0.5 * pend.period
-        timing = shapetime.fastest(robot, traj, trans, rot, lim, half, need, deadline, rt)
+        timing = shapetime.fastest(robot, traj, trans, rot, lim, half, need, deadline, rt, cancel)
     except UnreachableError:
         return None, "the re-timing NLP's guess left the workspace"
     if timing.status not in (nlp.SolveStatus.SOLVED, nlp.SolveStatus.ACCEPTABLE):
@@ -307,7 +307,7 @@ def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadl
         return final, report, sway, f"{how}; {skipped}, {budget:.0f} s needed{later}"
     limit = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * sway_of(robot, shaped.q, dt, pend).residual
     timed, why = timed_for_shaping(
-        robot, traj, spec, lim, pend, dt, trans, rot, need, limit, deadline, rt
+        robot, traj, spec, lim, pend, dt, trans, rot, need, limit, deadline, rt, cancel
     )
     if timed is not None:
         final, report, timing, sway = timed
