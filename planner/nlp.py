@@ -622,8 +622,9 @@ class BuiltNLP:
     @property
     def memory_estimate(self) -> float:
         """The bytes this NLP holds [B]: NLP_BYTES_PER_INSTRUCTION times the instructions of
-        the functions of its IPOPT variants (bench/nlp_memory.py: 41-45 B an instruction over
-        25-280 MB, pa10, ur5 and panda, with and without the pendulum)."""
+        the functions of its IPOPT variants (bench/nlp_memory.py: 1.00-1.17 x the resident
+        memory that a build of 100-280 MB adds, pa10, ur5 and panda, with and without the
+        pendulum; half that of the 24 MB one, whose overhead it does not count)."""
         count = 0
         for solver in self._solvers.values():
             for name in ("nlp_f", "nlp_g", "nlp_grad_f", "nlp_jac_g", "nlp_hess_l"):
