@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import asyncio
-import ctypes
 import json
 import logging
 import os
@@ -24,7 +23,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 import robots
 import robots.registry
 from api import convert, motion, schemas
-from planner import defaults, nlp, pipeline, slosh
+from planner import defaults, heap, nlp, pipeline, slosh
 from planner.cancel import Cancel
 from planner.errors import DeadlineExceeded, PlannerError
 from planner.runtime import Runtime
@@ -383,24 +382,9 @@ def shapers(req: schemas.ShaperRequest):
 app.include_router(motion.router, responses=_errors(400, 413, 422))
 
 
-def _libc_trim():
-    """glibc's malloc_trim, or None off glibc."""
-    try:
-        return ctypes.CDLL("libc.so.6").malloc_trim
-    except (OSError, AttributeError):
-        return None
-
-
-_MALLOC_TRIM = _libc_trim()
-
-
 def _trim_heap() -> None:
-    """Give the heap's free pages back to the system once no plan is running. A plan frees
-    hundreds of MB of small objects (CasADi evaluations, numpy temporaries, evicted NLPs) that
-    glibc otherwise keeps in its arenas (bench/soak.py: the server's RSS grew through a 10
-    minute soak with every cache bounded)."""
-    if _MALLOC_TRIM is not None:
-        _MALLOC_TRIM(0)
+    """Give the heap's free pages back to the system once no plan is running (planner.heap)."""
+    heap.trim()
 
 
 async def _answer(future: asyncio.Future, request: Request, timeout: float, cancel: Cancel):

@@ -38,12 +38,14 @@ class BuildCache(Generic[T]):
         size: int,
         budget: float | None = None,
         weigh: Callable[[T], float] | None = None,
+        on_evict: Callable[[], None] | None = None,
     ) -> None:
         if size < 1:
             raise ValueError(f"{name}: a cache of {size} entries holds nothing")
         if (budget is None) != (weigh is None):
             raise ValueError(f"{name}: a byte budget needs a weight of each value, and back")
         self.name, self.size, self.budget, self._weigh = name, size, budget, weigh
+        self._on_evict = on_evict  # called after values were evicted (outside the lock)
         self._values: OrderedDict[Hashable, T] = OrderedDict()  # least recently used first
         self._weights: dict[Hashable, float] = {}
         self._building: dict[Hashable, threading.Lock] = {}
@@ -65,6 +67,7 @@ class BuildCache(Generic[T]):
                     return self._values[key], True
             value = build()
             weight = self._weigh(value) if self._weigh is not None else 0.0
+            evicted = []
             with self._lock:
                 self._values[key] = value
                 self._weights[key] = weight
@@ -74,9 +77,13 @@ class BuildCache(Generic[T]):
                     len(self._values) > self.size
                     or (self.budget is not None and sum(self._weights.values()) > self.budget)
                 ):
-                    old, _ = self._values.popitem(last=False)
+                    old, gone = self._values.popitem(last=False)
+                    evicted.append(gone)
                     self._weights.pop(old, None)
                     self.evictions += 1
+            if evicted and self._on_evict is not None:
+                del evicted, gone  # the last references this cache held
+                self._on_evict()
             return value, False
 
     @property

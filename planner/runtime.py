@@ -13,7 +13,7 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 
-from planner import defaults
+from planner import defaults, heap
 from planner.cache import BuildCache
 from planner.cancel import Cancel
 from planner.workers import Workers
@@ -37,7 +37,11 @@ class Runtime:
         nlp_budget: float = defaults.NLP_CACHE_BYTES,
     ) -> None:
         self.nlps: BuildCache = BuildCache(
-            "nlp", defaults.NLP_CACHE_SIZE, nlp_budget, lambda built: built.memory_estimate
+            "nlp",
+            defaults.NLP_CACHE_SIZE,
+            nlp_budget,
+            lambda built: built.memory_estimate,
+            on_evict=heap.trim,  # an evicted NLP's hundreds of MB back to the system
         )
         self.timings: BuildCache = BuildCache("shapetime", defaults.SHAPE_TIMING_CACHE_SIZE)
         self.models: BuildCache = BuildCache("dp", defaults.DP_MODEL_CACHE_SIZE)

@@ -127,3 +127,15 @@ def test_an_nlp_estimates_its_memory_from_its_instructions():
     large, _ = nlp.get(PA10(), nlp.Shape("pa10", 3, 1, samples_per_segment=2), rt)
     assert 0 < small.memory_estimate < large.memory_estimate
     assert rt.nlps.weight == pytest.approx(small.memory_estimate + large.memory_estimate)
+
+
+def test_an_eviction_gives_the_memory_back():
+    """on_evict (the runtime's: glibc's malloc_trim) runs after values were evicted, not on a
+    hit or a build that evicts nothing."""
+    trims = []
+    c = BuildCache("t", 1, on_evict=lambda: trims.append(len(c)))
+    c.get("a", lambda: 1)
+    c.get("a", lambda: 1)
+    assert trims == []
+    c.get("b", lambda: 2)
+    assert trims == [1] and "a" not in c
