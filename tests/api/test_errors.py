@@ -100,7 +100,7 @@ def test_every_planner_error_reaches_the_client_with_its_status_and_code(
 
     message = f"{error.code}: field segments, 3 (a count) is too few"
 
-    def refuse(spec, rt=None):
+    def refuse(spec, rt=None, cancel=None):
         raise error(message)
 
     monkeypatch.setattr(pipeline, "plan", refuse)
