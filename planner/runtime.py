@@ -50,15 +50,6 @@ class Runtime:
         # a build for a later request (one without the time for it goes on without it)
         self._background = cf.ThreadPoolExecutor(1, thread_name_prefix="build")
 
-    def map(self, fn: Callable, tasks: Sequence, here: bool = False) -> list:
-        """``[fn(t, rt=rt) for t in tasks]``: in the worker processes (each with its own default
-        runtime; ``fn`` and the tasks must pickle) when there are two tasks or more and more
-        than one process, else (or with ``here``: tasks a worker could not run) in this process
-        with this runtime."""
-        if here or len(tasks) < 2 or self.workers.processes < 2:
-            return [fn(t, rt=self) for t in tasks]
-        return self.workers.map_ordered(fn, tasks)
-
     def race(
         self,
         fn: Callable,
@@ -68,7 +59,10 @@ class Runtime:
         here: bool = False,
         parent: Cancel | None = None,
     ) -> list:
-        """``[fn(t, cancel, rt=rt) for t in tasks]`` side by side as :meth:`map`, where the tasks
+        """``[fn(t, cancel, rt=rt) for t in tasks]``: in the worker processes (each with its own
+        default runtime, so ``rt`` is None there; ``fn`` and the tasks must pickle) when there
+        are two tasks or more and more than one process, else (or with ``here``: tasks a worker
+        could not run) in this process with this runtime; the tasks
         still running ``grace(elapsed)`` seconds after the first result that ``won`` (elapsed:
         the seconds that result took from the start) are asked to stop: ``cancel``, the one
         flag every task gets, is then set (also when ``parent`` is). A stopped solve ends at

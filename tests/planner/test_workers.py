@@ -65,11 +65,15 @@ def test_one_process_solves_here():
 
 
 def test_a_runtime_runs_tasks_here_with_itself_and_in_workers_with_theirs(two_process_runtime):
-    """Runtime.map hands a task run in this process this runtime; a worker's task gets none
+    """Runtime.race hands a task run in this process this runtime; a worker's task gets none
     and takes its own process's default runtime (its own builds)."""
     rt = two_process_runtime
-    assert rt.map(_runtime_of, [1], here=True) == [(os.getpid(), id(rt))]
-    out = rt.map(_runtime_of, [1, 2])
+
+    def race(tasks, **kw):
+        return rt.race(_runtime_of, tasks, lambda _r: False, lambda _e: 0.0, **kw)
+
+    assert race([1], here=True) == [(os.getpid(), id(rt))]
+    out = race([1, 2])
     assert os.getpid() not in {pid for pid, _ in out}
     assert {r for _, r in out} == {None}
 
@@ -183,7 +187,7 @@ def _wait_for_stop(kind: str, cancel=None, rt=None) -> str:
     return "ran out"
 
 
-def _runtime_of(_x: int, rt=None) -> tuple[int, int | None]:
+def _runtime_of(_x: int, cancel=None, rt=None) -> tuple[int, int | None]:
     return os.getpid(), None if rt is None else id(rt)
 
 
