@@ -382,11 +382,6 @@ def shapers(req: schemas.ShaperRequest):
 app.include_router(motion.router, responses=_errors(400, 413, 422))
 
 
-def _trim_heap() -> None:
-    """Give the heap's free pages back to the system once no plan is running (planner.heap)."""
-    heap.trim()
-
-
 async def _answer(future: asyncio.Future, request: Request, timeout: float, cancel: Cancel):
     """The plan's result once it is done; TimeoutError after ``timeout`` seconds. At a timeout,
     or when the client goes away (checked every ANSWER_POLL seconds), ``cancel`` is set, so the
@@ -433,7 +428,7 @@ async def plans(req: schemas.PlanRequest, request: Request):
         state.in_flight -= 1
         QUEUE_DEPTH.set(state.in_flight)
         if state.in_flight == 0:
-            _trim_heap()
+            heap.trim()  # a plan's freed memory back to the system
         if not done.cancelled():
             done.exception()  # retrieved: a plan that outlived its 504 is not logged as a bug
 
@@ -445,7 +440,11 @@ async def plans(req: schemas.PlanRequest, request: Request):
         status = "200"
     except TimeoutError:
         status = "504"
-        raise DeadlineExceeded(f"no plan within the {spec.deadline:.1f} s deadline") from None
+        raise DeadlineExceeded(
+            f"no plan within the {spec.deadline:.1f} s deadline; a first request of a new "
+            f"problem shape builds its NLPs: send a longer deadline (at most "
+            f"{defaults.MAX_DEADLINE:.0f} s) or try again"
+        ) from None
     except PlannerError as e:
         status = "504" if isinstance(e, DeadlineExceeded) else "422"
         raise

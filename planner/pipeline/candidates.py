@@ -103,7 +103,10 @@ def solve_nlp(
     if found:
         return sorted(found, key=lambda b: b.solution.trajectory.duration)
     if last is None or time.perf_counter() > deadline:
-        raise DeadlineExceeded(f"no verified trajectory within the {spec.deadline:.1f} s deadline")
+        raise DeadlineExceeded(
+            f"no verified trajectory within the {spec.deadline:.1f} s deadline; send a longer "
+            f"deadline (at most {defaults.MAX_DEADLINE:.0f} s)"
+        )
     worst = last.stats.worst
     where = (
         f"; worst violation: {worst.block} at {worst.label} ({worst.amount:.2e})" if worst else ""
