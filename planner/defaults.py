@@ -37,6 +37,8 @@ COARSE_SAMPLES_PER_SEGMENT = 2  # the same in the NLP solved first from a guess 
 SAME_OPTIMUM_TOL = 1e-6  # two NLP solutions this close (scaled variables) are one optimum
 VELOCITY_PIECES = 2  # Bernstein subdivisions of each segment's velocity (sound bound)
 SEGMENTS = 6
+MORE_SEGMENTS = (8, 10)  # tried in turn when no guess gives a verified motion on the robot's
+# default segments and the request leaves them to the planner (planner.pipeline.candidates)
 NLP_CACHE_SIZE = 12  # built NLPs kept per process (server and each worker), LRU evicted;
 # bench/nlp_memory.py: 25-280 MB each (6 segments, 1 post: 106 MB; the pendulum NLP 283 MB)
 NLP_CACHE_BYTES = 1.0e9  # ... and at most this many bytes of them (BuiltNLP.memory_estimate)

@@ -64,6 +64,14 @@ class Infeasible(PlannerError):
     code = "infeasible"
 
 
+class PathBlocked(Infeasible):
+    """The path search (planner.search) tried every pose of its lattice reachable from the
+    start and none reaches the goal: no collision-free path exists at the lattice's
+    resolution. The message gives the lattice and what stopped most of its poses."""
+
+    code = "path_blocked"
+
+
 class SolverFailed(PlannerError):
     """IPOPT did not converge to a point that passes verification."""
 

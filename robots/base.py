@@ -170,6 +170,14 @@ class Robot(Protocol):
         container axis is ``axes`` (m, 3) (unit vectors, default upright: the world z axis),
         reached by the smallest rotation from upright (:func:`container_rotations`)."""
 
+    def ik_near(
+        self, positions: np.ndarray, yaws: np.ndarray, references: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Local IK of independent upright poses (m, 3) [m], (m,) [rad], each from its own
+        reference (m, n_joints) [rad], with no restarts: q (m, n_joints) [rad] and ok (m,) bool
+        (False where the pose is not reached on its reference's branch). For searches that
+        grow a path pose by pose (planner.search)."""
+
     @property
     def floor_ends(self) -> np.ndarray:
         """(k, 2) bool: the capsule ends (a, b) that the floor is checked against."""
@@ -220,6 +228,20 @@ class CapsuleArm:
             ]
         )
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def ik_near(
+        self, positions: np.ndarray, yaws: np.ndarray, references: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Robot.ik_near by one ik() a pose (an arm with a batched IK overrides it)."""
+        q = np.array(references, dtype=float)
+        ok = np.zeros(len(q), dtype=bool)
+        for i, (p, yaw) in enumerate(zip(positions, yaws, strict=True)):
+            try:
+                q[i] = self.ik(ContainerPose(p, float(yaw)), reference=q[i])
+                ok[i] = True
+            except UnreachableError:
+                pass
+        return q, ok
 
     @cached_property
     def floor_ends(self) -> np.ndarray:

@@ -49,6 +49,42 @@ def _full(q):
     return np.insert(q, 2, 0.0, axis=-1)
 
 
+def _arm(pos: np.ndarray, rot: np.ndarray):
+    """Position IK of container poses (m, 3) with rotations (m, 3, 3), elbow-up (seed 000 eqs.
+    11-12): S1, S2, E1 (m,) [rad] (E1 NaN where the wrist is out of reach), the wrist's
+    rotation 4R7 (m, 3, 3) (eq. 13) and the wrist's distance from the shoulder (m,) [m]."""
+    w = pos - HAND * rot[:, :, 0]
+    xw, yw, zw = w[:, 0], w[:, 1], w[:, 2]
+    r = np.hypot(xw, yw)
+    d = (r**2 + (zw - L1) ** 2 - L2**2 - L3**2) / (2 * L2 * L3)
+    d = np.where((d < -1.0) | (d > 1.0) | (r < 1e-9), np.nan, d)
+    q1 = np.arctan2(yw, xw)
+    q4 = -np.arccos(d)
+    q2 = np.arctan2(zw - L1, r) - np.arctan2(L3 * np.sin(q4), L2 + L3 * np.cos(q4)) - math.pi / 2
+    zeros = np.zeros_like(q1)
+    r04 = dh.transforms_numpy(DH_ROWS[:4], np.stack([q1, q2, zeros, q4], axis=1))[:, 4, :3, :3]
+    r47 = np.swapaxes(r04, 1, 2) @ rot @ R7C.T
+    return q1, q2, q4, r47, np.sqrt(r**2 + (zw - L1) ** 2)
+
+
+def _within(q, lo, hi) -> np.ndarray:
+    return (q >= lo - 1e-12) & (q <= hi + 1e-12)
+
+
+def _wrist(r47: np.ndarray, sign: float, e2_ref):
+    """E2, W1, W2 (m,) [rad] of the wrist branch ``sign`` (eqs. 14-16, see PA10.ik_path); where
+    the wrist is singular only E2 + W2 is determined, and E2 is kept at ``e2_ref``."""
+    q6 = sign * np.arccos(np.clip(r47[:, 2, 2], -1.0, 1.0))
+    q5 = np.arctan2(-sign * r47[:, 1, 2], -sign * r47[:, 0, 2])
+    q7 = np.arctan2(-sign * r47[:, 2, 1], sign * r47[:, 2, 0])
+    singular = np.abs(np.sin(q6)) < 1e-9
+    if np.any(singular):
+        total = np.arctan2(r47[:, 1, 0], r47[:, 0, 0])
+        q5 = np.where(singular, e2_ref, q5)
+        q7 = np.where(singular, total - q5, q7)
+    return q5, q6, q7
+
+
 class PA10(CapsuleArm):
     """The PA10-7C carrying an upright cylindrical container; implements robots.base.Robot."""
 
@@ -148,40 +184,22 @@ class PA10(CapsuleArm):
         if axes is not None and not np.all(np.isfinite(axes)):
             raise UnreachableError("container axes must be finite")
         rot = container_rotations(yaw, axes)
-        w = pos - HAND * rot[:, :, 0]
-        xw, yw, zw = w[:, 0], w[:, 1], w[:, 2]
-        r = np.hypot(xw, yw)
-        d = (r**2 + (zw - L1) ** 2 - L2**2 - L3**2) / (2 * L2 * L3)
-        bad = np.flatnonzero((d < -1.0) | (d > 1.0) | (r < 1e-9))
+        q1, q2, q4, r47, reach = _arm(pos, rot)
+        bad = np.flatnonzero(~np.isfinite(q4))
         if bad.size:
             i = int(bad[0])
-            reach = math.sqrt(r[i] ** 2 + (zw[i] - L1) ** 2)
+            w = pos[i] - HAND * rot[i, :, 0]
             raise UnreachableError(
-                f"wrist at ({xw[i]:.3f}, {yw[i]:.3f}, {zw[i]:.3f}) m is {reach:.3f} m from the "
-                f"shoulder (axis distance {r[i]:.3f} m); the arm reaches {L3 - L2:.3f} to "
-                f"{L2 + L3:.3f} m off the S1 axis"
+                f"wrist at ({w[0]:.3f}, {w[1]:.3f}, {w[2]:.3f}) m is {reach[i]:.3f} m from the "
+                f"shoulder (axis distance {np.hypot(w[0], w[1]):.3f} m); the arm reaches "
+                f"{L3 - L2:.3f} to {L2 + L3:.3f} m off the S1 axis"
             )
-        q1 = np.unwrap(np.arctan2(yw, xw))
-        q4 = -np.arccos(d)
-        q2 = (
-            np.arctan2(zw - L1, r) - np.arctan2(L3 * np.sin(q4), L2 + L3 * np.cos(q4)) - math.pi / 2
-        )
+        q1 = np.unwrap(q1)
         for i, qi in ((0, q1), (1, q2), (2, q4)):
             self._check_limit(i, qi)
-        zeros = np.zeros_like(q1)
-        r04 = dh.transforms_numpy(DH_ROWS[:4], np.stack([q1, q2, zeros, q4], axis=1))[:, 4, :3, :3]
-        r47 = np.swapaxes(r04, 1, 2) @ rot @ R7C.T
-        c6 = np.clip(r47[:, 2, 2], -1.0, 1.0)
         best, best_cost, why = None, math.inf, "W1"
         for sign in (1.0, -1.0):
-            q6 = sign * np.arccos(c6)
-            singular = np.abs(np.sin(q6)) < 1e-9
-            q5 = np.arctan2(-sign * r47[:, 1, 2], -sign * r47[:, 0, 2])
-            q7 = np.arctan2(-sign * r47[:, 2, 1], sign * r47[:, 2, 0])
-            if np.any(singular):  # wrist singular: only E2 + W2 is determined; keep E2 = ref
-                total = np.arctan2(r47[:, 1, 0], r47[:, 0, 0])
-                q5 = np.where(singular, ref[3], q5)
-                q7 = np.where(singular, total - q5, q7)
+            q5, q6, q7 = _wrist(r47, sign, ref[3])
             q5, q7 = np.unwrap(q5), np.unwrap(q7)
             q5 += 2 * math.pi * round((ref[3] - q5[0]) / (2 * math.pi))
             q7 += 2 * math.pi * round((ref[5] - q7[0]) / (2 * math.pi))
@@ -201,6 +219,32 @@ class PA10(CapsuleArm):
                 f"no wrist configuration (E2, W1, W2) within the joint limits (joint {why})", why
             )
         return best
+
+    def ik_near(
+        self, positions: np.ndarray, yaws: np.ndarray, references: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Robot.ik_near, analytic and batched: each pose on the wrist branch, and the 2 pi
+        shifts of E2 and W2, nearest its own reference within the limits."""
+        pos, ref = np.asarray(positions, dtype=float), np.asarray(references, dtype=float)
+        q1, q2, q4, r47, _ = _arm(pos, container_rotations(np.asarray(yaws, dtype=float)))
+        lo, hi = self.position_lower, self.position_upper
+        q1 = q1 + 2 * math.pi * np.round((ref[:, 0] - q1) / (2 * math.pi))
+        best, cost = np.array(ref), np.full(len(ref), np.inf)
+        for sign in (1.0, -1.0):
+            q5, q6, q7 = _wrist(np.nan_to_num(r47), sign, ref[:, 3])
+            q = np.stack([q1, q2, q4, q5, q6, q7], axis=1)
+            for j in (3, 5):  # the shift nearest the reference, else its neighbours in limits
+                chosen = q[:, j] + 2 * math.pi * np.round((ref[:, j] - q[:, j]) / (2 * math.pi))
+                for k in (-1.0, 1.0):
+                    shifted = chosen + 2 * math.pi * k
+                    use = ~_within(chosen, lo[j], hi[j]) & _within(shifted, lo[j], hi[j])
+                    chosen = np.where(use, shifted, chosen)
+                q[:, j] = chosen
+            inside = np.all(_within(q, lo, hi), axis=1) & np.isfinite(q4)
+            c = np.where(inside, np.sum((q - ref) ** 2, axis=1), np.inf)
+            better = c < cost
+            best[better], cost[better] = q[better], c[better]
+        return best, np.isfinite(cost)
 
     def _shift_into_limits(self, q: np.ndarray, j: int) -> np.ndarray:
         lo, hi = self.position_lower[j], self.position_upper[j]

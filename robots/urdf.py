@@ -33,6 +33,7 @@ from robots.base import (
 REVOLUTE = {"JointModelRX": (1, 0, 0), "JointModelRY": (0, 1, 0), "JointModelRZ": (0, 0, 1)}
 IK_TOL = 1e-10  # [m, rad] residual of a converged IK
 IK_ITERATIONS = 60
+IK_NEAR_ITERATIONS = 20  # of ik_near, from a reference one search step away
 IK_SEEDS = 8  # random seeds besides the reference (then 4 x as many)
 IK_COARSE = 25  # ik_path solves every IK_COARSE-th pose in sequence, then all from them
 
@@ -485,6 +486,18 @@ class URDFArm(CapsuleArm):
             f"closest found is {np.linalg.norm(e[0, :3]) * 1000:.1f} mm away and tilts "
             f"{math.degrees(math.asin(min(np.linalg.norm(e[0, 3:5]), 1.0))):.1f} deg"
         )
+
+    def ik_near(
+        self, positions: np.ndarray, yaws: np.ndarray, references: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Robot.ik_near: one batched Gauss-Newton, each pose from its own reference; a pose
+        that IK_NEAR_ITERATIONS do not reach is not on that reference's branch nearby."""
+        ref = np.clip(np.asarray(references, dtype=float), self.position_lower, self.position_upper)
+        if not len(ref):
+            return ref, np.zeros(0, dtype=bool)
+        pos, yaw = np.asarray(positions, float), np.asarray(yaws, float)
+        q, err = self._newton(ref, pos, yaw, ref, IK_NEAR_ITERATIONS)
+        return q, err < 1e-8
 
     def ik_path(
         self, positions: np.ndarray, yaws: np.ndarray, reference=None, axes=None

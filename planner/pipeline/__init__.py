@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import time
 
-from planner import runtime
+from planner import defaults, runtime
 from planner.cancel import Cancel
 from planner.errors import PlannerError
 from planner.pipeline import candidates, inputs, result, rim
@@ -53,8 +53,9 @@ def plan(spec: PlanSpec, rt: Runtime | None = None, cancel: Cancel | None = None
     ctx = p.context
     t_ik = time.perf_counter()
     try:
+        more = defaults.MORE_SEGMENTS if spec.segments is None else ()
         cands = candidates.solve_nlp(
-            ctx.robot, ctx.q0, ctx.qf, ctx.spec, ctx.lim, deadline, ctx.rt, ctx.cancel
+            ctx.robot, ctx.q0, ctx.qf, ctx.spec, ctx.lim, deadline, ctx.rt, ctx.cancel, more
         )
         t_nlp = time.perf_counter()
         outcome, wave, notes = rim.keep_in(ctx, cands)

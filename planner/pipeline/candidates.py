@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import replace
+from dataclasses import dataclass, replace
 
 import robots
 import robots.registry
@@ -15,12 +15,14 @@ from planner import (
     guess,
     nlp,
     runtime,
+    search,
     verify,
 )
 from planner.cancel import Cancel
 from planner.errors import (
     DeadlineExceeded,
     Infeasible,
+    PathBlocked,
     SolverFailed,
 )
 from planner.geometry import segment_distance
@@ -49,6 +51,9 @@ def reachable(robot: Robot, spec: PlanSpec, margin: float) -> tuple:
     )
 
 
+SEARCHED = "the path search's"  # the name of the guess from planner.search
+
+
 def solve_nlp(
     robot: Robot,
     q0,
@@ -58,6 +63,7 @@ def solve_nlp(
     deadline: float,
     rt: Runtime | None = None,
     cancel: Cancel | None = None,
+    more_segments: tuple[int, ...] = (),
 ) -> list[Candidate]:
     """Solve from every structured guess; the trajectories that pass the dense check, fastest
     first (distinct local optima: post-shaping may favour a slower one).
@@ -68,40 +74,50 @@ def solve_nlp(
     of the three guesses meet there). Each round is a race (Runtime.race): once a guess has
     won it, the others go on for GUESS_GRACE_FACTOR times its time (at least GUESS_GRACE_MIN),
     then stop; a guess that slow has not been the fastest motion on any bench case, and on the
-    UR5 example two of them ran to IPOPT's iteration limit (bench/racing.py)."""
+    UR5 example two of them ran to IPOPT's iteration limit (bench/racing.py).
+
+    When no structured guess gives a verified motion round obstacles, the path search
+    (planner.search) gives one more guess; a search that exhausts its lattice raises
+    PathBlocked, naming the obstacle that stopped most of its poses. Then, while none is
+    verified, the NLP is solved again on each of ``more_segments`` cubic segments (a request
+    that leaves its segments to the planner: 6 segments cannot follow every detour), from the
+    structured guesses and the search's path; the candidates' trajectories carry their
+    segments."""
     rt = rt or runtime.default()
     prob = problem(robot, q0, qf, spec, lim)
     near = prob.obstacles
-    shape = nlp.Shape(robot.name, spec.segments, len(near))
-    cands = guess.candidates(
-        robot, q0, qf, spec.segments, lim.velocity, lim.jerk, near, spec.container
-    )
     # a worker finds the robot by name: one the registry does not hold is solved here
     here = not _registered(robot)
     who = robot if here else robot.name
-    coarse = [(who, shape, prob, g, deadline) for _, g in cands]
-    pres = rt.race(_coarse_task, coarse, _coarse_won, _grace, here, cancel)
-    given_up(cancel)
-    distinct = []
-    for (name, g), pre in zip(cands, pres, strict=True):
-        if not any(nlp.same_optimum(pre, k[2]) for k in distinct):
-            distinct.append((name, g, pre))
-    tasks = [(who, shape, prob, g, pre, spec, lim, deadline) for _, g, pre in distinct]
-    found, last, statuses = [], None, []
-    outs = rt.race(_full_task, tasks, _full_won, _grace, here, cancel)
-    given_up(cancel)
-    for (name, _, _), (sol, checked) in zip(distinct, outs, strict=True):
-        last = sol
-        statuses.append(sol.stats.status)
-        if checked is None:
+    found, last, statuses, found_path = [], None, [], None
+    for n in (spec.segments, *more_segments):
+        if found or time.perf_counter() > deadline:
+            break
+        shape = nlp.Shape(robot.name, n, len(near))
+        cands = guess.candidates(robot, q0, qf, n, lim.velocity, lim.jerk, near, spec.container)
+        rounds = _Rounds(who, here, shape, prob, spec, lim, deadline, rt, cancel)
+        if n != spec.segments and found_path is not None and found_path.waypoints is not None:
+            way = found_path.waypoints
+            cands.append((SEARCHED, guess.through_waypoints(way, n, lim.velocity, lim.jerk)))
+        if n != spec.segments:
+            cands = [(f"{name}, {n} segments", g) for name, g in cands]
+        found, last_n, statuses_n = rounds.solve(cands)
+        last, statuses = last_n or last, statuses + statuses_n
+        if found or not near or found_path is not None or time.perf_counter() > deadline:
             continue
-        sol, used, rep, notes = checked
-        if rep.ok and not any(
-            abs(b.solution.trajectory.duration - sol.trajectory.duration) < 1e-4 for b in found
-        ):
-            found.append(Candidate(sol, name, used, notes))
+        found_path = _searched(robot, q0, qf, spec, lim, near, deadline, cancel)
+        given_up(cancel)
+        if found_path.exhausted:
+            break
+        if found_path.waypoints is not None:
+            way = found_path.waypoints
+            g = guess.through_waypoints(way, n, lim.velocity, lim.jerk)
+            found, last_n, statuses_n = rounds.solve([(SEARCHED, g)])
+            last, statuses = last_n or last, statuses + statuses_n
     if found:
         return sorted(found, key=lambda b: b.solution.trajectory.duration)
+    if found_path is not None and found_path.exhausted:
+        raise _blocked(spec, lim, near, found_path)
     if last is None or time.perf_counter() > deadline:
         raise DeadlineExceeded(
             f"no verified trajectory within the {spec.deadline:.1f} s deadline; send a longer "
@@ -122,9 +138,86 @@ def solve_nlp(
     field = "segments" if few else None
     if all(s is nlp.SolveStatus.INFEASIBLE for s in statuses):
         raise Infeasible(f"no trajectory satisfies every constraint{where}{hint}", field=field)
+    missed = (
+        "; the path search found a collision-free path, so the scene is feasible and the NLP "
+        "missed it"
+        if found_path is not None and found_path.waypoints is not None
+        else ""
+    )
     raise SolverFailed(
         f"IPOPT found no verified solution from {len(statuses)} initial guesses "
-        f"(last: {last.stats.return_status}){where}{hint}",
+        f"(last: {last.stats.return_status}){where}{hint}{missed}",
+        field=field,
+    )
+
+
+@dataclass(frozen=True)
+class _Rounds:
+    """The two raced rounds of solve_nlp over a list of named guesses."""
+
+    who: object
+    here: bool
+    shape: nlp.Shape
+    prob: nlp.Problem
+    spec: PlanSpec
+    lim: nlp.Limits
+    deadline: float
+    rt: Runtime
+    cancel: Cancel | None
+
+    def solve(self, cands: list) -> tuple[list[Candidate], object, list]:
+        """(verified candidates, the last full-stage solution or None, its statuses)."""
+        head = (self.who, self.shape, self.prob)
+        coarse = [(*head, g, self.deadline) for _, g in cands]
+        pres = self.rt.race(_coarse_task, coarse, _coarse_won, _grace, self.here, self.cancel)
+        given_up(self.cancel)
+        distinct = []
+        for (name, g), pre in zip(cands, pres, strict=True):
+            if not any(nlp.same_optimum(pre, k[2]) for k in distinct):
+                distinct.append((name, g, pre))
+        rest = (self.spec, self.lim, self.deadline)
+        tasks = [(*head, g, pre, *rest) for _, g, pre in distinct]
+        found, last, statuses = [], None, []
+        outs = self.rt.race(_full_task, tasks, _full_won, _grace, self.here, self.cancel)
+        given_up(self.cancel)
+        for (name, _, _), (sol, checked) in zip(distinct, outs, strict=True):
+            last = sol
+            statuses.append(sol.stats.status)
+            if checked is None:
+                continue
+            sol, used, rep, notes = checked
+            if rep.ok and not any(
+                abs(b.solution.trajectory.duration - sol.trajectory.duration) < 1e-4 for b in found
+            ):
+                found.append(Candidate(sol, name, used, notes))
+        return found, last, statuses
+
+
+def _searched(robot, q0, qf, spec, lim, near, deadline, cancel) -> search.Found:
+    """The path search (planner.search) round ``near``, clear by the NLP's margin and more."""
+    scene = search.Scene(
+        near, spec.container, spec.floor, lim.clearance_margin + search.SEARCH_CLEARANCE
+    )
+    return search.path(robot, q0, qf, scene, deadline, cancel)
+
+
+def _blocked(spec: PlanSpec, lim: nlp.Limits, near: tuple, found: search.Found) -> PathBlocked:
+    """The error of a scene whose search exhausted its lattice."""
+    field, what = None, ""
+    if found.blocker is not None:
+        i, capsule = found.blocker
+        if i >= 0:
+            index = next(j for j, o in enumerate(spec.obstacles) if o is near[i])
+            field, what = f"obstacles[{index}]", f"obstacle {index} against the {capsule}"
+        else:
+            field, what = "floor", f"the floor against the {capsule}"
+        what = f"; what stopped most of its poses: {what}"
+    return PathBlocked(
+        f"no collision-free path of upright container poses from start to goal: a search of "
+        f"{found.poses} poses ({search.SEARCH_BEARINGS} bearings, reach and height every "
+        f"{search.SEARCH_STEP * 1000:.0f} mm, {search.SEARCH_HEADINGS} hand headings, "
+        f"{(lim.clearance_margin + search.SEARCH_CLEARANCE) * 1000:.0f} mm clearance) found none"
+        f"{what}",
         field=field,
     )
 
@@ -239,9 +332,10 @@ def resolve_with(
     deadline: float,
     rt: Runtime | None = None,
 ):
-    """One solve warm-started from a previous trajectory (a repair with other limits)."""
+    """One solve warm-started from a previous trajectory (a repair with other limits), on the
+    warm trajectory's segments."""
     prob = problem(robot, q0, qf, spec, lim)
-    shape = nlp.Shape(robot.name, spec.segments, len(prob.obstacles))
+    shape = nlp.Shape(robot.name, warm.n_segments, len(prob.obstacles))
     built, hit = nlp.get(robot, shape, rt)
     sol = built.solve(prob, warm, cache_hit=hit, deadline=deadline)
     if sol.stats.status is nlp.SolveStatus.TIME_LIMIT:
