@@ -52,6 +52,8 @@ N_SCENES = int(sys.argv[2]) if len(sys.argv) > 2 else (40 if SUITE == "random" e
 DEADLINE = float(sys.argv[3]) if len(sys.argv) > 3 else 30.0
 SEED_BASE = 1900
 BEST = pathlib.Path(__file__).parent / "out" / "scenes_best.json"
+NLP_BUDGET = 4e9  # [bytes] of NLPs a process keeps: every warmed shape stays (the default 1 GB
+# would evict some of the twelve, and a plan would rebuild them)
 
 
 def post(x: float, y: float, radius: float) -> Capsule:
@@ -136,9 +138,10 @@ def warmed(specs) -> runtime.Runtime:
     (the further segments are built when a scene first needs them, inside its plan time)."""
     robot = robots.get("pa10")
     counts = sorted({len(pipeline.reachable(robot, s, s.clearance_margin)) for s in specs})
-    shapes = [nlp.Shape("pa10", robot.default_segments, n) for n in counts]
+    full = [nlp.Shape("pa10", robot.default_segments, n) for n in counts]
+    shapes = full + [nlp.coarse(shape) for shape in full]  # the staged solve's two NLPs
     t0 = time.perf_counter()
-    rt = runtime.Runtime(warm=[("pa10", shape) for shape in shapes])
+    rt = runtime.Runtime(warm=[("pa10", shape) for shape in shapes], nlp_budget=NLP_BUDGET)
     rt.workers.start(wait=True, timeout=3600.0)
     for shape in shapes:
         nlp.get(robot, shape, rt)

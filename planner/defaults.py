@@ -91,6 +91,8 @@ SWAY_START_BUDGET = 10.0  # [s] at most, of the first start of "nlp"'s first sol
 SWAY_SIM_DT = 0.005  # [s] grid of the simulation that gives those corrections
 
 # re-timing of the unshaped motion when its shaping exceeds a limit (pipeline.retime_for_shaping)
+SHAPED_LIMIT_STEP = 0.05  # [rad] a shaped path out of a joint's range: the NLP path re-solved
+# with that joint's bound this far inside its own extreme (planner.pipeline.method_shape)
 SHAPE_RETIME_ITERATIONS = 25  # fixed-point iterations, at most
 SHAPE_RETIME_GAIN = 0.5  # fraction of the log headroom (or excess) of its shaped window that an
 # unshaped sample takes in one iteration, once a verified motion is found

@@ -51,6 +51,7 @@ class Note:
         return f"{self.text} ({'; '.join(f.message for f in self.faults)})"
 
 
-def path_fault(message: str) -> Fault:
-    """A fault that the dense check did not measure (the shaped path left the workspace)."""
-    return Fault("workspace", "path", math.nan, math.nan, message)
+def path_fault(message: str, joint: str | None = None) -> Fault:
+    """A fault that the dense check did not measure (the shaped path left the workspace; its
+    subject is the joint whose range it left, when the IK names one)."""
+    return Fault("workspace", joint or "path", math.nan, math.nan, message)

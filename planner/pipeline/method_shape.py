@@ -136,8 +136,21 @@ def post_shape(
     try:
         q = robot.ik_path(p_sh, y_sh, reference=s.q[0])
     except UnreachableError as e:
-        raise VerificationFailed(f"the shaped path leaves the workspace: {e}") from None
+        raise VerificationFailed(f"the shaped path leaves the workspace: {e}") from e
     return derivatives(q, dt)
+
+
+def _inside(lim: nlp.Limits, j: int, q_j: np.ndarray) -> tuple[nlp.Limits, str]:
+    """``lim`` with joint j's bound on the side its path ``q_j`` (m,) [rad] comes nearest moved
+    SHAPED_LIMIT_STEP inside that path's extreme (a shaped path's averaging moved it out of
+    range there); returns the limits and the side ("lower" or "upper")."""
+    lo, hi = lim.position_lower.copy(), lim.position_upper.copy()
+    step = defaults.SHAPED_LIMIT_STEP
+    if q_j.min() - lo[j] < hi[j] - q_j.max():
+        lo[j] = min(max(lo[j], q_j.min()) + step, hi[j])
+        return replace(lim, position_lower=lo), "lower"
+    hi[j] = max(min(hi[j], q_j.max()) - step, lo[j])
+    return replace(lim, position_upper=hi), "upper"
 
 
 def retime_for_shaping(
@@ -335,7 +348,7 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
     )
     notes += cand.notes
     original = verify.Samples.of_spline(cand.solution.trajectory.on_grid(spec.sample_period), dt)
-    traj, margin = cand.solution.trajectory, cand.limits.clearance_margin
+    traj, used = cand.solution.trajectory, cand.limits
     stretch = 1.0
     shaping_on = spec.suppression.method == "shape"
     if shaping_on:  # designed once, for the NLP's own timing
@@ -358,7 +371,7 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
             report = dense_check(robot, final, spec, lim)
             faults = report.faults
         except VerificationFailed as e:
-            report, faults = None, (path_fault(str(e)),)
+            report, faults = None, (path_fault(str(e), getattr(e.__cause__, "joint", None)),)
         failures = tuple(f.message for f in faults)
         if not failures:
             return Outcome(cand, final, original, report, tuple(notes))
@@ -398,12 +411,25 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
             stretch *= need
             text = f"repair {attempt + 1}: slowed the NLP motion uniformly by {stretch:.3f}"
             notes.append(Note("slowed", text, faults))
-        else:
-            margin += defaults.CLEARANCE_MARGIN
-            tight = replace(cand.limits, clearance_margin=margin)
-            traj = resolve_with(robot, q0, qf, spec, tight, traj, deadline, ctx.rt)
+        elif report is None and faults[0].subject in robot.joint_names:
+            # the shaped path cuts a corner out of a joint's range: the NLP path further in
+            j = robot.joint_names.index(faults[0].subject)
+            used, side = _inside(used, j, unshaped.q[:, j])
+            traj = resolve_with(robot, q0, qf, spec, used, traj, deadline, ctx.rt)
             stretch = 1.0
-            text = f"repair {attempt + 1}: re-solved with clearance margin {margin * 1000:.0f} mm"
+            text = (
+                f"repair {attempt + 1}: re-solved with joint {faults[0].subject}'s {side} limit "
+                f"at {math.degrees(getattr(used, f'position_{side}')[j]):.1f} deg"
+            )
+            notes.append(Note("resolved", text, faults))
+        else:
+            used = replace(used, clearance_margin=used.clearance_margin + defaults.CLEARANCE_MARGIN)
+            traj = resolve_with(robot, q0, qf, spec, used, traj, deadline, ctx.rt)
+            stretch = 1.0
+            text = (
+                f"repair {attempt + 1}: re-solved with clearance margin "
+                f"{used.clearance_margin * 1000:.0f} mm"
+            )
             notes.append(Note("resolved", text, faults))
     raise VerificationFailed(
         f"no verified trajectory after {attempt} repair{'' if attempt == 1 else 's'}: "
