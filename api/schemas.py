@@ -295,7 +295,8 @@ class PlanRequest(_Strict):
     suppression: SuppressionIn = Field(SuppressionIn(), description="the suppression method")
     segments: Integer(
         "cubic-spline segments of the NLP; default the robot's (6; 8 for a robot with "
-        "acceleration limits)",
+        "acceleration limits), then 8 and 10 when no initial guess gives a verified motion on "
+        "those; a request that sets it gets that many only",
         ge=3,
         le=24,
         optional=True,

@@ -20,9 +20,11 @@ Outcomes: ``verified`` (a plan), ``blocked`` (the planner's search proved, on it
 that no collision-free path exists: ``infeasible`` with the search's finding), ``missed``
 (any other failure). A scene counts as feasible unless it is blocked. The motion time is
 compared with the best known for the scene (``bench/out/scenes_best.json``, the best of every
-run so far, updated by this one).
+run so far, updated by this one). With DEADLINE_AGAIN the missed scenes are planned once more
+with that deadline on the same runtime (its further NLPs built by then): a scene verified there
+is feasible, and was missed for time.
 
-    python bench/scenes.py random [N_SCENES] [DEADLINE]
+    python bench/scenes.py random [N_SCENES] [DEADLINE] [DEADLINE_AGAIN]
     python bench/scenes.py posts [N_SCENES] [DEADLINE]
 """
 
@@ -40,7 +42,7 @@ import numpy as np
 
 import robots
 from planner import nlp, pipeline, runtime
-from planner.errors import PlannerError
+from planner.errors import PathBlocked, PlannerError
 from planner.geometry import Capsule
 from planner.pendulum import Pendulum
 from planner.slosh import Container
@@ -50,6 +52,8 @@ from robots.base import ContainerPose, UnreachableError
 SUITE = sys.argv[1] if len(sys.argv) > 1 else "random"
 N_SCENES = int(sys.argv[2]) if len(sys.argv) > 2 else (40 if SUITE == "random" else 14)
 DEADLINE = float(sys.argv[3]) if len(sys.argv) > 3 else 30.0
+AGAIN = float(sys.argv[4]) if len(sys.argv) > 4 else 0.0  # random: the missed ones again with
+# this deadline [s] (0: not)
 SEED_BASE = 1900
 BEST = pathlib.Path(__file__).parent / "out" / "scenes_best.json"
 NLP_BUDGET = 4e9  # [bytes] of NLPs a process keeps: every warmed shape stays (the default 1 GB
@@ -129,7 +133,19 @@ def describe(s: PlanSpec) -> str:
 
 
 def outcome_of(err: PlannerError) -> str:
-    return "blocked" if getattr(err, "proven", False) else "missed"
+    return "blocked" if isinstance(err, PathBlocked) else "missed"
+
+
+def attempt(s: PlanSpec, i: int, rt) -> tuple[str, float, float, float | None]:
+    """(outcome, plan time [s], NLP step [s], motion time [s] or None) of one plan."""
+    t0 = time.perf_counter()
+    try:
+        res = pipeline.plan(s, rt)
+        took, motion = time.perf_counter() - t0, res.metrics.motion_time
+        return "verified", took, res.timings.get("nlp", float("nan")), motion
+    except PlannerError as e:
+        print(f"<!-- scene {i}: {e.message} -->", flush=True)
+        return f"{outcome_of(e)}: {e.code}", time.perf_counter() - t0, float("nan"), None
 
 
 def warmed(specs) -> runtime.Runtime:
@@ -146,7 +162,7 @@ def warmed(specs) -> runtime.Runtime:
     for shape in shapes:
         nlp.get(robot, shape, rt)
     print(
-        f"warm-up: {len(shapes)} NLP shapes (obstacles {counts}) built in "
+        f"warm-up: {len(shapes)} NLP shapes (coarse and full, obstacles {counts}) built in "
         f"{time.perf_counter() - t0:.0f} s\n"
     )
     return rt
@@ -160,15 +176,7 @@ def run_random() -> None:
     print("|---|---|---|---|---|---|---|")
     rows = []
     for i, s in enumerate(specs, start=1):
-        t0 = time.perf_counter()
-        try:
-            res = pipeline.plan(s, rt)
-            took, motion = time.perf_counter() - t0, res.metrics.motion_time
-            nlp_s, what = res.timings.get("nlp", float("nan")), "verified"
-        except PlannerError as e:
-            took, motion, nlp_s = time.perf_counter() - t0, None, float("nan")
-            what = f"{outcome_of(e)}: {e.code}"
-            print(f"<!-- scene {i}: {e.message} -->", flush=True)
+        what, took, nlp_s, motion = attempt(s, i, rt)
         key = str(SEED_BASE + i)
         if motion is not None:
             best[key] = min(best.get(key, math.inf), motion)
@@ -199,6 +207,20 @@ def run_random() -> None:
     )
     if verified:
         print(f"| plan time, median (verified) | {statistics.median(verified):.1f} s |")
+    missed = [i for i, (w, _, _) in enumerate(rows, start=1) if w.startswith("missed")]
+    if not AGAIN or not missed:
+        return
+    print(f"\nThe missed scenes again, {AGAIN:.0f} s deadline, the same runtime:\n")
+    print("| scene | outcome | plan [s] | motion [s] |")
+    print("|---|---|---|---|")
+    for i in missed:
+        what, took, _, motion = attempt(replace(specs[i - 1], deadline=AGAIN), i, rt)
+        shown = f"{motion:.3f}" if motion is not None else "-"
+        print(f"| {i} | {what} | {took:.1f} | {shown} |", flush=True)
+        if motion is not None:
+            key = str(SEED_BASE + i)
+            best[key] = min(best.get(key, math.inf), motion)
+    BEST.write_text(json.dumps(best, indent=1, sort_keys=True))
 
 
 def posts_spec(obstacles) -> PlanSpec:

@@ -100,3 +100,24 @@ def two_posts_spec(scene=SCENE_4, **overrides):
 
     posts = tuple(Capsule(np.array([x, y, 0.0]), np.array([x, y, 1.0]), r) for x, y, r in scene)
     return seed_reference_spec(obstacles=posts, **overrides)
+
+
+def random_scene_2_spec(**overrides):
+    """Scene 2 of ``bench/scenes.py random`` (seed 1902), one post: no guess gives a verified
+    motion on 6 segments; the structured guesses do on 8."""
+    from planner.geometry import Capsule
+    from planner.spec import PlanSpec, Suppression
+    from robots.base import ContainerPose
+
+    x, y = 0.3928181692186416, 0.2837058726897863
+    fields = dict(
+        robot="pa10",
+        start=ContainerPose(np.array([0.6435092126, -0.0471794945, 0.2025952430]), -0.2146500906),
+        goal=ContainerPose(np.array([0.0298342606, 0.7290375393, 0.2931255173]), 1.7365328814),
+        obstacles=(Capsule(np.array([x, y, 0.0]), np.array([x, y, 1.0]), 0.0424561571),),
+        liquid=SEED_PENDULUM,
+        suppression=Suppression("none"),
+        deadline=120.0,
+    )
+    fields.update(overrides)
+    return PlanSpec(**fields)

@@ -14,6 +14,7 @@ from tests.factories import (
     SCENE_14,
     SEED_PENDULUM,
     post_near_start_spec,
+    random_scene_2_spec,
     seed_reference_spec,
     two_posts_spec,
 )
@@ -206,6 +207,40 @@ def test_too_few_segments_round_an_obstacle_say_so():
     with pytest.raises((errors.SolverFailed, errors.Infeasible), match="try 6 or more") as e:
         pipeline.plan(seed_reference_spec(segments=3))
     assert e.value.field == "segments"
+
+
+@pytest.mark.slow
+def test_a_scene_six_segments_miss_plans_on_more_and_a_miss_says_it_was_one():
+    """A request that sets 6 segments gets 6 only, and its error says the path search found a
+    way (the scene is feasible, the planner missed it); left to the planner, the same scene
+    plans on more segments."""
+    from planner import defaults
+
+    with pytest.raises(errors.SolverFailed, match="path search found a collision-free path"):
+        pipeline.plan(random_scene_2_spec(segments=6))
+    result = pipeline.plan(random_scene_2_spec())
+    assert len(result.knot_times) - 1 in defaults.MORE_SEGMENTS
+    assert any(n.kind == "initial_guess" for n in result.notes)
+
+
+def test_a_shaped_path_out_of_a_joint_range_moves_that_bound_inside_the_path():
+    from planner import defaults, nlp
+    from planner.pipeline.method_shape import _inside
+
+    robot = robots.get("pa10")
+    lim = nlp.Limits.of(robot)
+    q = np.linspace(lim.position_lower[2] + 0.01, 0.3, 50)  # E1 near its lower bound
+    tight, side = _inside(lim, 2, q)
+    assert side == "lower"
+    assert tight.position_lower[2] == pytest.approx(q.min() + defaults.SHAPED_LIMIT_STEP)
+    np.testing.assert_array_equal(tight.position_upper, lim.position_upper)
+    others = [j for j in range(robot.n_joints) if j != 2]
+    np.testing.assert_array_equal(tight.position_lower[others], lim.position_lower[others])
+    tight, side = _inside(lim, 0, np.linspace(-0.2, lim.position_upper[0] - 0.02, 50))
+    assert side == "upper"
+    assert tight.position_upper[0] == pytest.approx(
+        lim.position_upper[0] - 0.02 - defaults.SHAPED_LIMIT_STEP
+    )
 
 
 @pytest.mark.slow
