@@ -14,9 +14,11 @@ round either direction; SEARCH_BATCH poses expanded together, one batched IK). T
 reached when a pose next to it has a clear segment to the goal's configuration. The path is
 then shortened (every waypoint that a clear segment can skip is dropped).
 
-A search that runs out of lattice poses has shown that no path exists on the lattice: the
-scene is blocked to the lattice's resolution (``Found.exhausted``), and ``Found.blocker`` names
-the obstacle and the capsule that stopped the most poses.
+A search that runs out of lattice poses, from the start and then from the goal (their IK
+branches may differ), has shown that no path exists on the lattice: the scene is blocked to
+the lattice's resolution and within its heights (``Found.exhausted``), and ``Found.blocker``
+names the obstacle and the capsule that stopped the most poses. A search cut short (budget,
+deadline, cancel) claims nothing.
 """
 
 from __future__ import annotations
@@ -25,7 +27,7 @@ import heapq
 import math
 import time
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -49,7 +51,8 @@ SEARCH_GREED = 1.5  # weight of the heuristic (> 1: fewer poses expanded, paths 
 @dataclass(frozen=True)
 class Found:
     """What a search found. waypoints: (k, n_joints) [rad], start and goal included, or None;
-    exhausted: every lattice pose reachable from the start was tried (no path on the lattice);
+    exhausted: no path on the lattice, from the start or from the goal (every lattice pose next
+    to a reached one was tried, each once, from the first reached pose next to it);
     blocker: (obstacle index, or -1 for the floor; capsule name) that stopped the most poses;
     poses: lattice poses reached; seconds: its wall time [s]."""
 
@@ -192,10 +195,26 @@ def path(
 ) -> Found:
     """Search a collision-free path from q_start to q_goal (n_joints,) [rad] (both clear of
     ``scene``), until it is found, the lattice is exhausted, ``deadline`` (perf_counter) or
-    SEARCH_BUDGET passes, or ``cancel`` is set."""
+    SEARCH_BUDGET passes, or ``cancel`` is set. A search from the start that exhausts its
+    lattice is run again from the goal (whose IK branch may be another): the scene is blocked
+    only when both are exhausted."""
     t0 = time.perf_counter()
     stop = min(deadline, t0 + SEARCH_BUDGET)
     q_start, q_goal = (np.asarray(q, dtype=float) for q in (q_start, q_goal))
+    ahead = _grow(robot, q_start, q_goal, scene, stop, cancel)
+    if not ahead.exhausted:
+        return replace(ahead, seconds=time.perf_counter() - t0)
+    back = _grow(robot, q_goal, q_start, scene, stop, cancel)
+    way = None if back.waypoints is None else back.waypoints[::-1].copy()
+    blocker = ahead.blocker if back.exhausted else back.blocker
+    poses = ahead.poses + back.poses
+    return Found(way, back.exhausted, blocker, poses, time.perf_counter() - t0)
+
+
+def _grow(robot: Robot, q_start, q_goal, scene: Scene, stop: float, cancel) -> Found:
+    """The search from q_start on its IK branch (see :func:`path`); each lattice pose is tried
+    once, from the first reached pose next to it."""
+    t0 = time.perf_counter()
     kin = robot.fk(np.vstack([q_start, q_goal]))
     ends = [ContainerPose(kin.container_position[i], float(kin.yaw[i])) for i in (0, 1)]
     lat = _Lattice(robot.reach_centre, ends[0], ends[1], robot.reach(scene.container), scene.floor)
