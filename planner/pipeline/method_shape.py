@@ -140,6 +140,19 @@ def post_shape(
     return derivatives(q, dt)
 
 
+def _resolve_limits(robot, used: nlp.Limits, faults, report, unshaped) -> tuple[nlp.Limits, str]:
+    """The NLP's limits for a re-solve after a geometric fault, and what changed: a shaped path
+    that cut out of a joint's range (no report: the IK failed there) moves that joint's bound
+    inside the unshaped path; lost clearance raises the margin by CLEARANCE_MARGIN."""
+    if report is None and faults[0].subject in robot.joint_names:
+        j = robot.joint_names.index(faults[0].subject)
+        used, side = _inside(used, j, unshaped.q[:, j])
+        bound = math.degrees(getattr(used, f"position_{side}")[j])
+        return used, f"joint {faults[0].subject}'s {side} limit at {bound:.1f} deg"
+    used = replace(used, clearance_margin=used.clearance_margin + defaults.CLEARANCE_MARGIN)
+    return used, f"clearance margin {used.clearance_margin * 1000:.0f} mm"
+
+
 def _inside(lim: nlp.Limits, j: int, q_j: np.ndarray) -> tuple[nlp.Limits, str]:
     """``lim`` with joint j's bound on the side its path ``q_j`` (m,) [rad] comes nearest moved
     SHAPED_LIMIT_STEP inside that path's extreme (a shaped path's averaging moved it out of
@@ -411,26 +424,11 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
             stretch *= need
             text = f"repair {attempt + 1}: slowed the NLP motion uniformly by {stretch:.3f}"
             notes.append(Note("slowed", text, faults))
-        elif report is None and faults[0].subject in robot.joint_names:
-            # the shaped path cuts a corner out of a joint's range: the NLP path further in
-            j = robot.joint_names.index(faults[0].subject)
-            used, side = _inside(used, j, unshaped.q[:, j])
-            traj = resolve_with(robot, q0, qf, spec, used, traj, deadline, ctx.rt)
-            stretch = 1.0
-            text = (
-                f"repair {attempt + 1}: re-solved with joint {faults[0].subject}'s {side} limit "
-                f"at {math.degrees(getattr(used, f'position_{side}')[j]):.1f} deg"
-            )
-            notes.append(Note("resolved", text, faults))
         else:
-            used = replace(used, clearance_margin=used.clearance_margin + defaults.CLEARANCE_MARGIN)
+            used, how = _resolve_limits(robot, used, faults, report, unshaped)
             traj = resolve_with(robot, q0, qf, spec, used, traj, deadline, ctx.rt)
             stretch = 1.0
-            text = (
-                f"repair {attempt + 1}: re-solved with clearance margin "
-                f"{used.clearance_margin * 1000:.0f} mm"
-            )
-            notes.append(Note("resolved", text, faults))
+            notes.append(Note("resolved", f"repair {attempt + 1}: re-solved with {how}", faults))
     raise VerificationFailed(
         f"no verified trajectory after {attempt} repair{'' if attempt == 1 else 's'}: "
         + "; ".join(failures)
