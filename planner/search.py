@@ -192,14 +192,15 @@ def path(
     scene: Scene,
     deadline: float,
     cancel: Cancel | None = None,
+    budget: float = SEARCH_BUDGET,
 ) -> Found:
     """Search a collision-free path from q_start to q_goal (n_joints,) [rad] (both clear of
     ``scene``), until it is found, the lattice is exhausted, ``deadline`` (perf_counter) or
-    SEARCH_BUDGET passes, or ``cancel`` is set. A search from the start that exhausts its
+    ``budget`` [s] passes, or ``cancel`` is set. A search from the start that exhausts its
     lattice is run again from the goal (whose IK branch may be another): the scene is blocked
     only when both are exhausted."""
     t0 = time.perf_counter()
-    stop = min(deadline, t0 + SEARCH_BUDGET)
+    stop = min(deadline, t0 + budget)
     q_start, q_goal = (np.asarray(q, dtype=float) for q in (q_start, q_goal))
     ahead = _grow(robot, q_start, q_goal, scene, stop, cancel)
     if not ahead.exhausted:

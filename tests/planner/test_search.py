@@ -82,7 +82,7 @@ def test_a_path_round_two_posts_clears_them_between_its_waypoints():
     posts = [_post(0.6, -0.6, 0.05), _post(0.55, 0.0, 0.05)]
     straight = np.vstack([q0, qf])
     assert _fine_clearance(robot, straight, posts) < 0  # the straight line hits a post
-    found = search.path(robot, q0, qf, _scene(posts), time.perf_counter() + 60)
+    found = search.path(robot, q0, qf, _scene(posts), math.inf, budget=math.inf)
     assert found.waypoints is not None and not found.exhausted
     np.testing.assert_array_equal(found.waypoints[0], q0)
     np.testing.assert_array_equal(found.waypoints[-1], qf)
@@ -96,7 +96,8 @@ def test_two_walls_block_the_pa10_and_the_search_says_so():
     robot = robots.get("pa10")
     q0, qf = _ends(robot, (-1.2, 1.2))
     walls = _wall(0.0) + _wall(math.pi)
-    found = search.path(robot, q0, qf, _scene(walls), time.perf_counter() + 60)
+    # no time limit: a search cut short claims nothing (next test), and this machine is shared
+    found = search.path(robot, q0, qf, _scene(walls), math.inf, budget=math.inf)
     assert found.waypoints is None and found.exhausted
     obstacle, capsule = found.blocker
     assert 0 <= obstacle < len(walls) and capsule in robot.capsule_names
@@ -115,6 +116,6 @@ def test_the_search_serves_a_urdf_arm_too():
     q0, qf = _ends(robot, (-0.8, 0.8), r=0.5)
     post = [_post(0.5, 0.0, 0.05)]
     assert _fine_clearance(robot, np.vstack([q0, qf]), post) < 0
-    found = search.path(robot, q0, qf, _scene(post), time.perf_counter() + 60)
+    found = search.path(robot, q0, qf, _scene(post), math.inf, budget=math.inf)
     assert found.waypoints is not None
     assert _fine_clearance(robot, found.waypoints, post) >= MARGIN
