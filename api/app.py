@@ -278,7 +278,8 @@ def _errors(*statuses: int) -> dict:
         413: ("the body is larger than 1 MiB", "body_too_large"),
         422: (
             "invalid input (names the field, the value and the unit), or a plan that cannot "
-            "be made (unreachable_goal, start_in_collision, infeasible, would_spill, ...)",
+            "be made (unreachable_goal, start_in_collision, infeasible, path_blocked, would_spill, "
+            "...)",
             "invalid_request",
         ),
         503: ("busy (the queue is full; retry after Retry-After s) or warming up", "busy"),
