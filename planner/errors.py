@@ -66,8 +66,8 @@ class Infeasible(PlannerError):
 
 class PathBlocked(Infeasible):
     """The path search (planner.search) tried every pose of its lattice reachable from the
-    start and none reaches the goal: no collision-free path exists at the lattice's
-    resolution. The message gives the lattice and what stopped most of its poses."""
+    start, then from the goal, and never joined them: no collision-free path exists at the
+    lattice's resolution. The message gives the lattice and what stopped most of its poses."""
 
     code = "path_blocked"
 
