@@ -51,7 +51,7 @@ def reachable(robot: Robot, spec: PlanSpec, margin: float) -> tuple:
     )
 
 
-SEARCHED = "the path search's"  # the name of the guess from planner.search
+SEARCHED = "path search"  # the name of the guess from planner.search
 
 
 def solve_nlp(
@@ -97,8 +97,7 @@ def solve_nlp(
         cands = guess.candidates(robot, q0, qf, n, lim.velocity, lim.jerk, near, spec.container)
         rounds = _Rounds(who, here, shape, prob, spec, lim, deadline, rt, cancel)
         if n != spec.segments and found_path is not None and found_path.waypoints is not None:
-            way = found_path.waypoints
-            cands.append((SEARCHED, guess.through_waypoints(way, n, lim.velocity, lim.jerk)))
+            cands.append(_searched_guess(found_path, n, lim))
         if n != spec.segments:
             cands = [(f"{name}, {n} segments", g) for name, g in cands]
         found, last_n, statuses_n = rounds.solve(cands)
@@ -110,9 +109,7 @@ def solve_nlp(
         if found_path.exhausted:
             break
         if found_path.waypoints is not None:
-            way = found_path.waypoints
-            g = guess.through_waypoints(way, n, lim.velocity, lim.jerk)
-            found, last_n, statuses_n = rounds.solve([(SEARCHED, g)])
+            found, last_n, statuses_n = rounds.solve([_searched_guess(found_path, n, lim)])
             last, statuses = last_n or last, statuses + statuses_n
     if found:
         return sorted(found, key=lambda b: b.solution.trajectory.duration)
@@ -199,6 +196,11 @@ def _searched(robot, q0, qf, spec, lim, near, deadline, cancel) -> search.Found:
         near, spec.container, spec.floor, lim.clearance_margin + search.SEARCH_CLEARANCE
     )
     return search.path(robot, q0, qf, scene, deadline, cancel)
+
+
+def _searched_guess(found: search.Found, n: int, lim: nlp.Limits) -> tuple:
+    """The named initial guess on ``n`` segments through the search's waypoints."""
+    return SEARCHED, guess.through_waypoints(found.waypoints, n, lim.velocity, lim.jerk)
 
 
 def _blocked(spec: PlanSpec, lim: nlp.Limits, near: tuple, found: search.Found) -> PathBlocked:
