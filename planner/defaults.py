@@ -67,6 +67,10 @@ GUESS_GRACE_FACTOR = 4.0  # once a guess has won a round, the others go on this 
 GUESS_GRACE_MIN = 1.0  # [s] ... and at least this long, then stop (planner.runtime.race)
 GUESS_PROCESSES = min(4, os.cpu_count() or 1)  # worker processes that solve a plan's guesses
 # side by side (planner.workers): one per core, at most 4 (the reference case has 3 guesses)
+LIBRARY_SIZE = 64  # solved plans kept per process for near repeats (planner.library), LRU
+LIBRARY_JOINT_RADIUS = 0.05  # [rad] a plan warm-starts from a kept one whose start and goal are
+# this near on every joint (5 cm at 1 m of reach)
+SHAPE_RETIME_WARM_ITERATIONS = 6  # fixed-point iterations from a nearby plan's stretch, at most
 
 # slosh-aware methods (issue 6)
 RESIDUAL_TOLERANCE_DEG = 0.1  # [deg] largest residual sway the "nlp" and "dp" methods accept

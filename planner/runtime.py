@@ -16,6 +16,7 @@ from collections.abc import Callable, Sequence
 from planner import defaults, heap
 from planner.cache import BuildCache
 from planner.cancel import Cancel
+from planner.library import Library
 from planner.workers import Workers
 
 
@@ -23,7 +24,8 @@ class Runtime:
     """Build caches and a worker pool.
 
     nlps: trajectory NLPs (planner.nlp.get); timings: shaped re-timing NLPs
-    (planner.shapetime); models: the DP's compiled dynamics (planner.retime); the NLPs held
+    (planner.shapetime); models: the DP's compiled dynamics (planner.retime); library: solved
+    plans that near repeats warm-start from (planner.library); the NLPs held
     are bounded in count and by ``nlp_budget`` [bytes] (in each worker too). ``processes``
     workers solve a plan's guesses side by side; each builds ``warm`` ((robot name, nlp.Shape)
     pairs) when it starts, after adding the robot descriptions of ``robots_dir`` to its
@@ -45,6 +47,7 @@ class Runtime:
         )
         self.timings: BuildCache = BuildCache("shapetime", defaults.SHAPE_TIMING_CACHE_SIZE)
         self.models: BuildCache = BuildCache("dp", defaults.DP_MODEL_CACHE_SIZE)
+        self.library = Library(defaults.LIBRARY_SIZE)
         self.workers = Workers(processes, _start_worker, (tuple(warm), robots_dir, nlp_budget))
         self.warm = tuple(warm)
         # a build for a later request (one without the time for it goes on without it)

@@ -33,7 +33,7 @@ from __future__ import annotations
 import math
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
@@ -73,6 +73,8 @@ class ShapedTiming:
     iterations: int
     solve_time: float
     worst: Violation | None = None
+    # the IPOPT solution (x, lam_g, lam_x) it came from: a warm start for a nearby plan's
+    solution: tuple[np.ndarray, np.ndarray, np.ndarray] | None = field(default=None, repr=False)
 
     @property
     def duration(self) -> float:
@@ -218,10 +220,20 @@ class _Built:
         self.g_fn = ca.Function("shaped_timing_rows", [x, par], [g])
         self.stop = DeadlineCallback(self.n_x, g.numel(), self.n_par)
         opts["iteration_callback"] = self.stop
-        self.solver = ca.nlpsol(
-            "shaped_timing", "ipopt", {"x": x, "f": objective, "g": g, "p": par}, opts
-        )
+        self._problem, self._opts = {"x": x, "f": objective, "g": g, "p": par}, opts
+        self.solver = ca.nlpsol("shaped_timing", "ipopt", self._problem, opts)
+        self._warm: ca.Function | None = None
         self.lock = threading.Lock()
+
+    def warm_solver(self) -> ca.Function:
+        """IPOPT on this NLP from a previous primal-dual solution (built on first use, under
+        ``lock``): a nearby plan's re-timing (planner.library)."""
+        if self._warm is None:
+            opts = {**self._opts, "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-5}
+            for what in ("", "mult_", "slack_"):
+                opts[f"ipopt.warm_start_{what}bound_push"] = defaults.WARM_BOUND_PUSH
+            self._warm = ca.nlpsol("shaped_timing_warm", "ipopt", self._problem, opts)
+        return self._warm
 
     def worst_violation(self, x, par, lbg, ubg) -> Violation | None:
         """The row furthest outside its bounds at x, named by block and sample (or step)."""
@@ -346,35 +358,47 @@ class _Problem:
         y = at_rest(shaping.shape(path[:, 3], self.h, self.rot))
         return self.robot.ik_path(x, y, reference=self.q0)
 
-    def solve(self, n_end: int, clock: np.ndarray, deadline: float, cancel=None):
-        """One IPOPT run with the input at S from step n_end, from the input ``clock``."""
+    def solve(self, n_end: int, clock: np.ndarray, deadline: float, cancel=None, warm=None):
+        """One IPOPT run with the input at S from step n_end, from the input ``clock``, or
+        from ``warm``, a nearby plan's ShapedTiming.solution (its clock scaled to this NLP
+        motion's duration, its configurations and multipliers as they were)."""
         nlp = self.nlp
         lbx, ubx, lbg, ubg = nlp.bounds(n_end, self.traj.duration, self.lim)
-        x0 = np.clip(np.concatenate([clock[1:-1], self.shaped_ik(clock).ravel()]), lbx, ubx)
         with nlp.lock:
+            if warm is None:
+                solver = nlp.solver
+                x0 = np.concatenate([clock[1:-1], self.shaped_ik(clock).ravel()])
+                start = {"x0": np.clip(x0, lbx, ubx)}
+            else:
+                solver = nlp.warm_solver()
+                x0, lam_g, lam_x = warm
+                x0 = x0.copy()
+                x0[: nlp.n_steps - 1] *= self.traj.duration / max(x0[nlp.n_steps - 2], 1e-9)
+                start = {"x0": np.clip(x0, lbx, ubx), "lam_g0": lam_g, "lam_x0": lam_x}
             nlp.stop.deadline, nlp.stop.cancel = deadline, cancel
             t0 = time.perf_counter()
-            res = nlp.solver(x0=x0, p=self.par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg)
+            res = solver(p=self.par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **start)
             elapsed = time.perf_counter() - t0
-            st = nlp.solver.stats()
+            st = solver.stats()
         x = np.asarray(res["x"]).ravel()
+        solution = (x, *(np.asarray(res[k]).ravel() for k in ("lam_g", "lam_x")))
         status = IPOPT_STATUS.get(st.get("return_status", ""), SolveStatus.FAILED)
         clock = np.concatenate([[0.0], x[: nlp.n_steps - 1], [self.traj.duration]])
         q = x[nlp.n_steps - 1 :].reshape(nlp.n_shaped, nlp.nj)
         worst = nlp.worst_violation(x, self.par, lbg, ubg)
-        return status, int(st.get("iter_count", 0)), elapsed, clock, q, worst
+        return status, int(st.get("iter_count", 0)), elapsed, clock, q, worst, solution
 
     def uniform(self, n_end: int) -> np.ndarray:
         """The NLP's clock slowed uniformly to end at step n_end."""
         k = np.arange(self.nlp.n_steps + 1)
         return self.traj.duration * np.minimum(k / n_end, 1.0)
 
-    def timing(self, status, iterations, solve_time, clock, q, worst) -> ShapedTiming:
+    def timing(self, status, iterations, solve_time, clock, q, worst, solution) -> ShapedTiming:
         ctrl = np.vstack([np.repeat(self.q0[None], REST, 0), q, np.repeat(self.qf[None], REST, 0)])
         moving = np.flatnonzero(np.abs(ctrl - self.qf).max(axis=1) > defaults.POSITION_TOL)
         ctrl = ctrl[: moving[-1] + REST + 1]
         ctrl[moving[-1] + 1 :] = self.qf
-        return ShapedTiming(self.h, clock, ctrl, status, iterations, solve_time, worst)
+        return ShapedTiming(self.h, clock, ctrl, status, iterations, solve_time, worst, solution)
 
 
 def fastest(
@@ -388,9 +412,12 @@ def fastest(
     deadline: float = math.inf,
     rt: Runtime | None = None,
     cancel: Cancel | None = None,
+    warm: tuple | None = None,
 ) -> ShapedTiming:
     """The re-timing of ``traj``'s path whose shaped motion ends first within ``stretch`` x its
     duration (see the module's docstring); its status says whether IPOPT solved it.
+    IPOPT starts from the uniform slow-down, or from ``warm``, the primal-dual solution of a
+    nearby plan's re-timing of the same structure (planner.library).
 
     trans, rot: the translation and yaw shapers (planner.shaping); half_period: half the damped
     period of the mode [s]; stretch: a uniform slow-down that holds every limit after shaping;
@@ -398,4 +425,6 @@ def fastest(
     runtime whose cache holds the NLP (default: this process's); cancel: a flag that stops
     IPOPT too (planner.cancel)."""
     prob = _Problem(robot, traj, trans, rot, lim, half_period, stretch, rt)
-    return prob.timing(*prob.solve(prob.n_end, prob.uniform(prob.n_end), deadline, cancel))
+    if warm is not None and warm[0].size != prob.nlp.n_x:
+        warm = None  # another structure: a cold start
+    return prob.timing(*prob.solve(prob.n_end, prob.uniform(prob.n_end), deadline, cancel, warm))

@@ -4,3 +4,23 @@ api.__main__.single_threaded_blas), chosen before any test module imports numpy.
 from api.__main__ import single_threaded_blas
 
 single_threaded_blas()
+
+import pytest  # noqa: E402
+
+
+@pytest.fixture(autouse=True)
+def _empty_library():
+    """Every test plans from an empty library of solved plans (planner.library), in this
+    process's runtime and in the session's service: a test sees a warm start only from the
+    plans it made itself, whatever ran before it."""
+    import sys
+
+    from planner import runtime
+
+    runtime.default().library.clear()
+    app = sys.modules.get("api.app")
+    state = getattr(getattr(app, "app", None), "state", None)
+    service = getattr(state, "planner", None) if state is not None else None
+    if service is not None:
+        service.runtime.library.clear()
+    yield

@@ -3,7 +3,9 @@
 1. ``inputs.prepare``: robot, limits and slosh pendulum from the spec; start and goal to joints
    by IK; unreachable, in-collision or contradictory input refused with a clear error.
 2. ``candidates.solve_nlp``: the NLP from several structured initial guesses; every IPOPT
-   success verified on the dense grid.
+   success verified on the dense grid. A near repeat of a solved plan (``planner.library``)
+   is solved once from that plan instead (``candidates.warm_started``), and its suppression
+   starts from what worked there.
 3. ``rim.keep_in``: the suppression method on those candidates (``methods``: "shape" and "none"
    in ``method_shape``, "nlp" in ``method_nlp``, "dp" in ``method_dp``, "auto" trying them), the
    tilting compensation (``tilting``) and the rim rule, each re-planning gentler where its
@@ -16,7 +18,7 @@ from __future__ import annotations
 
 import time
 
-from planner import defaults, runtime
+from planner import defaults, library, runtime
 from planner.cancel import Cancel
 from planner.errors import PlannerError
 from planner.pipeline import candidates, inputs, result, rim
@@ -52,18 +54,27 @@ def plan(spec: PlanSpec, rt: Runtime | None = None, cancel: Cancel | None = None
     p = inputs.prepare(spec, deadline, rt or runtime.default(), cancel)
     ctx = p.context
     t_ik = time.perf_counter()
+    head = (ctx.robot, ctx.q0, ctx.qf, ctx.spec, ctx.lim)
     try:
-        more = defaults.MORE_SEGMENTS if spec.segments is None else ()
-        cands = candidates.solve_nlp(
-            ctx.robot, ctx.q0, ctx.qf, ctx.spec, ctx.lim, deadline, ctx.rt, ctx.cancel, more
+        nearby = ctx.rt.library.near(library.key(ctx.robot, ctx.spec), ctx.q0, ctx.qf)
+        cands = (
+            []
+            if nearby is None
+            else candidates.warm_started(*head, nearby, deadline, ctx.rt, ctx.cancel)
         )
+        if not cands:
+            more = defaults.MORE_SEGMENTS if spec.segments is None else ()
+            cands = candidates.solve_nlp(*head, deadline, ctx.rt, ctx.cancel, more)
         t_nlp = time.perf_counter()
         outcome, wave, notes = rim.keep_in(ctx, cands)
     except PlannerError:
         candidates.given_up(cancel)  # a stopped solve fails: the plan says why it stopped
         raise
     marks = (t_begin, t_ik, t_nlp, time.perf_counter())
-    return result.assemble(p, outcome, wave, notes, marks)
+    out = result.assemble(p, outcome, wave, notes, marks)
+    if any(outcome.candidate.solution is c.solution for c in cands):  # not a slowed one
+        candidates.remember(*head, outcome.candidate, outcome.retiming, ctx.rt)
+    return out
 
 
 # the steps that tests and bench scripts call on their own

@@ -8,11 +8,14 @@ import math
 import time
 from dataclasses import dataclass, replace
 
+import numpy as np
+
 import robots
 import robots.registry
 from planner import (
     defaults,
     guess,
+    library,
     nlp,
     runtime,
     search,
@@ -52,6 +55,73 @@ def reachable(robot: Robot, spec: PlanSpec, margin: float) -> tuple:
 
 
 SEARCHED = "path search"  # the name of the guess from planner.search
+WARM = ", warm-started from a nearby plan"  # added to the name of a warm-started candidate
+
+
+def warm_started(
+    robot: Robot,
+    q0,
+    qf,
+    spec: PlanSpec,
+    lim: nlp.Limits,
+    entry: library.Entry,
+    deadline: float,
+    rt: Runtime,
+    cancel: Cancel | None = None,
+) -> list[Candidate]:
+    """The NLP solved once from a nearby plan's solution (planner.library) instead of from the
+    structured guesses: its knots moved by the change of start and goal (blended linearly in
+    time), its multipliers as they were. Returns the candidate if it passes the dense check
+    (with its re-solves, as every candidate), else [] (the plan then solves from its guesses)."""
+    prob = replace(problem(robot, q0, qf, spec, lim), limits=entry.limits)
+    if len(prob.obstacles) != entry.shape.n_obstacles:
+        return []
+    built, hit = nlp.get(robot, entry.shape, rt)
+    moved = _moved(entry.solution.trajectory, q0 - entry.q0, qf - entry.qf)
+    start = replace(entry.solution, x=built.pack(moved, prob))
+    sol = built.solve(prob, moved, hit, warm=start, deadline=deadline, cancel=cancel)
+    given_up(cancel)
+    if not sol.stats.success:
+        return []
+    sol, used, rep, notes = _verified(robot, entry.shape, prob, sol, spec, lim, deadline, rt)
+    if not rep.ok:
+        return []
+    text = (
+        f"warm-started from a plan solved before, start and goal within "
+        f"{math.degrees(entry.distance(q0, qf)):.2f} deg on every joint "
+        f"({sol.stats.iterations} IPOPT iterations)"
+    )
+    notes = (Note("warm_start", text), *notes)
+    return [Candidate(sol, entry.name + WARM, used, notes, retiming=entry.retiming)]
+
+
+def remember(
+    robot: Robot, q0, qf, spec: PlanSpec, lim: nlp.Limits, cand: Candidate, retiming, rt: Runtime
+) -> None:
+    """Keep the candidate a verified plan came from in ``rt``'s library (planner.library), with
+    what method "shape" did to it, for the near repeats of the plan."""
+    n_obstacles = len(reachable(robot, spec, lim.clearance_margin))
+    shape = nlp.Shape(robot.name, cand.solution.trajectory.n_segments, n_obstacles)
+    entry = library.Entry(
+        np.asarray(q0, dtype=float),
+        np.asarray(qf, dtype=float),
+        cand.solution,
+        cand.name.removesuffix(WARM),
+        cand.limits,
+        shape,
+        retiming=retiming,
+    )
+    rt.library.add(library.key(robot, spec), entry)
+
+
+def _moved(traj, d0: np.ndarray, df: np.ndarray):
+    """``traj`` with its knots moved by d0 at the start, df at the goal and the linear blend of
+    the two (in time) between: a start for the NLP of a nearby start and goal."""
+    s = (traj.knot_times / traj.duration)[:, None]
+    return replace(
+        traj,
+        positions=traj.positions + (1.0 - s) * d0 + s * df,
+    )
 
 
 def solve_nlp(

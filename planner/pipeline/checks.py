@@ -11,6 +11,7 @@ import numpy as np
 from planner import (
     band,
     defaults,
+    library,
     nlp,
     shaping,
     slosh,
@@ -38,6 +39,8 @@ class Candidate:
     limits: nlp.Limits
     notes: tuple[Note, ...] = ()
     method: str = ""  # the suppression method that made the final motion ("auto" chooses)
+    # what method "shape" did on the nearby plan this candidate was warm-started from
+    retiming: library.Retiming | None = None
 
 
 @dataclass(frozen=True)
@@ -76,7 +79,8 @@ class Outcome:
     candidate: the NLP solution it came from (its ``method`` set by "auto"); final: the motion on
     the dense grid; unshaped: the NLP motion the method started from; report: the final
     motion's dense check; notes: what the method did; sway: the final motion's simulated sway
-    (None until simulated)."""
+    (None until simulated); retiming: how method "shape" re-timed the NLP motion (None: it
+    did not), kept for the near repeats of this plan (planner.library)."""
 
     candidate: Candidate
     final: verify.Samples
@@ -84,6 +88,7 @@ class Outcome:
     report: verify.Report
     notes: tuple[Note, ...]
     sway: SwayHistory | None = None
+    retiming: library.Retiming | None = None
 
 
 def dense_check(robot: Robot, s: verify.Samples, spec: PlanSpec, lim: nlp.Limits, axes=None):

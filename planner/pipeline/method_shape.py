@@ -13,6 +13,7 @@ import numpy as np
 from planner import (
     band,
     defaults,
+    library,
     nlp,
     shapetime,
     shaping,
@@ -167,7 +168,19 @@ def _inside(lim: nlp.Limits, j: int, q_j: np.ndarray) -> tuple[nlp.Limits, str]:
 
 
 def retime_for_shaping(
-    robot, traj, spec, lim, pend, dt, trans, rot, window: int, deadline: float, cancel=None
+    robot,
+    traj,
+    spec,
+    lim,
+    pend,
+    dt,
+    trans,
+    rot,
+    window: int,
+    deadline: float,
+    cancel=None,
+    start: np.ndarray | None = None,
+    iterations: int = defaults.SHAPE_RETIME_ITERATIONS,
 ):
     """Repair of a shaped motion that exceeds a velocity or jerk limit: re-time the unshaped NLP
     motion by a smooth stretch sigma(u) = dt'/dt, then shape again (the shaping still cancels the
@@ -188,11 +201,16 @@ def retime_for_shaping(
     fastest verified motion whose simulated residual is at most SHAPE_RETIME_RESIDUAL_GROWTH
     times that of the first verified one (slowed only) is kept.
 
-    Returns (final, report, unshaped, iterations, sway) of that motion, or None (also when the
-    shaped path loses clearance: that repair is a re-solve).
+    ``start``: a stretch to begin from (m,) (a nearby plan's, planner.library, resampled onto
+    this motion's clock), else none (sigma = 1); ``iterations``: at most this many.
+    Returns (final, report, unshaped, iterations, sway, stretch) of that motion (stretch: its
+    sigma (n,) on the NLP clock's dt grid), or None (also when the shaped path loses
+    clearance: that repair is a re-solve).
     """
     n = int(round(traj.duration / dt)) + 1
     sigma = np.ones(n)
+    if start is not None:
+        sigma = np.interp(np.linspace(0.0, 1.0, n), np.linspace(0.0, 1.0, start.size), start)
     width = max(int(round(defaults.SHAPE_RETIME_SMOOTHING / dt)), 1)
     margin = 1.0 + defaults.SHAPE_RETIME_MARGIN
     if isinstance(trans, shaping.Shaper):
@@ -206,7 +224,7 @@ def retime_for_shaping(
         u = derivatives(spline.warped(traj, stretch, dt, spec.sample_period), dt)
         return post_shape(robot, u, spec, dt, trans, rot), u
 
-    for it in range(1, defaults.SHAPE_RETIME_ITERATIONS + 1):
+    for it in range(1, iterations + 1):
         if time.perf_counter() > deadline or (cancel is not None and cancel.is_set()):
             break
         try:
@@ -214,10 +232,11 @@ def retime_for_shaping(
             ratio = limit_ratio(final, lim)
             peak = float(ratio.max())
             if peak < 1.0 + defaults.SHAPE_RETIME_FINISH:
-                trial = (final, unshaped) if peak <= 1.0 else shaped(sigma * peak * margin)
+                used = sigma if peak <= 1.0 else sigma * peak * margin
+                trial = (final, unshaped) if peak <= 1.0 else shaped(used)
                 report = dense_check(robot, trial[0], spec, lim)
                 if report.ok and (not found or trial[0].times[-1] < found[-1][0].times[-1]):
-                    found.append((trial[0], report, trial[1], it))
+                    found.append((trial[0], report, trial[1], it, used))
                 elif geometric(report):
                     break
         except VerificationFailed:  # the shaped path left the workspace
@@ -248,21 +267,36 @@ def retime_for_shaping(
     for cand in reversed(found[1:]):  # fastest first
         sway = sway_of(robot, cand[0].q, dt, pend)
         if sway.residual <= allowed:
-            return (*cand, sway)
-    return (*found[0], first)
+            return (*cand[:4], sway, cand[4])
+    return (*found[0][:4], first, found[0][4])
 
 
 def timed_for_shaping(
-    robot, traj, spec, lim, pend, dt, trans, rot, need, limit_sway, deadline, rt=None, cancel=None
+    robot,
+    traj,
+    spec,
+    lim,
+    pend,
+    dt,
+    trans,
+    rot,
+    need,
+    limit_sway,
+    deadline,
+    rt=None,
+    cancel=None,
+    warm: tuple | None = None,
 ):
     """Repair of a shaped motion that exceeds a velocity or jerk limit: the re-timing of the
     NLP's path whose shaped motion ends first (planner.shapetime), within the uniform slow-down
-    ``need`` that would hold the limits. Returns ((final, report, timing, sway), "") once the
-    dense check passes and the simulated residual is at most ``limit_sway`` [rad], else
-    (None, why not)."""
+    ``need`` that would hold the limits, from the primal-dual solution ``warm`` of a nearby
+    plan's if given. Returns ((final, report, timing, sway), "") once the dense check passes and the
+    simulated residual is at most ``limit_sway`` [rad], else (None, why not)."""
     try:
         half = 0.5 * pend.period
-        timing = shapetime.fastest(robot, traj, trans, rot, lim, half, need, deadline, rt, cancel)
+        timing = shapetime.fastest(
+            robot, traj, trans, rot, lim, half, need, deadline, rt, cancel, warm
+        )
     except UnreachableError:
         return None, "the re-timing NLP's guess left the workspace"
     if timing.status not in (nlp.SolveStatus.SOLVED, nlp.SolveStatus.ACCEPTABLE):
@@ -288,19 +322,31 @@ def timed_for_shaping(
     return (final, report, timing, sway), ""
 
 
-def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadline, rt, cancel):
+def repair_shaped(
+    robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadline, rt, cancel, warm=None
+):
     """The faster of the two re-timings of the NLP motion for a shaped motion ``shaped`` that
     breaks a velocity or jerk limit: the NLP of planner.shapetime (tried when the uniform
     slow-down ``need`` is at most MAX_UNIFORM_STRETCH, its residual held to
     SHAPE_RETIME_RESIDUAL_GROWTH x that of ``shaped``) and the fixed-point iteration of
-    retime_for_shaping. Returns (final, report, sway, what was done) or None.
+    retime_for_shaping. Returns (final, report, sway, what was done, library.Retiming) or None.
 
     Measured on the reference case (with the post): the NLP's motion is 6-12 % faster with ZV,
     ZVD and EI on the seed pendulum and container, but only with ZVD on the pendulum (3.670
     against 3.890 s) is its residual within that bound (bench/methods.py). The NLP is
     skipped when the deadline leaves less than SHAPE_TIMING_SOLVE_BUDGET seconds, plus
     SHAPE_TIMING_BUILD_BUDGET when it is not built yet (a build cannot be stopped; it is then
-    built in the background for the next request of the same structure)."""
+    built in the background for the next request of the same structure).
+
+    ``warm``: what won on a nearby plan (planner.library.Retiming): that re-timing alone, from
+    where the nearby plan's ended (the fixed point for at most SHAPE_RETIME_WARM_ITERATIONS);
+    both as above if it finds no verified motion."""
+    if warm is not None:
+        again = _warm_repair(
+            robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadline, rt, cancel, warm
+        )
+        if again is not None:
+            return again
     trans, rot, window = shapers
     found = []
     retimed = retime_for_shaping(
@@ -308,12 +354,7 @@ def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadl
     )
     given_up(cancel)
     if retimed is not None:
-        final, report, _, iterations, sway = retimed
-        how = (
-            f"re-timed the NLP motion before shaping ({iterations} iterations; slowed where the "
-            f"shaped motion was too fast, sped up where it had headroom)"
-        )
-        found.append((final, report, sway, how))
+        found.append(_fixed_point_found(traj, retimed))
     if need > defaults.MAX_UNIFORM_STRETCH:
         return found[0] if found else None
     half = 0.5 * pend.period
@@ -327,28 +368,101 @@ def repair_shaped(robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadl
             shapetime.build_in_background(robot, traj, trans, rot, half, need, rt)
         if not found:
             return None
-        final, report, sway, how = found[0]
+        final, report, sway, how, kept = found[0]
         later = "" if ready else " (it is being built for the next request)"
         skipped = f"the re-timing NLP was skipped: {left:.1f} s of the deadline left"
-        return final, report, sway, f"{how}; {skipped}, {budget:.0f} s needed{later}"
+        return final, report, sway, f"{how}; {skipped}, {budget:.0f} s needed{later}", kept
     limit = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * sway_of(robot, shaped.q, dt, pend).residual
     timed, why = timed_for_shaping(
         robot, traj, spec, lim, pend, dt, trans, rot, need, limit, deadline, rt, cancel
     )
     if timed is not None:
-        final, report, timing, sway = timed
-        how = (
-            f"re-timed the NLP path so that its shaped motion ends first within the limits "
-            f"(an NLP on a {timing.h * 1000:.1f} ms grid, {timing.iterations} iterations)"
-        )
-        if found and found[0][0].times[-1] <= final.times[-1]:
-            why = f"the re-timing NLP's motion ({final.times[-1]:.3f} s) was not faster"
+        out = _timing_found(traj, timed)
+        if found and found[0][0].times[-1] <= out[0].times[-1]:
+            why = f"the re-timing NLP's motion ({out[0].times[-1]:.3f} s) was not faster"
         else:
-            return final, report, sway, how
+            return out
     if not found:
         return None
-    final, report, sway, how = found[0]
-    return final, report, sway, f"{how}; {why}"
+    final, report, sway, how, kept = found[0]
+    return final, report, sway, f"{how}; {why}", kept
+
+
+def _fixed_point_found(traj, retimed, warm: str = "") -> tuple:
+    """repair_shaped's result of a retime_for_shaping success."""
+    final, report, _, iterations, sway, stretch = retimed
+    how = (
+        f"re-timed the NLP motion before shaping ({iterations} iteration"
+        f"{'' if iterations == 1 else 's'}{warm}; slowed where the shaped motion was too fast, "
+        "sped up where it had headroom)"
+    )
+    return final, report, sway, how, library.Retiming("fixed_point", traj.duration, stretch)
+
+
+def _timing_found(traj, timed, warm: str = "") -> tuple:
+    """repair_shaped's result of a timed_for_shaping success."""
+    final, report, timing, sway = timed
+    how = (
+        f"re-timed the NLP path so that its shaped motion ends first within the limits "
+        f"(an NLP on a {timing.h * 1000:.1f} ms grid, {timing.iterations} iterations{warm})"
+    )
+    kept = library.Retiming("timing_nlp", traj.duration, solution=timing.solution)
+    return final, report, sway, how, kept
+
+
+def _warm_repair(
+    robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadline, rt, cancel, warm
+):
+    """The re-timing that won on a nearby plan, from where it ended there: the fixed point of
+    retime_for_shaping from that plan's stretch (at most SHAPE_RETIME_WARM_ITERATIONS), or the
+    re-timing NLP from that plan's primal-dual solution (when it is built and the deadline
+    leaves SHAPE_TIMING_SOLVE_BUDGET); None if it finds no verified motion (repair_shaped)."""
+    trans, rot, window = shapers
+    if warm.kind == "fixed_point":
+        retimed = retime_for_shaping(
+            robot,
+            traj,
+            spec,
+            lim,
+            pend,
+            dt,
+            trans,
+            rot,
+            window,
+            deadline,
+            cancel,
+            start=warm.stretch,
+            iterations=defaults.SHAPE_RETIME_WARM_ITERATIONS,
+        )
+        given_up(cancel)
+        if retimed is None:
+            return None
+        found = _fixed_point_found(traj, retimed, ", from a nearby plan's stretch")
+        why = "the re-timing NLP was not run: on the nearby plan the fixed point won"
+        return (*found[:3], f"{found[3]}; {why}", found[4])
+    half = 0.5 * pend.period
+    ready = shapetime.is_built(robot, traj, trans, rot, half, need, rt)
+    if not ready or deadline - time.perf_counter() < defaults.SHAPE_TIMING_SOLVE_BUDGET:
+        return None
+    limit = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * sway_of(robot, shaped.q, dt, pend).residual
+    timed, _ = timed_for_shaping(
+        robot,
+        traj,
+        spec,
+        lim,
+        pend,
+        dt,
+        trans,
+        rot,
+        need,
+        limit,
+        deadline,
+        rt,
+        cancel,
+        warm.solution,
+    )
+    given_up(cancel)
+    return None if timed is None else _timing_found(traj, timed, ", from a nearby plan's")
 
 
 def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
@@ -393,6 +507,7 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
         limits_only = report is not None and not geometric(report)
         need = uniform_need(report) if report is not None else math.inf
         if limits_only and shaping_on and stretch == 1.0:
+            warm = cand.retiming if traj is cand.solution.trajectory else None
             repaired = repair_shaped(
                 robot,
                 traj,
@@ -406,13 +521,14 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
                 deadline,
                 ctx.rt,
                 ctx.cancel,
+                warm,
             )
             if repaired is not None:
-                final, report, sway, how = repaired
+                final, report, sway, how, kept = repaired
                 added = final.times[-1] - original.times[-1]
                 text = f"repair {attempt + 1}: {how}, {added:+.3f} s with the shaper"
                 notes.append(Note("shaping_retimed", text, faults))
-                return Outcome(cand, final, original, report, tuple(notes), sway)
+                return Outcome(cand, final, original, report, tuple(notes), sway, kept)
         if limits_only:
             if stretch * need > defaults.MAX_UNIFORM_STRETCH:
                 failures = (

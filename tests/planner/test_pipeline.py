@@ -137,7 +137,7 @@ def test_retiming_for_shaping_holds_the_limits_and_still_cancels_the_sway():
         robot, traj, spec, lim, pend, dt, trans, rot, window, math.inf
     )
     assert found is not None
-    final, report, unshaped, _, sway = found
+    final, report, unshaped, _, sway, _ = found
     again = verify.check(robot, final, spec.obstacles, lim, floor=spec.floor)
     assert again.ok and report.ok
     assert again.velocity_ratio.max() <= 1.0 + 1e-6 and again.jerk_ratio.max() <= 1.0 + 1e-6

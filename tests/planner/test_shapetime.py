@@ -87,3 +87,18 @@ def test_its_motion_holds_the_limits_within_one_period_and_cancels_the_sway(refe
     unshaped = verify.Samples.of_spline(traj, dt)
     residual = pipeline.sway_of(robot, final.q, dt, pend).residual
     assert residual <= 0.01 * pipeline.sway_of(robot, unshaped.q, dt, pend).residual
+
+
+@pytest.mark.slow
+def test_a_warm_start_from_its_own_solution_ends_where_it_started(reference_timing):
+    """The warm variant (a nearby plan's primal-dual solution, planner.library) started at a
+    solution of the same problem stays there: a few iterations, the same motion."""
+    spec, robot, pend, lim, traj, trans, rot, timing, dt = reference_timing
+    assert timing.status is SolveStatus.SOLVED and timing.solution is not None
+    again = shapetime.fastest(
+        robot, traj, trans, rot, lim, pend.period / 2, 1.4, warm=timing.solution
+    )
+    assert again.status is SolveStatus.SOLVED
+    assert again.iterations <= 3 < timing.iterations
+    assert abs(again.duration - timing.duration) < 1e-9
+    np.testing.assert_allclose(again.control, timing.control, atol=1e-6)

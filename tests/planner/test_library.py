@@ -1,0 +1,121 @@
+"""planner.library: near repeats of a solved plan warm-start from it, and are verified as every
+plan is; the library is bounded and keyed by everything but start, goal and deadline."""
+
+import dataclasses
+import math
+
+import numpy as np
+import pytest
+
+from planner import defaults, pipeline, runtime
+from planner.library import Entry, Library, key
+from planner.slosh import Container
+from planner.spec import Suppression
+from robots.base import ContainerPose
+from tests.factories import seed_reference_spec
+
+R = defaults.LIBRARY_JOINT_RADIUS
+
+
+def _entry(q0, qf, name="inward") -> Entry:
+    return Entry(np.asarray(q0, float), np.asarray(qf, float), None, name, None, None)
+
+
+def test_the_nearest_entry_within_the_radius_on_every_joint_is_found():
+    lib = Library(8)
+    q0, qf = np.zeros(6), np.ones(6)
+    lib.add("k", _entry(q0, qf, "a"))
+    lib.add("k", _entry(q0 + 0.6 * R, qf, "b"))
+    assert lib.near("k", q0 + 0.1 * R, qf).name == "a"
+    assert lib.near("k", q0 + 0.5 * R, qf - 0.2 * R).name == "b"
+    moved = qf.copy()
+    moved[3] += 1.01 * R  # one joint beyond the radius is enough to miss
+    assert lib.near("k", q0, moved) is None
+    assert lib.near("other scene", q0, qf) is None
+    assert lib.near("k", np.zeros(7), np.ones(7)) is None  # another arm's joints
+    assert (lib.hits, lib.misses) == (2, 3)
+
+
+def test_a_near_repeat_replaces_its_entry_and_the_oldest_is_evicted():
+    lib = Library(2)
+    lib.add("k", _entry(np.zeros(6), np.ones(6), "first"))
+    lib.add("k", _entry(np.full(6, 0.4 * R), np.ones(6), "repeat"))  # within half the radius
+    assert len(lib) == 1 and lib.near("k", np.zeros(6), np.ones(6)).name == "repeat"
+    lib.add("k", _entry(np.full(6, 1.0), np.ones(6), "second"))
+    lib.near("k", np.zeros(6), np.ones(6))  # "repeat" is now the most recently used
+    lib.add("k", _entry(np.full(6, 2.0), np.ones(6), "third"))
+    assert len(lib) == 2
+    assert lib.near("k", np.full(6, 1.0), np.ones(6)) is None  # "second" went
+    assert lib.near("k", np.zeros(6), np.ones(6)).name == "repeat"
+    empty = Library(0)
+    empty.add("k", _entry(np.zeros(6), np.ones(6)))
+    assert len(empty) == 0
+    with pytest.raises(ValueError):
+        Library(-1)
+
+
+def test_the_key_is_the_scene_and_the_options_not_start_goal_or_deadline():
+    import robots
+
+    robot = robots.get("pa10")
+    spec = seed_reference_spec()
+    other_goal = ContainerPose(np.array([0.7, 0.45, 0.2]), 0.1)
+    assert key(robot, spec) == key(robot, dataclasses.replace(spec, goal=other_goal))
+    assert key(robot, spec) == key(robot, dataclasses.replace(spec, deadline=55.0))
+    moved = (dataclasses.replace(spec.obstacles[0], radius=0.06),)
+    assert key(robot, spec) != key(robot, dataclasses.replace(spec, obstacles=moved))
+    assert key(robot, spec) != key(robot, dataclasses.replace(spec, segments=8))
+    assert key(robot, spec) != key(robot, dataclasses.replace(spec, clearance_margin=0.02))
+    assert key(robot, spec) != key(robots.get("ur5"), spec)
+
+
+def _moved_goal(spec, dx: float, dy: float = 0.0):
+    g = spec.goal
+    return dataclasses.replace(spec, goal=ContainerPose(g.position + [dx, dy, 0.0], g.yaw))
+
+
+@pytest.mark.slow
+def test_a_near_repeat_warm_starts_and_is_as_good_as_a_cold_plan():
+    """The seed reference case with the seed 000 container, method shape: a plan, then its goal
+    moved 4 mm. The repeat is solved from the first plan (a note says so, a few IPOPT
+    iterations) and passes the checks; it ends within 1 % of the motion time of the same
+    request planned cold, with no more than 1.25 x its residual sway. A goal 0.3 m away plans
+    cold."""
+    spec = seed_reference_spec(
+        liquid=Container(radius=0.075, fill_height=0.17),
+        suppression=Suppression("shape", "zvd", "zvd"),
+        deadline=120.0,
+    )
+    rt = runtime.default()
+    first = pipeline.plan(spec)
+    assert len(rt.library) == 1
+    near = _moved_goal(spec, 0.004)
+    warm = pipeline.plan(near)
+    kinds = [n.kind for n in warm.notes]
+    assert "warm_start" in kinds and "initial_guess" in kinds
+    assert warm.solver.iterations < first.solver.iterations
+    m = warm.metrics
+    assert m.max_velocity_ratio <= 1.0 + 1e-6 and m.max_jerk_ratio <= 1.0 + 1e-6
+    assert m.min_clearance >= spec.clearance_margin - 1e-6
+    assert m.max_tilt_deg <= math.degrees(spec.tilt_tolerance) + 1e-3
+    assert np.linalg.norm(warm.container_positions[-1] - near.goal.position) < 1e-5
+    assert m.residual_wave_height is not None
+    rt.library.clear()
+    cold = pipeline.plan(near)
+    assert "warm_start" not in [n.kind for n in cold.notes]
+    assert m.motion_time <= 1.01 * cold.metrics.motion_time
+    assert m.residual_sway_deg <= 1.25 * cold.metrics.residual_sway_deg
+    far = pipeline.plan(_moved_goal(spec, -0.3, 0.3))
+    assert "warm_start" not in [n.kind for n in far.notes]
+
+
+@pytest.mark.slow
+def test_a_warm_start_of_another_scene_is_never_tried():
+    """An entry is found only for the same obstacles: the post moved 1 cm plans cold."""
+    spec = seed_reference_spec(deadline=120.0)
+    pipeline.plan(spec)
+    post = spec.obstacles[0]
+    moved = dataclasses.replace(post, a=post.a + [0.01, 0, 0], b=post.b + [0.01, 0, 0])
+    again = pipeline.plan(dataclasses.replace(spec, obstacles=(moved,)))
+    assert "warm_start" not in [n.kind for n in again.notes]
+    assert len(runtime.default().library) == 2
