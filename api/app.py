@@ -40,7 +40,8 @@ class Settings:
     """From the environment: SLOSH_DEADLINE [s], SLOSH_WORKERS, SLOSH_QUEUE, SLOSH_WARMUP (0/1),
     SLOSH_GUESS_PROCESSES (the processes that solve a plan's guesses side by side),
     SLOSH_ROBOTS_DIR (a folder of robot descriptions NAME.json added at start),
-    SLOSH_NLP_CACHE_MB (the estimated memory of the NLPs each process keeps [MB])."""
+    SLOSH_NLP_CACHE_MB (the estimated memory of the NLPs each process keeps [MB]),
+    SLOSH_LIBRARY (the solved plans kept for near repeats to warm-start from; 0: none)."""
 
     def __init__(self) -> None:
         self.deadline = float(os.environ.get("SLOSH_DEADLINE", defaults.DEADLINE))
@@ -54,6 +55,7 @@ class Settings:
         self.nlp_cache_mb = float(
             os.environ.get("SLOSH_NLP_CACHE_MB", defaults.NLP_CACHE_BYTES / 1e6)
         )
+        self.library = int(os.environ.get("SLOSH_LIBRARY", defaults.LIBRARY_SIZE))
 
 
 class _State:
@@ -93,6 +95,7 @@ async def lifespan(app: FastAPI):
         warm=warm,
         robots_dir=settings.robots_dir,
         nlp_budget=settings.nlp_cache_mb * 1e6,
+        library_size=settings.library,
     )
     state = _State(settings, rt)
     app.state.planner = state

@@ -1,4 +1,8 @@
-"""Latency of the trajectory NLP on the seed 000 reference case (6 segments, one obstacle).
+"""Latency of the trajectory NLP on the seed 000 reference case (6 segments, one obstacle);
+with ``plan``, of the whole HTTP plan instead (see :func:`end_to_end`).
+
+    python bench/latency.py [N]          the NLP alone, N cached solves (default 30)
+    python bench/latency.py plan [N]     the HTTP plan, N near repeats a case (default 20)
 
 Prints: cold time (NLP builds + first solve), median and 95th percentile of cached solves from
 the same initial guess as the planner solves (staged: the coarse NLP, then the full one; target:
@@ -26,11 +30,11 @@ import numpy as np
 from scipy.optimize import minimize
 
 import robots
-from planner import guess, nlp
+from planner import defaults, guess, nlp
 from planner.geometry import Capsule
 from robots.base import ContainerPose
 
-N_CACHED = int(sys.argv[1]) if len(sys.argv) > 1 else 30
+N_CACHED = 30
 
 
 def reference():
@@ -266,5 +270,116 @@ def bound(d, v, j):
     return 4 * (d / (2 * j)) ** (1 / 3)
 
 
+EXAMPLES = pathlib.Path(__file__).resolve().parents[1] / "examples"
+
+
+def _server(library: int):
+    """A real uvicorn server of the service on a free port (its robots and NLP defaults built
+    at start), with SLOSH_LIBRARY=library; returns (process, base URL) once /healthz is 200."""
+    import os
+    import socket
+    import subprocess
+
+    import httpx
+
+    with socket.socket() as sock:
+        sock.bind(("127.0.0.1", 0))
+        port = sock.getsockname()[1]
+    env = {**os.environ, "SLOSH_LIBRARY": str(library)}
+    cmd = [sys.executable, "-m", "uvicorn", "api.app:app", "--port", str(port)]
+    proc = subprocess.Popen(cmd, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    url = f"http://127.0.0.1:{port}"
+    for _ in range(1200):
+        try:
+            if httpx.get(url + "/healthz", timeout=1.0).status_code == 200:
+                return proc, url
+        except httpx.HTTPError:
+            pass
+        time.sleep(0.2)
+    proc.kill()
+    raise RuntimeError("the server did not become ready")
+
+
+def _cases() -> dict:
+    """The reference case (method shape, ZVD) with the seed 000 container and with the 0.2 m
+    pendulum of seed 000 sec. 3.1."""
+    import json
+
+    ref = json.loads((EXAMPLES / "reference.json").read_text())
+    pend = {**ref, "liquid": {"pendulum": {"length": 0.2}}}
+    return {"seed 000 container": ref, "pendulum L = 0.2 m": pend}
+
+
+def _moved(req: dict, rng) -> dict:
+    """The request with its goal moved by up to 5 mm in x and y (no two alike)."""
+    goal = {**req["goal"], "position": list(req["goal"]["position"])}
+    for axis in (0, 1):
+        goal["position"][axis] += float(rng.uniform(-0.005, 0.005))
+    return {**req, "goal": goal, "deadline": 60}
+
+
+def _posts(url: str, req: dict, n: int, rng) -> list[dict]:
+    import httpx
+
+    out = []
+    with httpx.Client(base_url=url, timeout=120.0) as c:
+        for i in range(n + 1):
+            t0 = time.perf_counter()
+            r = c.post("/v1/plans", json=_moved(req, rng) if i else {**req, "deadline": 60})
+            wall = time.perf_counter() - t0
+            body = r.json()
+            warm = any("warm-started" in n for n in body.get("notes", []))
+            out.append({"wall": wall, "status": r.status_code, "warm": warm, **body})
+    return out
+
+
+def end_to_end(n: int) -> None:
+    """The HTTP plan of the reference case on a real server after its warm-up: the case once,
+    then ``n`` near repeats, each goal moved by up to 5 mm (seeded), on a server that keeps no
+    solved plans (SLOSH_LIBRARY=0, the baseline: every plan from its guesses) and on one with
+    the default library (a repeat warm-starts from the nearest solved plan). Prints the wall
+    time (median, 95th percentile) and the response's stage timings (medians) of the
+    repeats, their motion times and residuals, and the ratio to the baseline."""
+    rows = {}
+    for library in (0, defaults.LIBRARY_SIZE):
+        proc, url = _server(library)
+        try:
+            for name, req in _cases().items():
+                rows[name, library] = _posts(url, req, n, np.random.default_rng(7))
+        finally:
+            proc.terminate()
+            proc.wait(30)
+    print(
+        "| case | library | repeats 200 | warm | wall median [s] | wall p95 [s] | / no library "
+        "| ik | nlp | suppression | simulation | motion median [s] | residual median [deg] |"
+    )
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    for name in _cases():
+        base = None
+        for library in (0, defaults.LIBRARY_SIZE):
+            rep = rows[name, library][1:]
+            ok = [r for r in rep if r["status"] == 200]
+            wall = [r["wall"] for r in ok]
+            med = statistics.median(wall)
+            base = base or med
+            p95 = float(np.percentile(wall, 95))
+
+            def stage(k, ok=ok):
+                return statistics.median(r["timings"][k] for r in ok)
+
+            motion = statistics.median(r["metrics"]["motion_time"] for r in ok)
+            resid = statistics.median(r["metrics"]["residual_sway_deg"] for r in ok)
+            print(
+                f"| {name} | {library} | {len(ok)} of {len(rep)} | {sum(r['warm'] for r in ok)} "
+                f"| {med:.3f} | {p95:.3f} | {med / base:.3f} | {stage('ik'):.3f} "
+                f"| {stage('nlp'):.3f} | {stage('suppression'):.3f} | {stage('simulation'):.3f} "
+                f"| {motion:.3f} | {resid:.4f} |"
+            )
+
+
 if __name__ == "__main__":
-    main()
+    if len(sys.argv) > 1 and sys.argv[1] == "plan":
+        end_to_end(int(sys.argv[2]) if len(sys.argv) > 2 else 20)
+    else:
+        N_CACHED = int(sys.argv[1]) if len(sys.argv) > 1 else N_CACHED
+        main()

@@ -29,7 +29,8 @@ class Runtime:
     are bounded in count and by ``nlp_budget`` [bytes] (in each worker too). ``processes``
     workers solve a plan's guesses side by side; each builds ``warm`` ((robot name, nlp.Shape)
     pairs) when it starts, after adding the robot descriptions of ``robots_dir`` to its
-    registry (robots.registry.load_directory) as the service did."""
+    registry (robots.registry.load_directory) as the service did; ``library_size``: the
+    solved plans kept (0: none, every plan solved from its guesses)."""
 
     def __init__(
         self,
@@ -37,6 +38,7 @@ class Runtime:
         warm: Sequence = (),
         robots_dir: str | None = None,
         nlp_budget: float = defaults.NLP_CACHE_BYTES,
+        library_size: int = defaults.LIBRARY_SIZE,
     ) -> None:
         self.nlps: BuildCache = BuildCache(
             "nlp",
@@ -47,7 +49,7 @@ class Runtime:
         )
         self.timings: BuildCache = BuildCache("shapetime", defaults.SHAPE_TIMING_CACHE_SIZE)
         self.models: BuildCache = BuildCache("dp", defaults.DP_MODEL_CACHE_SIZE)
-        self.library = Library(defaults.LIBRARY_SIZE)
+        self.library = Library(library_size)
         self.workers = Workers(processes, _start_worker, (tuple(warm), robots_dir, nlp_budget))
         self.warm = tuple(warm)
         # a build for a later request (one without the time for it goes on without it)

@@ -146,18 +146,27 @@ class ExponentialFilter:
         return np.abs(gain * np.expm1(beta * big_t) / beta) * np.exp(-zeta * w * big_t)
 
     def kernel(self, dt: float) -> np.ndarray:
-        big_t = self.duration
+        """The taps g_m on a grid of dt [s], summing to 1, in closed form: on each step
+        [a, a + L] (L = dt, the last one shorter) with x = s L,
+        int e^{s tau} dtau = e^{s a} L phi1(x) and int (tau - a) e^{s tau} dtau =
+        e^{s a} L^2 phi2(x), phi1 = (e^x - 1) / x, phi2 = (e^x (x - 1) + 1) / x^2, the second
+        going to tap m + 1 (over dt), the rest to tap m. Closed form, not quadrature: a decay
+        much faster than dt (zeta near 1 at a high omega) would leave every quadrature node
+        at zero and the taps 0 / 0."""
+        big_t, s = self.duration, self.sigma
         n = math.ceil(big_t / dt - 1e-9)
-        nodes, wts = np.polynomial.legendre.leggauss(8)
         a = dt * np.arange(n)
-        b = np.minimum(a + dt, big_t)
-        half = 0.5 * (b - a)[:, None]
-        tau = 0.5 * (a + b)[:, None] + half * nodes
-        f = self.impulse_response(tau) * wts * half
-        u = (tau - a[:, None]) / dt
+        length = np.minimum(a + dt, big_t) - a
+        x = s * length
+        small = np.abs(x) < 1e-4
+        xs = np.where(small, 1.0, x)
+        phi1 = np.where(small, 1.0 + x / 2.0, np.expm1(xs) / xs)
+        phi2 = np.where(small, 0.5 + x / 3.0, (np.exp(xs) * (xs - 1.0) + 1.0) / xs**2)
+        scale = np.exp(s * a)  # the gain cancels in the normalisation
+        moment = scale * length**2 * phi2 / dt
         taps = np.zeros(n + 1)
-        taps[:n] += (f * (1.0 - u)).sum(axis=1)
-        taps[1:] += (f * u).sum(axis=1)
+        taps[:n] += scale * length * phi1 - moment
+        taps[1:] += moment
         return taps / taps.sum()
 
 

@@ -368,10 +368,11 @@ def repair_shaped(
             shapetime.build_in_background(robot, traj, trans, rot, half, need, rt)
         if not found:
             return None
-        final, report, sway, how, kept = found[0]
+        final, report, sway, how, _ = found[0]
         later = "" if ready else " (it is being built for the next request)"
         skipped = f"the re-timing NLP was skipped: {left:.1f} s of the deadline left"
-        return final, report, sway, f"{how}; {skipped}, {budget:.0f} s needed{later}", kept
+        # nothing kept for a near repeat: the fixed point won by default, not by comparison
+        return final, report, sway, f"{how}; {skipped}, {budget:.0f} s needed{later}", None
     limit = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * sway_of(robot, shaped.q, dt, pend).residual
     timed, why = timed_for_shaping(
         robot, traj, spec, lim, pend, dt, trans, rot, need, limit, deadline, rt, cancel

@@ -53,6 +53,11 @@ def test_shapers(client):
     assert ei["amplitudes"] == pytest.approx([0.275, 0.45, 0.275])
     exp = client.post("/v1/shapers", json={"type": "exp", "omega": 7.0, "zeta": 0.05}).json()
     assert sum(exp["amplitudes"]) == pytest.approx(1.0) and len(exp["amplitudes"]) == 101
+    # schemathesis's find: a decay far faster than the kernel's step gave null amplitudes
+    body = {"type": "exp", "omega": 10000.0, "zeta": 0.9999999999999999}
+    fast = client.post("/v1/shapers", json=body).json()
+    assert all(isinstance(a, float) for a in fast["amplitudes"])
+    assert sum(fast["amplitudes"]) == pytest.approx(1.0)
 
 
 @pytest.mark.parametrize(

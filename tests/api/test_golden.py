@@ -1,6 +1,12 @@
 """Golden snapshots of complete /v1/plans responses (floats rounded to 1e-3).
 
 Regenerate only on purpose: ``pytest tests/api/test_golden.py --snapshot-update``.
+
+A response matches its snapshot when it has the same fields, texts and lengths, every number
+within GOLDEN_ABS of the stored one and IPOPT's iteration counts within GOLDEN_ITERATIONS: a
+new numpy, scipy or CasADi wheel moves the last digits of the guesses and the IPOPT iterates
+(measured on 2026-12-19, the same tree on a fresh install: 95 -> 97 iterations and one
+coordinate rounded to -0.350 instead of -0.349), which says nothing about the planner.
 """
 
 import json
@@ -47,23 +53,77 @@ def _without_build_note(body: dict) -> dict:
     return {**body, "notes": [n for n in body["notes"] if "built for this request" not in n]}
 
 
+GOLDEN_ABS = 2e-3  # numbers: one step of the 1e-3 rounding either way
+GOLDEN_ITERATIONS = 0.1  # IPOPT iteration counts: within 10 %
+SNAPSHOTS = pathlib.Path(__file__).parent / "__snapshots__" / "test_golden"
+
+
+def _mismatch(got, want, path: str = "") -> str | None:
+    """Where ``got`` differs from ``want`` beyond the tolerances, or None."""
+    if isinstance(want, dict) and isinstance(got, dict):
+        if set(got) != set(want):
+            return f"{path}: fields {sorted(set(got) ^ set(want))}"
+        return next((m for k in want if (m := _mismatch(got[k], want[k], f"{path}.{k}"))), None)
+    if isinstance(want, list) and isinstance(got, list):
+        if len(got) != len(want):
+            return f"{path}: {len(got)} items, the snapshot {len(want)}"
+        pairs = enumerate(zip(got, want, strict=True))
+        return next((m for i, (g, w) in pairs if (m := _mismatch(g, w, f"{path}[{i}]"))), None)
+    numbers = (int, float)
+    if isinstance(want, numbers) and isinstance(got, numbers) and not isinstance(want, bool):
+        tol = GOLDEN_ITERATIONS * abs(want) if path.endswith("iterations") else GOLDEN_ABS
+        return None if abs(got - want) <= tol else f"{path}: {got}, the snapshot {want}"
+    return None if got == want else f"{path}: {got!r}, the snapshot {want!r}"
+
+
 @pytest.fixture
 def snapshot_json(snapshot):
     return snapshot.use_extension(JSONSnapshotExtension)
 
 
+def _matches(request, snapshot_json, body: dict, test: str) -> None:
+    got = _stable(_without_build_note(body))
+    if request.config.option.update_snapshots:
+        assert got == snapshot_json
+        return
+    param = request.node.callspec.params["name"]
+    want = json.loads((SNAPSHOTS / f"{test}[{param}].json").read_text())
+    assert (m := _mismatch(got, want)) is None, m
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(CASES))
-def test_golden_plan(client, snapshot_json, name):
+def test_golden_plan(client, snapshot_json, request, name):
     r = client.post("/v1/plans", json=seed_reference_request(deadline=TEST_DEADLINE, **CASES[name]))
     assert r.status_code == 200, r.text
-    assert _stable(_without_build_note(r.json())) == snapshot_json
+    _matches(request, snapshot_json, r.json(), "test_golden_plan")
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ROBOT_EXAMPLES)
-def test_golden_robot_example(client, snapshot_json, name):
+def test_golden_robot_example(client, snapshot_json, request, name):
     req = json.loads((EXAMPLES / f"{name}.json").read_text())
     r = client.post("/v1/plans", json={**req, "deadline": TEST_DEADLINE})
     assert r.status_code == 200, r.text
-    assert _stable(_without_build_note(r.json())) == snapshot_json
+    _matches(request, snapshot_json, r.json(), "test_golden_robot_example")
+
+
+def test_the_golden_comparison_sees_a_real_difference():
+    """The tolerant comparison is not a blind one."""
+    want = {"a": [1.0, 2.0], "solver": {"iterations": 100}, "notes": ["x"]}
+    assert (
+        _mismatch({"a": [1.001, 2.0], "solver": {"iterations": 97}, "notes": ["x"]}, want) is None
+    )
+    assert "a[1]" in _mismatch(
+        {"a": [1.0, 2.01], "solver": {"iterations": 100}, "notes": ["x"]}, want
+    )
+    assert "iterations" in _mismatch(
+        {"a": [1.0, 2.0], "solver": {"iterations": 80}, "notes": ["x"]}, want
+    )
+    assert "notes" in _mismatch(
+        {"a": [1.0, 2.0], "solver": {"iterations": 100}, "notes": ["y"]}, want
+    )
+    assert "2 items" in _mismatch(
+        {"a": [1.0, 2.0], "solver": {"iterations": 100}, "notes": ["x", "y"]}, want
+    )
+    assert "fields" in _mismatch({"a": [1.0, 2.0], "notes": ["x"]}, want)

@@ -149,3 +149,28 @@ def test_unknown_shaper_and_bad_numbers():
         shaping.zvd(7.0, 1.5)
     with pytest.raises(InvalidInput, match="vibration"):
         shaping.ei(7.0, 0.0, 0.9)
+
+
+def test_the_exponential_kernel_of_a_decay_far_faster_than_its_step_is_finite():
+    """Found by schemathesis on /v1/shapers: omega 10^4 rad/s, zeta 1 - 1e-16. The impulse
+    response decays within 1e-4 s while a step of the kernel is 400 s long; the closed-form
+    taps put the whole filter on the first one (quadrature left every node at 0: 0 / 0)."""
+    f = shaping.design("exp", 10000.0, 0.9999999999999999)
+    taps = f.kernel(f.duration / 100)
+    assert np.all(np.isfinite(taps)) and abs(taps.sum() - 1.0) < 1e-12
+    assert taps[0] > 1.0 - 1e-6
+
+
+def test_the_exponential_kernel_in_closed_form_matches_a_fine_quadrature():
+    """g_m = int f(tau) hat(tau / dt - m) dtau, against a 200-point trapezoid on every step."""
+    f = shaping.design("exp", 7.0, 0.1)
+    dt = 0.013
+    taps = f.kernel(dt)
+    ref = np.zeros_like(taps)
+    for m in range(taps.size - 1):
+        tau = np.linspace(m * dt, min((m + 1) * dt, f.duration), 200)
+        u = (tau - m * dt) / dt
+        g = f.impulse_response(tau)
+        ref[m] += np.trapezoid(g * (1.0 - u), tau)
+        ref[m + 1] += np.trapezoid(g * u, tau)
+    np.testing.assert_allclose(taps, ref / ref.sum(), rtol=1e-4, atol=1e-9)
