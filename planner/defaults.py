@@ -70,6 +70,7 @@ GUESS_PROCESSES = min(4, os.cpu_count() or 1)  # worker processes that solve a p
 LIBRARY_SIZE = 64  # solved plans kept per process for near repeats (planner.library), LRU
 LIBRARY_JOINT_RADIUS = 0.05  # [rad] a plan warm-starts from a kept one whose start and goal are
 # this near on every joint (5 cm at 1 m of reach)
+LIBRARY_SLOWER = 0.01  # a near repeat this much slower does not replace the kept plan
 SHAPE_RETIME_WARM_ITERATIONS = 6  # fixed-point iterations from a nearby plan's stretch, at most
 
 # slosh-aware methods (issue 6)

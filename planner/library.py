@@ -58,6 +58,7 @@ class Entry:
     shape: nlp.Shape
     notes: tuple[Note, ...] = ()
     retiming: Retiming | None = None
+    motion_time: float = 0.0  # [s] of the plan's final motion
 
     def distance(self, q0: np.ndarray, qf: np.ndarray) -> float:
         """The largest joint difference [rad] of start and goal to this entry's."""
@@ -106,14 +107,19 @@ class Library:
             return self._entries[best][1]
 
     def add(self, k: Hashable, entry: Entry) -> None:
-        """Keep ``entry`` under key ``k``; an entry of the same key within half the radius of it
-        is replaced (a near repeat adds no entry of its own)."""
+        """Keep ``entry`` under key ``k``. An entry of the same key within half the radius of it
+        is replaced (a near repeat adds no entry of its own), unless its motion was faster by
+        more than LIBRARY_SLOWER: then it stays and ``entry`` is not kept (a warm start that
+        fell into a slower optimum must not hand it on to every later repeat)."""
         if self.size == 0:
             return
         with self._lock:
             for i, (ek, e) in list(self._entries.items()):
                 if ek == k and e.q0.shape == entry.q0.shape:
                     if e.distance(entry.q0, entry.qf) <= 0.5 * defaults.LIBRARY_JOINT_RADIUS:
+                        if entry.motion_time > (1.0 + defaults.LIBRARY_SLOWER) * e.motion_time:
+                            self._entries.move_to_end(i)
+                            return
                         del self._entries[i]
             self._entries[self._next] = (k, entry)
             self._next += 1

@@ -223,17 +223,24 @@ class _Built:
         self._problem, self._opts = {"x": x, "f": objective, "g": g, "p": par}, opts
         self.solver = ca.nlpsol("shaped_timing", "ipopt", self._problem, opts)
         self._warm: ca.Function | None = None
+        self._warm_lock = threading.Lock()  # one build of the warm variant
         self.lock = threading.Lock()
 
-    def warm_solver(self) -> ca.Function:
-        """IPOPT on this NLP from a previous primal-dual solution (built on first use, under
-        ``lock``): a nearby plan's re-timing (planner.library)."""
-        if self._warm is None:
-            opts = {**self._opts, "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-5}
-            for what in ("", "mult_", "slack_"):
-                opts[f"ipopt.warm_start_{what}bound_push"] = defaults.WARM_BOUND_PUSH
-            self._warm = ca.nlpsol("shaped_timing_warm", "ipopt", self._problem, opts)
-        return self._warm
+    def build_warm(self) -> ca.Function:
+        """IPOPT on this NLP from a previous primal-dual solution, for a nearby plan's re-timing
+        (planner.library), with mu_init 1e-6: 13 instead of 17 (1e-5) iterations from a plan
+        with its goal 4 mm off on the reference case. Built once (about as long as the NLP)."""
+        with self._warm_lock:
+            if self._warm is None:
+                opts = {**self._opts, "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6}
+                for what in ("", "mult_", "slack_"):
+                    opts[f"ipopt.warm_start_{what}bound_push"] = defaults.WARM_BOUND_PUSH
+                self._warm = ca.nlpsol("shaped_timing_warm", "ipopt", self._problem, opts)
+            return self._warm
+
+    @property
+    def warm_ready(self) -> bool:
+        return self._warm is not None
 
     def worst_violation(self, x, par, lbg, ubg) -> Violation | None:
         """The row furthest outside its bounds at x, named by block and sample (or step)."""
@@ -307,6 +314,17 @@ def is_built(
     return cache.key(*_key_args(robot, traj, trans, rot, half_period, stretch)) in rt.timings
 
 
+def warm_ready(
+    robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch, rt: Runtime
+) -> bool:
+    """Whether :func:`fastest` with these arguments would find its NLP and that NLP's warm
+    variant built already (a nearby plan's re-timing waits for neither)."""
+    key = cache.key(*_key_args(robot, traj, trans, rot, half_period, stretch))
+    if key not in rt.timings:
+        return False
+    return built(*_key_args(robot, traj, trans, rot, half_period, stretch), rt=rt).warm_ready
+
+
 def build_in_background(
     robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch, rt: Runtime
 ) -> None:
@@ -370,7 +388,7 @@ class _Problem:
                 x0 = np.concatenate([clock[1:-1], self.shaped_ik(clock).ravel()])
                 start = {"x0": np.clip(x0, lbx, ubx)}
             else:
-                solver = nlp.warm_solver()
+                solver = nlp.build_warm()
                 x0, lam_g, lam_x = warm
                 x0 = x0.copy()
                 x0[: nlp.n_steps - 1] *= self.traj.duration / max(x0[nlp.n_steps - 2], 1e-9)
@@ -427,4 +445,7 @@ def fastest(
     prob = _Problem(robot, traj, trans, rot, lim, half_period, stretch, rt)
     if warm is not None and warm[0].size != prob.nlp.n_x:
         warm = None  # another structure: a cold start
-    return prob.timing(*prob.solve(prob.n_end, prob.uniform(prob.n_end), deadline, cancel, warm))
+    timing = prob.timing(*prob.solve(prob.n_end, prob.uniform(prob.n_end), deadline, cancel, warm))
+    if not prob.nlp.warm_ready:  # for the near repeats of this plan, off the request's time
+        (rt or runtime.default()).in_background(prob.nlp.build_warm)
+    return timing

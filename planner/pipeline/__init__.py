@@ -73,7 +73,8 @@ def plan(spec: PlanSpec, rt: Runtime | None = None, cancel: Cancel | None = None
     marks = (t_begin, t_ik, t_nlp, time.perf_counter())
     out = result.assemble(p, outcome, wave, notes, marks)
     if any(outcome.candidate.solution is c.solution for c in cands):  # not a slowed one
-        candidates.remember(*head, outcome.candidate, outcome.retiming, ctx.rt)
+        time_s = out.metrics.motion_time
+        candidates.remember(*head, outcome.candidate, outcome.retiming, time_s, ctx.rt)
     return out
 
 

@@ -96,10 +96,18 @@ def warm_started(
 
 
 def remember(
-    robot: Robot, q0, qf, spec: PlanSpec, lim: nlp.Limits, cand: Candidate, retiming, rt: Runtime
+    robot: Robot,
+    q0,
+    qf,
+    spec: PlanSpec,
+    lim: nlp.Limits,
+    cand: Candidate,
+    retiming,
+    motion_time: float,
+    rt: Runtime,
 ) -> None:
     """Keep the candidate a verified plan came from in ``rt``'s library (planner.library), with
-    what method "shape" did to it, for the near repeats of the plan."""
+    what method "shape" did to it and its final motion time [s], for its near repeats."""
     n_obstacles = len(reachable(robot, spec, lim.clearance_margin))
     shape = nlp.Shape(robot.name, cand.solution.trajectory.n_segments, n_obstacles)
     entry = library.Entry(
@@ -110,6 +118,7 @@ def remember(
         cand.limits,
         shape,
         retiming=retiming,
+        motion_time=motion_time,
     )
     rt.library.add(library.key(robot, spec), entry)
 

@@ -341,8 +341,9 @@ def repair_shaped(
     ``warm``: what won on a nearby plan (planner.library.Retiming): that re-timing alone, from
     where the nearby plan's ended (the fixed point for at most SHAPE_RETIME_WARM_ITERATIONS);
     both as above if it finds no verified motion."""
+    warm_why = None  # why the re-timing NLP, run from the nearby plan's solution, failed
     if warm is not None:
-        again = _warm_repair(
+        again, warm_why = _warm_repair(
             robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadline, rt, cancel, warm
         )
         if again is not None:
@@ -357,6 +358,11 @@ def repair_shaped(
         found.append(_fixed_point_found(traj, retimed))
     if need > defaults.MAX_UNIFORM_STRETCH:
         return found[0] if found else None
+    if warm_why is not None:  # the same NLP from its guess would end near there: not run
+        if not found:
+            return None
+        final, report, sway, how, kept = found[0]
+        return final, report, sway, f"{how}; {warm_why}", kept
     half = 0.5 * pend.period
     budget = defaults.SHAPE_TIMING_SOLVE_BUDGET
     ready = shapetime.is_built(robot, traj, trans, rot, half, need, rt)
@@ -416,8 +422,9 @@ def _warm_repair(
 ):
     """The re-timing that won on a nearby plan, from where it ended there: the fixed point of
     retime_for_shaping from that plan's stretch (at most SHAPE_RETIME_WARM_ITERATIONS), or the
-    re-timing NLP from that plan's primal-dual solution (when it is built and the deadline
-    leaves SHAPE_TIMING_SOLVE_BUDGET); None if it finds no verified motion (repair_shaped)."""
+    re-timing NLP from that plan's primal-dual solution (when it and its warm variant are
+    built and the deadline leaves SHAPE_TIMING_SOLVE_BUDGET). Returns (repair_shaped's result
+    or None, why the re-timing NLP failed from there, or None when it was not run)."""
     trans, rot, window = shapers
     if warm.kind == "fixed_point":
         retimed = retime_for_shaping(
@@ -437,16 +444,16 @@ def _warm_repair(
         )
         given_up(cancel)
         if retimed is None:
-            return None
+            return None, None
         found = _fixed_point_found(traj, retimed, ", from a nearby plan's stretch")
         why = "the re-timing NLP was not run: on the nearby plan the fixed point won"
-        return (*found[:3], f"{found[3]}; {why}", found[4])
+        return (*found[:3], f"{found[3]}; {why}", found[4]), None
     half = 0.5 * pend.period
-    ready = shapetime.is_built(robot, traj, trans, rot, half, need, rt)
+    ready = shapetime.warm_ready(robot, traj, trans, rot, half, need, rt)
     if not ready or deadline - time.perf_counter() < defaults.SHAPE_TIMING_SOLVE_BUDGET:
-        return None
+        return None, None
     limit = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * sway_of(robot, shaped.q, dt, pend).residual
-    timed, _ = timed_for_shaping(
+    timed, why = timed_for_shaping(
         robot,
         traj,
         spec,
@@ -463,7 +470,9 @@ def _warm_repair(
         warm.solution,
     )
     given_up(cancel)
-    return None if timed is None else _timing_found(traj, timed, ", from a nearby plan's")
+    if timed is None:
+        return None, f"from the nearby plan's solution, {why}"
+    return _timing_found(traj, timed, ", from a nearby plan's"), None
 
 
 def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:

@@ -17,8 +17,9 @@ from tests.factories import seed_reference_spec
 R = defaults.LIBRARY_JOINT_RADIUS
 
 
-def _entry(q0, qf, name="inward") -> Entry:
-    return Entry(np.asarray(q0, float), np.asarray(qf, float), None, name, None, None)
+def _entry(q0, qf, name="inward", motion_time=3.0) -> Entry:
+    q0, qf = np.asarray(q0, float), np.asarray(qf, float)
+    return Entry(q0, qf, None, name, None, None, motion_time=motion_time)
 
 
 def test_the_nearest_entry_within_the_radius_on_every_joint_is_found():
@@ -52,6 +53,16 @@ def test_a_near_repeat_replaces_its_entry_and_the_oldest_is_evicted():
     assert len(empty) == 0
     with pytest.raises(ValueError):
         Library(-1)
+
+
+def test_a_near_repeat_that_ended_slower_does_not_replace_the_faster_plan():
+    """A warm start that fell into a slower optimum must not hand it on to later repeats."""
+    lib = Library(4)
+    lib.add("k", _entry(np.zeros(6), np.ones(6), "fast", 3.00))
+    lib.add("k", _entry(np.full(6, 0.1 * R), np.ones(6), "slow", 3.10))
+    assert len(lib) == 1 and lib.near("k", np.zeros(6), np.ones(6)).name == "fast"
+    lib.add("k", _entry(np.full(6, 0.1 * R), np.ones(6), "as fast", 3.02))  # within 1 %
+    assert len(lib) == 1 and lib.near("k", np.zeros(6), np.ones(6)).name == "as fast"
 
 
 def test_the_key_is_the_scene_and_the_options_not_start_goal_or_deadline():
