@@ -242,6 +242,12 @@ def design(spec: MotionSpec) -> MotionLaw:
     if spec.method not in ("none", "fir"):
         filt = filters.design(spec.method, omega, zeta, spec.tau)
     legs = _legs(spec)
+    if spec.duration is not None and spec.duration < 2.0 * spec.dt:
+        raise InvalidInput(
+            f"duration {spec.duration:.3g} s is shorter than two sample periods "
+            f"({2.0 * spec.dt:.3g} s): no motion fits in it",
+            field="duration",
+        )
     if spec.duration is not None and len(legs) > 1:
         raise InvalidInput(
             f"a prescribed duration is for one leg; these waypoints make {len(legs)} legs "
@@ -265,6 +271,8 @@ def design(spec: MotionSpec) -> MotionLaw:
         positions = x if positions is None else np.vstack([positions[:-1], x])
         reports.append(LegReport(start, base, _end(x, spec, filt)))
         positions = np.vstack([positions, np.repeat(x[-1:], int(round(dwell / spec.dt)), axis=0)])
+    if positions.shape[0] < 3:  # at rest on a sample or two: the differences need three
+        positions = np.vstack([positions, np.repeat(positions[-1:], 3, axis=0)])
     times = spec.dt * np.arange(positions.shape[0])
     v = np.gradient(positions, spec.dt, axis=0)
     a = np.gradient(v, spec.dt, axis=0)

@@ -55,7 +55,6 @@ def _without_build_note(body: dict) -> dict:
 
 GOLDEN_ABS = 2e-3  # numbers: one step of the 1e-3 rounding either way
 GOLDEN_ITERATIONS = 0.1  # IPOPT iteration counts: within 10 %
-SNAPSHOTS = pathlib.Path(__file__).parent / "__snapshots__" / "test_golden"
 
 
 def _mismatch(got, want, path: str = "") -> str | None:
@@ -76,36 +75,36 @@ def _mismatch(got, want, path: str = "") -> str | None:
     return None if got == want else f"{path}: {got!r}, the snapshot {want!r}"
 
 
+class TolerantJSON(JSONSnapshotExtension):
+    """The JSON snapshots, matched within the tolerances of ``_mismatch``."""
+
+    def matches(self, *, serialized_data, snapshot_data) -> bool:
+        try:
+            return _mismatch(json.loads(serialized_data), json.loads(snapshot_data)) is None
+        except (TypeError, ValueError):  # no snapshot yet
+            return serialized_data == snapshot_data
+
+
 @pytest.fixture
 def snapshot_json(snapshot):
-    return snapshot.use_extension(JSONSnapshotExtension)
-
-
-def _matches(request, snapshot_json, body: dict, test: str) -> None:
-    got = _stable(_without_build_note(body))
-    if request.config.option.update_snapshots:
-        assert got == snapshot_json
-        return
-    param = request.node.callspec.params["name"]
-    want = json.loads((SNAPSHOTS / f"{test}[{param}].json").read_text())
-    assert (m := _mismatch(got, want)) is None, m
+    return snapshot.use_extension(TolerantJSON)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(CASES))
-def test_golden_plan(client, snapshot_json, request, name):
+def test_golden_plan(client, snapshot_json, name):
     r = client.post("/v1/plans", json=seed_reference_request(deadline=TEST_DEADLINE, **CASES[name]))
     assert r.status_code == 200, r.text
-    _matches(request, snapshot_json, r.json(), "test_golden_plan")
+    assert _stable(_without_build_note(r.json())) == snapshot_json
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ROBOT_EXAMPLES)
-def test_golden_robot_example(client, snapshot_json, request, name):
+def test_golden_robot_example(client, snapshot_json, name):
     req = json.loads((EXAMPLES / f"{name}.json").read_text())
     r = client.post("/v1/plans", json={**req, "deadline": TEST_DEADLINE})
     assert r.status_code == 200, r.text
-    _matches(request, snapshot_json, r.json(), "test_golden_robot_example")
+    assert _stable(_without_build_note(r.json())) == snapshot_json
 
 
 def test_the_golden_comparison_sees_a_real_difference():

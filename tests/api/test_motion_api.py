@@ -60,6 +60,8 @@ def test_stations_with_stops_and_tilt(client):
         ({"stroke": None, "waypoints": [{"position": [0, 0, 0]}]}, "waypoints"),
         ({"method": "zvx"}, "method"),
         ({"limits": {"velocity": 0}}, "limits.velocity"),
+        # schemathesis's find (a 500): a duration below one sample gave a one-sample law
+        ({"duration": 1.4e-297, "method": "iir", "tau": 5494.0}, "duration"),
     ],
 )
 def test_bad_input_gets_422_naming_the_field(client, change, field):

@@ -270,6 +270,7 @@ def test_a_retiming_nlp_without_time_for_its_build_serves_the_next_request(monke
     from planner import defaults, runtime
 
     rt = runtime.default()
+    rt.wait_for_background()  # a build an earlier test started would land after the clear
     rt.timings.clear()  # no re-timing NLP built yet, whatever ran before
     spec = seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd"))
     with monkeypatch.context() as m:
