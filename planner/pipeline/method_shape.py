@@ -426,21 +426,11 @@ def _warm_repair(
     built and the deadline leaves SHAPE_TIMING_SOLVE_BUDGET). Returns (repair_shaped's result
     or None, why the re-timing NLP failed from there, or None when it was not run)."""
     trans, rot, window = shapers
+    motion = (robot, traj, spec, lim, pend, dt, trans, rot)  # what both re-timings take first
     if warm.kind == "fixed_point":
+        start, most = warm.stretch, defaults.SHAPE_RETIME_WARM_ITERATIONS
         retimed = retime_for_shaping(
-            robot,
-            traj,
-            spec,
-            lim,
-            pend,
-            dt,
-            trans,
-            rot,
-            window,
-            deadline,
-            cancel,
-            start=warm.stretch,
-            iterations=defaults.SHAPE_RETIME_WARM_ITERATIONS,
+            *motion, window, deadline, cancel, start=start, iterations=most
         )
         given_up(cancel)
         if retimed is None:
@@ -453,22 +443,7 @@ def _warm_repair(
     if not ready or deadline - time.perf_counter() < defaults.SHAPE_TIMING_SOLVE_BUDGET:
         return None, None
     limit = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * sway_of(robot, shaped.q, dt, pend).residual
-    timed, why = timed_for_shaping(
-        robot,
-        traj,
-        spec,
-        lim,
-        pend,
-        dt,
-        trans,
-        rot,
-        need,
-        limit,
-        deadline,
-        rt,
-        cancel,
-        warm.solution,
-    )
+    timed, why = timed_for_shaping(*motion, need, limit, deadline, rt, cancel, warm.solution)
     given_up(cancel)
     if timed is None:
         return None, f"from the nearby plan's solution, {why}"
