@@ -106,18 +106,22 @@ class Library:
             self.hits += 1
             return self._entries[best][1]
 
-    def add(self, k: Hashable, entry: Entry) -> None:
+    def add(self, k: Hashable, entry: Entry, warm: bool = False) -> None:
         """Keep ``entry`` under key ``k``. An entry of the same key within half the radius of it
-        is replaced (a near repeat adds no entry of its own), unless its motion was faster by
-        more than LIBRARY_SLOWER: then it stays and ``entry`` is not kept (a warm start that
-        fell into a slower optimum must not hand it on to every later repeat)."""
+        is replaced (a near repeat adds no entry of its own), unless ``entry`` was warm-started
+        (``warm``) or its motion was slower by more than LIBRARY_SLOWER: then the old entry
+        stays and ``entry`` is not kept. A plan solved from its guesses stays the anchor of its
+        neighbourhood: warm starts handed on from warm starts drifted (on the 0.2 m pendulum
+        one ran the re-timing NLP to its iteration limit where the anchor's solution took 10
+        iterations), and one slower optimum would be handed on to every later repeat."""
         if self.size == 0:
             return
         with self._lock:
             for i, (ek, e) in list(self._entries.items()):
                 if ek == k and e.q0.shape == entry.q0.shape:
                     if e.distance(entry.q0, entry.qf) <= 0.5 * defaults.LIBRARY_JOINT_RADIUS:
-                        if entry.motion_time > (1.0 + defaults.LIBRARY_SLOWER) * e.motion_time:
+                        slower = entry.motion_time > (1.0 + defaults.LIBRARY_SLOWER) * e.motion_time
+                        if warm or slower:
                             self._entries.move_to_end(i)
                             return
                         del self._entries[i]

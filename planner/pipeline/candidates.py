@@ -120,7 +120,7 @@ def remember(
         retiming=retiming,
         motion_time=motion_time,
     )
-    rt.library.add(library.key(robot, spec), entry)
+    rt.library.add(library.key(robot, spec), entry, warm=cand.name.endswith(WARM))
 
 
 def _moved(traj, d0: np.ndarray, df: np.ndarray):

@@ -55,14 +55,19 @@ def test_a_near_repeat_replaces_its_entry_and_the_oldest_is_evicted():
         Library(-1)
 
 
-def test_a_near_repeat_that_ended_slower_does_not_replace_the_faster_plan():
-    """A warm start that fell into a slower optimum must not hand it on to later repeats."""
+def test_a_slower_or_warm_started_repeat_does_not_replace_the_kept_plan():
+    """A warm start that fell into a slower optimum must not hand it on to later repeats, and
+    a warm-started plan does not replace the plan solved from its guesses it came from."""
     lib = Library(4)
     lib.add("k", _entry(np.zeros(6), np.ones(6), "fast", 3.00))
     lib.add("k", _entry(np.full(6, 0.1 * R), np.ones(6), "slow", 3.10))
     assert len(lib) == 1 and lib.near("k", np.zeros(6), np.ones(6)).name == "fast"
     lib.add("k", _entry(np.full(6, 0.1 * R), np.ones(6), "as fast", 3.02))  # within 1 %
     assert len(lib) == 1 and lib.near("k", np.zeros(6), np.ones(6)).name == "as fast"
+    lib.add("k", _entry(np.full(6, 0.2 * R), np.ones(6), "warm", 2.9), warm=True)
+    assert len(lib) == 1 and lib.near("k", np.zeros(6), np.ones(6)).name == "as fast"
+    lib.add("k", _entry(np.full(6, 0.6 * R), np.ones(6), "warm, further", 2.9), warm=True)
+    assert len(lib) == 2  # beyond half the radius of every entry: a neighbourhood of its own
 
 
 def test_the_key_is_the_scene_and_the_options_not_start_goal_or_deadline():
