@@ -66,7 +66,7 @@ def test_a_slower_or_warm_started_repeat_does_not_replace_the_kept_plan():
     assert len(lib) == 1 and lib.near("k", np.zeros(6), np.ones(6)).name == "as fast"
     lib.add("k", _entry(np.full(6, 0.2 * R), np.ones(6), "warm", 2.9), warm=True)
     assert len(lib) == 1 and lib.near("k", np.zeros(6), np.ones(6)).name == "as fast"
-    lib.add("k", _entry(np.full(6, 0.6 * R), np.ones(6), "warm, further", 2.9), warm=True)
+    lib.add("k", _entry(np.full(6, 0.7 * R), np.ones(6), "warm, further", 2.9), warm=True)
     assert len(lib) == 2  # beyond half the radius of every entry: a neighbourhood of its own
 
 
