@@ -1,19 +1,22 @@
-"""Memory and build time of one cached NLP per shape (the basis of NLP_CACHE_SIZE).
+"""Memory and build time of one cached NLP per shape (the basis of NLP_CACHE_SIZE), then of the
+shaped re-timing NLPs (SHAPE_TIMING_CACHE_BYTES) and the DP models (DP_MODEL_CACHE_SIZE).
 
 Prints the resident-set growth of this process when each shape is built, next to the NLP's own
-estimate (BuiltNLP.memory_estimate, which the cache's byte bound counts): the NLP cache holds at
-most NLP_CACHE_SIZE of them and NLP_CACHE_BYTES, in the server and in each guess worker.
+estimate (``memory_estimate``, which the caches' byte bounds count): the NLP cache holds at
+most NLP_CACHE_SIZE of them and NLP_CACHE_BYTES, in the server and in each guess worker; the
+re-timing NLPs (with their warm variant, built here too) and the DP models are the server's.
 
     python bench/nlp_memory.py
 """
 
 from __future__ import annotations
 
+import math
 import os
 import time
 
 import robots
-from planner import defaults, nlp
+from planner import defaults, nlp, retime, shapetime, shaping
 
 
 def rss_mb() -> float:
@@ -47,6 +50,34 @@ def main() -> None:
     print(
         f"cache bound: {defaults.NLP_CACHE_SIZE} NLPs and {defaults.NLP_CACHE_BYTES / 1e6:.0f} MB "
         "(estimated) per process"
+    )
+    print()
+    head = f"{'RSS +MB':>8s} {'estimate MB':>11s} {'ratio':>6s} {'build s':>8s}"
+    print(f"{'re-timing NLP':34s} {head}")
+    robot = robots.get("pa10")
+    for omega, steps in ((7.0, 175), (15.5, 150), (7.0, 300)):  # 0.2 m pendulum, seed cup
+        zvd = shaping.design("zvd", omega, 0.0)
+        h = shapetime.grid_step(math.pi / omega)
+        (c_steps, _), (r_steps, _) = shapetime.taps(zvd, h), shapetime.taps(zvd, h)
+        before, t0 = rss_mb(), time.perf_counter()
+        built = shapetime.built(robot, 6, steps, c_steps, r_steps)
+        built.build_warm()
+        grown, estimate = rss_mb() - before, built.memory_estimate / 1e6
+        label = f"pa10 ZVD {omega:4.1f} rad/s, {steps} steps"
+        print(
+            f"{label:34s} {grown:8.0f} {estimate:11.0f} {estimate / grown:6.2f} "
+            f"{time.perf_counter() - t0:8.1f}"
+        )
+    print(f"{'DP model':34s} {'RSS +MB':>8s}")
+    for steps, band in ((200, 0), (200, 2), (800, 0)):
+        before, t0 = rss_mb(), time.perf_counter()
+        retime._model(robot, 6, steps, band, None)
+        label = f"pa10 {steps} steps, {band} band pendulums"
+        print(f"{label:34s} {rss_mb() - before:8.0f}")
+    print(
+        f"cache bounds: {defaults.SHAPE_TIMING_CACHE_SIZE} re-timing NLPs and "
+        f"{defaults.SHAPE_TIMING_CACHE_BYTES / 1e6:.0f} MB (estimated), "
+        f"{defaults.DP_MODEL_CACHE_SIZE} DP models, in the server"
     )
 
 

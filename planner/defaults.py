@@ -108,8 +108,12 @@ SHAPE_RETIME_SMOOTHING = 0.1  # [s] box filter of the step and of the stretch
 SHAPE_RETIME_RESIDUAL_GROWTH = 1.25  # a faster re-timing may leave this much more residual sway
 SHAPE_TIMING_STEP = 0.02  # [s] largest grid step of the shaped re-timing NLP (planner.shapetime)
 SHAPE_TIMING_STEP_MULTIPLE = 25  # its number of steps is a multiple of this (few cached builds)
-SHAPE_TIMING_CACHE_SIZE = 4  # re-timing NLPs kept per process, least recently used evicted
+SHAPE_TIMING_CACHE_SIZE = 4  # re-timing NLPs kept per process, least recently used evicted;
+# bench/nlp_memory.py: 150-330 MB each with its warm variant (the reference case's 200 MB)
+SHAPE_TIMING_CACHE_BYTES = 8.0e8  # ... and at most this many bytes of them (memory_estimate)
+SHAPE_TIMING_BYTES_PER_INSTRUCTION = 110.0  # bench/nlp_memory.py: resident bytes an instruction
 DP_MODEL_CACHE_SIZE = 16  # compiled DP dynamics kept per process (planner.retime), LRU evicted
+# (bench/nlp_memory.py: 5-11 MB each, 200-800 steps: the count bounds them to under 200 MB)
 SHAPE_TIMING_MAX_ITER = 150  # IPOPT iterations of one of its solves
 SHAPE_TIMING_MUMPS_ORDER = 6  # QAMD: it solves 2.3 x faster than with MUMPS's default ordering
 SHAPE_TIMING_SOLVE_BUDGET = 2.0  # [s] it is tried only with this much of the deadline left

@@ -25,8 +25,10 @@ class Runtime:
 
     nlps: trajectory NLPs (planner.nlp.get); timings: shaped re-timing NLPs
     (planner.shapetime); models: the DP's compiled dynamics (planner.retime); library: solved
-    plans that near repeats warm-start from (planner.library); the NLPs held
-    are bounded in count and by ``nlp_budget`` [bytes] (in each worker too). ``processes``
+    plans that near repeats warm-start from (planner.library). Each cache is bounded in count
+    and the NLPs in estimated bytes too: the trajectory NLPs by ``nlp_budget`` (in each worker
+    too), the re-timing NLPs by SHAPE_TIMING_CACHE_BYTES (the DP models are 5-11 MB).
+    ``processes``
     workers solve a plan's guesses side by side; each builds ``warm`` ((robot name, nlp.Shape)
     pairs) when it starts, after adding the robot descriptions of ``robots_dir`` to its
     registry (robots.registry.load_directory) as the service did; ``library_size``: the
@@ -44,10 +46,16 @@ class Runtime:
             "nlp",
             defaults.NLP_CACHE_SIZE,
             nlp_budget,
-            lambda built: built.memory_estimate,
+            _weight,
             on_evict=heap.trim,  # an evicted NLP's hundreds of MB back to the system
         )
-        self.timings: BuildCache = BuildCache("shapetime", defaults.SHAPE_TIMING_CACHE_SIZE)
+        self.timings: BuildCache = BuildCache(
+            "shapetime",
+            defaults.SHAPE_TIMING_CACHE_SIZE,
+            defaults.SHAPE_TIMING_CACHE_BYTES,
+            _weight,
+            on_evict=heap.trim,
+        )
         self.models: BuildCache = BuildCache("dp", defaults.DP_MODEL_CACHE_SIZE)
         self.library = Library(library_size)
         self.workers = Workers(processes, _start_worker, (tuple(warm), robots_dir, nlp_budget))
@@ -132,6 +140,11 @@ def close_default() -> None:
         rt, _DEFAULT = _DEFAULT, None
     if rt is not None:
         rt.close()
+
+
+def _weight(built) -> float:
+    """A compiled object's estimated memory [B] (its ``memory_estimate``)."""
+    return built.memory_estimate
 
 
 def _start_worker(warm, robots_dir=None, nlp_budget=defaults.NLP_CACHE_BYTES) -> None:

@@ -245,6 +245,19 @@ class _Built:
     def warm_ready(self) -> bool:
         return self._warm is not None
 
+    @property
+    def memory_estimate(self) -> float:
+        """The bytes this NLP holds with its warm variant [B], which is counted before it is
+        built (it shares the derivative functions and has its own objective and rows):
+        SHAPE_TIMING_BYTES_PER_INSTRUCTION times their instructions (bench/nlp_memory.py:
+        0.98-1.10 x the resident memory that a build of 150-330 MB adds)."""
+        own = ("nlp_f", "nlp_g")
+        count = sum(
+            self.solver.get_function(name).n_instructions() * (2 if name in own else 1)
+            for name in (*own, "nlp_grad_f", "nlp_jac_g", "nlp_hess_l")
+        )
+        return defaults.SHAPE_TIMING_BYTES_PER_INSTRUCTION * count
+
     def worst_violation(self, x, par, lbg, ubg) -> Violation | None:
         """The row furthest outside its bounds at x, named by block and sample (or step)."""
         g = np.asarray(self.g_fn(x, par)).ravel()

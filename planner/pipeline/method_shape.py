@@ -341,7 +341,7 @@ def repair_shaped(
     ``warm``: what won on a nearby plan (planner.library.Retiming): that re-timing alone, from
     where the nearby plan's ended (the fixed point for at most SHAPE_RETIME_WARM_ITERATIONS);
     both as above if it finds no verified motion."""
-    warm_why = None  # why the re-timing NLP, run from the nearby plan's solution, failed
+    warm_why = None  # why the re-timing NLP failed in _warm_repair (then not run again)
     if warm is not None:
         again, warm_why = _warm_repair(
             robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadline, rt, cancel, warm
@@ -358,7 +358,7 @@ def repair_shaped(
         found.append(_fixed_point_found(traj, retimed))
     if need > defaults.MAX_UNIFORM_STRETCH:
         return found[0] if found else None
-    if warm_why is not None:  # the same NLP from its guess would end near there: not run
+    if warm_why is not None:  # run from both starts already, or no time left for it
         if not found:
             return None
         final, report, sway, how, kept = found[0]
@@ -423,8 +423,10 @@ def _warm_repair(
     """The re-timing that won on a nearby plan, from where it ended there: the fixed point of
     retime_for_shaping from that plan's stretch (at most SHAPE_RETIME_WARM_ITERATIONS), or the
     re-timing NLP from that plan's primal-dual solution (when it and its warm variant are
-    built and the deadline leaves SHAPE_TIMING_SOLVE_BUDGET). Returns (repair_shaped's result
-    or None, why the re-timing NLP failed from there, or None when it was not run)."""
+    built and the deadline leaves SHAPE_TIMING_SOLVE_BUDGET), and when that fails, the same
+    NLP from its own guess (the nearby plan says it beats the fixed point). Returns
+    (repair_shaped's result or None, why the re-timing NLP failed, or None when it was not
+    run)."""
     trans, rot, window = shapers
     motion = (robot, traj, spec, lim, pend, dt, trans, rot)  # what both re-timings take first
     if warm.kind == "fixed_point":
@@ -445,9 +447,18 @@ def _warm_repair(
     limit = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * sway_of(robot, shaped.q, dt, pend).residual
     timed, why = timed_for_shaping(*motion, need, limit, deadline, rt, cancel, warm.solution)
     given_up(cancel)
+    if timed is not None:
+        return _timing_found(traj, timed, ", from a nearby plan's"), None
+    why = f"from the nearby plan's solution, {why}"
+    if deadline - time.perf_counter() < defaults.SHAPE_TIMING_SOLVE_BUDGET:
+        return None, why
+    # from its own guess, as on the nearby plan, before the slower fixed point (bench/latency.py
+    # plan: a warm solution 20 ms slower than the cold one, refused for its residual)
+    timed, cold_why = timed_for_shaping(*motion, need, limit, deadline, rt, cancel)
+    given_up(cancel)
     if timed is None:
-        return None, f"from the nearby plan's solution, {why}"
-    return _timing_found(traj, timed, ", from a nearby plan's"), None
+        return None, f"{why}; from its guess, {cold_why}"
+    return _timing_found(traj, timed, f", from its guess; {why}"), None
 
 
 def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:

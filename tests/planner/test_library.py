@@ -135,3 +135,30 @@ def test_a_warm_start_of_another_scene_is_never_tried():
     again = pipeline.plan(dataclasses.replace(spec, obstacles=(moved,)))
     assert "warm_start" not in [n.kind for n in again.notes]
     assert len(runtime.default().library) == 2
+
+
+@pytest.mark.slow
+def test_a_refused_warm_re_timing_is_solved_again_from_its_guess(monkeypatch):
+    """bench/latency.py plan: on one near repeat of the pendulum case the re-timing NLP from
+    the nearby plan's solution ended 20 ms slower than from its guess, with a residual over its
+    bound, and the fixed point (0.2 s slower a motion, 2 s more work) was taken. Such a refusal,
+    forced here, now runs the same NLP from its guess, which won on the nearby plan."""
+    from planner.pipeline import method_shape
+
+    real = method_shape.timed_for_shaping
+
+    def refused_when_warm(*args, **kwargs):
+        if len(args) > 13 and args[13] is not None:  # the nearby plan's primal-dual solution
+            return None, "forced refusal"
+        return real(*args, **kwargs)
+
+    spec = seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd"), deadline=120.0)
+    first = pipeline.plan(spec)
+    runtime.default().wait_for_background()  # the warm variant, built after the first solve
+    monkeypatch.setattr(method_shape, "timed_for_shaping", refused_when_warm)
+    near = pipeline.plan(_moved_goal(spec, 0.004))
+    repair = " ".join(n.text for n in near.notes if n.kind == "shaping_retimed")
+    assert "forced refusal" in repair and "from its guess" in repair
+    assert "re-timed the NLP path" in repair  # the NLP's motion, not the fixed point's
+    assert near.metrics.motion_time <= 1.01 * first.metrics.motion_time
+    assert near.metrics.max_velocity_ratio <= 1.0 + 1e-6

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import robots
-from planner import pipeline, shapetime, shaping, verify
+from planner import defaults, pipeline, runtime, shapetime, shaping, verify
 from planner.nlp import SolveStatus
 from planner.spec import Suppression
 from tests.factories import seed_reference_spec
@@ -102,3 +102,15 @@ def test_a_warm_start_from_its_own_solution_ends_where_it_started(reference_timi
     assert again.iterations <= 3 < timing.iterations
     assert abs(again.duration - timing.duration) < 1e-9
     np.testing.assert_allclose(again.control, timing.control, atol=1e-6)
+
+
+@pytest.mark.slow
+def test_the_runtime_weighs_its_re_timing_nlps_against_their_byte_bound(reference_timing):
+    """The re-timing NLPs are bounded in bytes as the trajectory NLPs are (bench/soak.py's
+    server held four of 150-330 MB each, counted by nothing): the cache weighs each one by
+    its estimate, which counts the warm variant before it is built."""
+    rt = runtime.default()
+    assert rt.timings.budget == defaults.SHAPE_TIMING_CACHE_BYTES
+    held = list(rt.timings._values.values())
+    assert held and all(v.memory_estimate > 0 for v in held)
+    assert rt.timings.weight == pytest.approx(sum(v.memory_estimate for v in held))
