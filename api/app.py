@@ -41,6 +41,7 @@ class Settings:
     SLOSH_GUESS_PROCESSES (the processes that solve a plan's guesses side by side),
     SLOSH_ROBOTS_DIR (a folder of robot descriptions NAME.json added at start),
     SLOSH_NLP_CACHE_MB (the estimated memory of the NLPs each process keeps [MB]),
+    SLOSH_TIMING_CACHE_MB (that of the server's shaped re-timing NLPs [MB]),
     SLOSH_LIBRARY (the solved plans kept for near repeats to warm-start from; 0: none)."""
 
     def __init__(self) -> None:
@@ -54,6 +55,9 @@ class Settings:
         self.robots_dir = os.environ.get("SLOSH_ROBOTS_DIR") or None
         self.nlp_cache_mb = float(
             os.environ.get("SLOSH_NLP_CACHE_MB", defaults.NLP_CACHE_BYTES / 1e6)
+        )
+        self.timing_cache_mb = float(
+            os.environ.get("SLOSH_TIMING_CACHE_MB", defaults.SHAPE_TIMING_CACHE_BYTES / 1e6)
         )
         self.library = int(os.environ.get("SLOSH_LIBRARY", defaults.LIBRARY_SIZE))
 
@@ -95,6 +99,7 @@ async def lifespan(app: FastAPI):
         warm=warm,
         robots_dir=settings.robots_dir,
         nlp_budget=settings.nlp_cache_mb * 1e6,
+        timing_budget=settings.timing_cache_mb * 1e6,
         library_size=settings.library,
     )
     state = _State(settings, rt)
@@ -322,6 +327,12 @@ NLP_CACHE_BYTES = Gauge(
 )
 NLP_CACHE_BYTES.set_function(
     lambda: app.state.planner.runtime.nlps.weight if hasattr(app.state, "planner") else 0
+)
+TIMING_CACHE_BYTES = Gauge(
+    "slosh_timing_cache_bytes", "estimated bytes of the re-timing NLPs the server process keeps"
+)
+TIMING_CACHE_BYTES.set_function(
+    lambda: app.state.planner.runtime.timings.weight if hasattr(app.state, "planner") else 0
 )
 
 

@@ -4,11 +4,15 @@ Starts uvicorn on a free loopback port, then for MINUTES minutes keeps CLIENTS c
 a mix of requests: the reference plan with its goal moved by a few mm, other methods and shapes
 (segments 5-8, zero to two posts: a new NLP shape now and then), shapers and slosh modes, and
 bad bodies. Every 30 s it prints the resident memory of the server and of its guess workers.
-The NLP caches are bounded (NLP_CACHE_SIZE per process), so after warm-up the memory must stay
-flat under a bound. Every request loop is bounded in count and in time, and only 127.0.0.1 is
-addressed.
+The caches are bounded in count and in estimated bytes (the trajectory NLPs by NLP_MB in every
+process, the server's re-timing NLPs by TIMING_MB; the server's settings SLOSH_NLP_CACHE_MB and
+SLOSH_TIMING_CACHE_MB, their defaults unless given), so after warm-up the memory must stay flat
+under a bound. At the end it states that bound (each process's memory after warm-up plus what its
+caches may add, the DP models' 16 x 11 MB and the library's 64 x 0.1 MB in the server) and the
+peak and growth over the second half. Every request loop is bounded in count and in time, and
+only 127.0.0.1 is addressed.
 
-    python bench/soak.py [MINUTES]
+    python bench/soak.py [MINUTES [NLP_MB [TIMING_MB]]]
 """
 
 from __future__ import annotations
@@ -25,7 +29,12 @@ from pathlib import Path
 import httpx
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+from planner import defaults  # noqa: E402
+
 CLIENTS = 3
+DP_MB = defaults.DP_MODEL_CACHE_SIZE * 11.0  # bench/nlp_memory.py: 5-11 MB a DP model
+LIBRARY_MB = defaults.LIBRARY_SIZE * 0.1  # a kept plan's solution and re-timing: about 50 kB
 MAX_REQUESTS = 20000
 
 
@@ -40,6 +49,14 @@ def rss_mb(pid: int) -> float:
         return int(open(f"/proc/{pid}/statm").read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
     except OSError:
         return 0.0
+
+
+def metric(url: str, name: str) -> float:
+    """One sample of the server's /metrics (Prometheus text format)."""
+    for line in httpx.get(f"{url}/metrics", timeout=10).text.splitlines():
+        if line.startswith(name + " "):
+            return float(line.split()[1])
+    raise KeyError(name)
 
 
 def tree(pid: int) -> list[int]:
@@ -99,6 +116,9 @@ def client(url: str, stop: float, seed: int, counts: dict) -> None:
 
 def main() -> None:
     minutes = float(sys.argv[1]) if len(sys.argv) > 1 else 10.0
+    nlp_mb = float(sys.argv[2]) if len(sys.argv) > 2 else defaults.NLP_CACHE_BYTES / 1e6
+    timing_mb = float(sys.argv[3]) if len(sys.argv) > 3 else defaults.SHAPE_TIMING_CACHE_BYTES / 1e6
+    env = {**os.environ, "SLOSH_NLP_CACHE_MB": str(nlp_mb), "SLOSH_TIMING_CACHE_MB": str(timing_mb)}
     port = free_port()
     proc = subprocess.Popen(
         [
@@ -114,6 +134,7 @@ def main() -> None:
             "warning",
         ],
         cwd=ROOT,
+        env=env,
     )
     url = f"http://127.0.0.1:{port}"
     try:
@@ -133,11 +154,23 @@ def main() -> None:
         ]
         for t in threads:
             t.start()
+        pids = tree(proc.pid)
+        base = [rss_mb(p) for p in pids]  # after warm-up: the server, then its workers
+        workers = len(pids) - 1
+        warm_mb = metric(url, "slosh_nlp_cache_bytes") / 1e6  # the warm-up's NLPs, in each
+        caches = len(pids) * (nlp_mb - warm_mb) + timing_mb + DP_MB + LIBRARY_MB
+        bound = sum(base) + caches
+        print(
+            f"budgets: trajectory NLPs {nlp_mb:.0f} MB a process ({warm_mb:.0f} MB of them built"
+            f" at warm-up), re-timing NLPs {timing_mb:.0f} MB; {workers} guess workers"
+        )
         print("| t [s] | server RSS [MB] | workers RSS [MB] | total [MB] | answers so far |")
         print("|---|---|---|---|---|")
+        totals = []
         while time.monotonic() < stop + 5:
             pids = tree(proc.pid)
             server, rest = rss_mb(pids[0]), sum(rss_mb(p) for p in pids[1:])
+            totals.append((time.monotonic() - start, server + rest))
             done = ", ".join(f"{k}: {v}" for k, v in sorted(counts.items()))
             print(
                 f"| {time.monotonic() - start:5.0f} | {server:6.0f} | {rest:6.0f} | "
@@ -147,6 +180,11 @@ def main() -> None:
             time.sleep(30)
         for t in threads:
             t.join(timeout=70)
+        half = [m for t, m in totals if t >= 30 * minutes]
+        print(
+            f"stated bound {bound:.0f} MB (after warm-up {sum(base):.0f} MB); peak {max(half):.0f}"
+            f" MB in the second half, which grew {half[-1] - half[0]:+.0f} MB from its start"
+        )
     finally:
         proc.terminate()
         proc.wait(timeout=30)

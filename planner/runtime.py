@@ -27,7 +27,7 @@ class Runtime:
     (planner.shapetime); models: the DP's compiled dynamics (planner.retime); library: solved
     plans that near repeats warm-start from (planner.library). Each cache is bounded in count
     and the NLPs in estimated bytes too: the trajectory NLPs by ``nlp_budget`` (in each worker
-    too), the re-timing NLPs by SHAPE_TIMING_CACHE_BYTES (the DP models are 5-11 MB).
+    too), the re-timing NLPs by ``timing_budget`` (the DP models are 5-11 MB).
     ``processes``
     workers solve a plan's guesses side by side; each builds ``warm`` ((robot name, nlp.Shape)
     pairs) when it starts, after adding the robot descriptions of ``robots_dir`` to its
@@ -41,6 +41,7 @@ class Runtime:
         robots_dir: str | None = None,
         nlp_budget: float = defaults.NLP_CACHE_BYTES,
         library_size: int = defaults.LIBRARY_SIZE,
+        timing_budget: float = defaults.SHAPE_TIMING_CACHE_BYTES,
     ) -> None:
         self.nlps: BuildCache = BuildCache(
             "nlp",
@@ -52,7 +53,7 @@ class Runtime:
         self.timings: BuildCache = BuildCache(
             "shapetime",
             defaults.SHAPE_TIMING_CACHE_SIZE,
-            defaults.SHAPE_TIMING_CACHE_BYTES,
+            timing_budget,
             _weight,
             on_evict=heap.trim,
         )

@@ -71,6 +71,8 @@ def test_metrics_in_the_prometheus_text_format(client):
         "slosh_plan_duration_seconds",
         "slosh_queue_depth",
         "slosh_nlp_cache_size",
+        "slosh_nlp_cache_bytes",
+        "slosh_timing_cache_bytes",
     ):
         assert f"# TYPE {name}" in text
     assert client.get("/metrics").headers["content-type"].startswith("text/plain")
