@@ -1,7 +1,8 @@
 """Memory and build time of one cached NLP per shape (the basis of NLP_CACHE_SIZE), then of the
 shaped re-timing NLPs (SHAPE_TIMING_CACHE_BYTES) and the DP models (DP_MODEL_CACHE_SIZE).
 
-Prints the resident-set growth of this process when each shape is built, next to the NLP's own
+Prints the resident-set growth of this process when each shape is built (and its peak during
+the build, above the memory before it: what a build in flight holds), next to the NLP's own
 estimate (``memory_estimate``, which the caches' byte bounds count): the NLP cache holds at
 most NLP_CACHE_SIZE of them and NLP_CACHE_BYTES, in the server and in each guess worker; the
 re-timing NLPs (with their warm variant, built here too) and the DP models are the server's.
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import math
 import os
+import resource
 import time
 
 import robots
@@ -21,6 +23,11 @@ from planner import defaults, nlp, retime, shapetime, shaping
 
 def rss_mb() -> float:
     return int(open("/proc/self/statm").read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
+
+
+def peak_mb() -> float:
+    """The largest resident set this process has had [MB] (Linux counts it in KiB)."""
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 / 1e6
 
 
 def main() -> None:
@@ -35,7 +42,7 @@ def main() -> None:
     ]
     print(
         f"{'robot':6s} {'segments':>8s} {'obstacles':>9s} {'samples':>7s} {'sway':>5s} "
-        f"{'RSS +MB':>8s} {'estimate MB':>11s} {'ratio':>6s} {'build s':>8s}"
+        f"{'RSS +MB':>8s} {'estimate MB':>11s} {'ratio':>6s} {'build s':>8s} {'peak +MB':>8s}"
     )
     for name, shape in cases:
         robot = robots.get(name)
@@ -45,7 +52,8 @@ def main() -> None:
         print(
             f"{name:6s} {shape.n_segments:8d} {shape.n_obstacles:9d} "
             f"{shape.samples_per_segment:7d} {str(shape.sway):>5s} {grown:8.0f} "
-            f"{estimate:11.0f} {estimate / grown:6.2f} {time.perf_counter() - t0:8.1f}"
+            f"{estimate:11.0f} {estimate / grown:6.2f} {time.perf_counter() - t0:8.1f} "
+            f"{peak_mb() - before:8.0f}"
         )
     print(
         f"cache bound: {defaults.NLP_CACHE_SIZE} NLPs and {defaults.NLP_CACHE_BYTES / 1e6:.0f} MB "

@@ -7,10 +7,11 @@ bad bodies. Every 30 s it prints the resident memory of the server and of its gu
 The caches are bounded in count and in estimated bytes (the trajectory NLPs by NLP_MB in every
 process, the server's re-timing NLPs by TIMING_MB; the server's settings SLOSH_NLP_CACHE_MB and
 SLOSH_TIMING_CACHE_MB, their defaults unless given), so after warm-up the memory must stay flat
-under a bound. At the end it states that bound (each process's memory after warm-up plus what its
-caches may add, the DP models' 16 x 11 MB and the library's 64 x 0.1 MB in the server) and the
-peak and growth over the second half. Every request loop is bounded in count and in time, and
-only 127.0.0.1 is addressed.
+under a bound. At the end it states the caches' bound (each process's memory after warm-up
+plus what its caches may add, the DP models' 16 x 11 MB and the library's 64 x 0.1 MB in the
+server; the solves' working memory and heap not given back come on top), the peak, and the
+range and trend (least squares) of the second half. Every request loop is bounded in count
+and in time, and only 127.0.0.1 is addressed.
 
     python bench/soak.py [MINUTES [NLP_MB [TIMING_MB]]]
 """
@@ -27,13 +28,14 @@ import time
 from pathlib import Path
 
 import httpx
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 from planner import defaults  # noqa: E402
 
 CLIENTS = 3
-DP_MB = defaults.DP_MODEL_CACHE_SIZE * 11.0  # bench/nlp_memory.py: 5-11 MB a DP model
+DP_MB = defaults.DP_MODEL_CACHE_SIZE * 11.0  # bench/nlp_memory.py: up to 11 MB a DP model
 LIBRARY_MB = defaults.LIBRARY_SIZE * 0.1  # a kept plan's solution and re-timing: about 50 kB
 MAX_REQUESTS = 20000
 
@@ -156,9 +158,9 @@ def main() -> None:
             t.start()
         pids = tree(proc.pid)
         base = [rss_mb(p) for p in pids]  # after warm-up: the server, then its workers
-        workers = len(pids) - 1
+        workers = int(os.environ.get("SLOSH_GUESS_PROCESSES", defaults.GUESS_PROCESSES))
         warm_mb = metric(url, "slosh_nlp_cache_bytes") / 1e6  # the warm-up's NLPs, in each
-        caches = len(pids) * (nlp_mb - warm_mb) + timing_mb + DP_MB + LIBRARY_MB
+        caches = (1 + workers) * (nlp_mb - warm_mb) + timing_mb + DP_MB + LIBRARY_MB
         bound = sum(base) + caches
         print(
             f"budgets: trajectory NLPs {nlp_mb:.0f} MB a process ({warm_mb:.0f} MB of them built"
@@ -180,10 +182,12 @@ def main() -> None:
             time.sleep(30)
         for t in threads:
             t.join(timeout=70)
-        half = [m for t, m in totals if t >= 30 * minutes]
+        late = np.array([(t, m) for t, m in totals if t >= 30 * minutes])
+        slope = np.polyfit(late[:, 0] / 60, late[:, 1], 1)[0]
         print(
-            f"stated bound {bound:.0f} MB (after warm-up {sum(base):.0f} MB); peak {max(half):.0f}"
-            f" MB in the second half, which grew {half[-1] - half[0]:+.0f} MB from its start"
+            f"caches' bound {bound:.0f} MB (after warm-up {sum(base):.0f} MB, the caches"
+            f" {caches:.0f} MB more at most); peak {max(m for _, m in totals):.0f} MB; second"
+            f" half {late[:, 1].min():.0f}-{late[:, 1].max():.0f} MB, trend {slope:+.0f} MB/min"
         )
     finally:
         proc.terminate()

@@ -113,7 +113,7 @@ SHAPE_TIMING_CACHE_SIZE = 4  # re-timing NLPs kept per process, least recently u
 SHAPE_TIMING_CACHE_BYTES = 8.0e8  # ... and at most this many bytes of them (memory_estimate)
 SHAPE_TIMING_BYTES_PER_INSTRUCTION = 110.0  # bench/nlp_memory.py: resident bytes an instruction
 DP_MODEL_CACHE_SIZE = 16  # compiled DP dynamics kept per process (planner.retime), LRU evicted
-# (bench/nlp_memory.py: 5-11 MB each, 200-800 steps: the count bounds them to under 200 MB)
+# (bench/nlp_memory.py: up to 11 MB each, 200-800 steps: the count bounds them to under 200 MB)
 SHAPE_TIMING_MAX_ITER = 150  # IPOPT iterations of one of its solves
 SHAPE_TIMING_MUMPS_ORDER = 6  # QAMD: it solves 2.3 x faster than with MUMPS's default ordering
 SHAPE_TIMING_SOLVE_BUDGET = 2.0  # [s] it is tried only with this much of the deadline left
