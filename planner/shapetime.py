@@ -395,7 +395,8 @@ class _Problem:
     def solve(self, n_end: int, clock: np.ndarray, deadline: float, cancel=None, warm=None):
         """One IPOPT run with the input at S from step n_end, from the input ``clock``, or
         from ``warm``, a nearby plan's ShapedTiming.solution (its clock scaled to this NLP
-        motion's duration, its configurations and multipliers as they were)."""
+        motion's duration, its configurations re-projected onto this path, its multipliers as
+        they were)."""
         nlp = self.nlp
         lbx, ubx, lbg, ubg = nlp.bounds(n_end, self.traj.duration, self.lim)
         with nlp.lock:
@@ -408,6 +409,10 @@ class _Problem:
                 x0, lam_g, lam_x = warm
                 x0 = x0.copy()
                 x0[: nlp.n_steps - 1] *= self.traj.duration / max(x0[nlp.n_steps - 2], 1e-9)
+                # the configurations re-projected onto this path at the scaled clock: the
+                # nearby plan's own are off this goal's path (bench: max 47 -> 24 iterations)
+                clock = np.concatenate([[0.0], x0[: nlp.n_steps - 1], [self.traj.duration]])
+                x0[nlp.n_steps - 1 :] = self.shaped_ik(clock).ravel()
                 start = {"x0": np.clip(x0, lbx, ubx), "lam_g0": lam_g, "lam_x0": lam_x}
             nlp.stop.deadline, nlp.stop.cancel = deadline, cancel
             t0 = time.perf_counter()
