@@ -9,7 +9,7 @@ must answer 200, 503 or 504 only (no other 5xx), and every accepted request (200
 within its deadline (a 504 is the service giving up at it; ANSWER_POLL and the client's
 round trip come on top, so the column "over the deadline" shows by how much).
 
-    python bench/concurrent.py [ROUNDS]
+    python bench/concurrent_plans.py [ROUNDS]
 """
 
 from __future__ import annotations
