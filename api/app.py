@@ -34,6 +34,7 @@ MAX_BODY = 1 << 20  # [bytes]
 DOCS_ASSETS = pathlib.Path(fastapi_offline.__file__).parent / "static"  # Swagger UI, ReDoc
 WARMUP_SHAPES = ((defaults.SEGMENTS, 0), (defaults.SEGMENTS, 1))
 ANSWER_POLL = 0.25  # [s] how often a waiting plan request checks that its client is still there
+ANSWER_MARGIN = 0.1  # [s] before its deadline a plan request answers 504 if its plan is not done
 
 
 class Settings:
@@ -436,7 +437,12 @@ async def plans(req: schemas.PlanRequest, request: Request):
     QUEUE_DEPTH.set(state.in_flight)
     t0 = time.perf_counter()
     cancel = Cancel()  # set when the answer is given up: the plan's solves stop, workers too
-    future = loop.run_in_executor(state.executor, pipeline.plan, spec, state.runtime, cancel)
+    # the deadline counts from here, queueing included; the plan's own work ends
+    # ANSWER_RESERVE before it, for its last checks and the answer
+    work_until = t0 + spec.deadline - defaults.ANSWER_RESERVE
+    future = loop.run_in_executor(
+        state.executor, pipeline.plan, spec, state.runtime, cancel, work_until
+    )
 
     def release(done):
         cancel.close()
@@ -450,8 +456,7 @@ async def plans(req: schemas.PlanRequest, request: Request):
     future.add_done_callback(release)
     status = "500"
     try:
-        # queueing time counts against the deadline too; a little grace for the last check
-        result = await _answer(future, request, spec.deadline + 1.0, cancel)
+        result = await _answer(future, request, spec.deadline - ANSWER_MARGIN, cancel)
         status = "200"
     except TimeoutError:
         status = "504"

@@ -329,8 +329,9 @@ class PlanRequest(_Strict):
         optional=True,
     ) = defaults.FLOOR_Z
     deadline: Number(
-        f"wall time for the whole plan [s]; default the server's (SLOSH_DEADLINE, "
-        f"{defaults.DEADLINE})",
+        f"wall time for the whole plan [s], counted from the request's arrival (queueing "
+        f"included): the answer, 200 or 504, comes within it; default the server's "
+        f"(SLOSH_DEADLINE, {defaults.DEADLINE})",
         gt=0,
         le=defaults.MAX_DEADLINE,
         optional=True,

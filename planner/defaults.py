@@ -61,6 +61,8 @@ TIGHTEN_TILT = 0.98  # ... with the tilt held so that the dense tilt lands at th
 SHAPED_CANDIDATES = 3  # NLP local optima that are post-shaped; the fastest final motion wins
 SAMPLE_PERIOD = 0.01  # [s] of a returned trajectory
 DEADLINE = 10.0  # [s] per request
+ANSWER_RESERVE = 0.5  # [s] of a server's deadline kept for the last checks and the answer:
+# its plan's own work must end this much before (bench/concurrent_plans.py)
 MAX_DEADLINE = 120.0  # [s] the longest deadline a request may ask for; also IPOPT's own wall-time
 # cap, a backstop only: a solve stops at its request's deadline (nlp.DeadlineCallback)
 GUESS_GRACE_FACTOR = 4.0  # once a guess has won a round, the others go on this x its time ...

@@ -20,7 +20,7 @@ import time
 
 from planner import defaults, library, runtime
 from planner.cancel import Cancel
-from planner.errors import PlannerError
+from planner.errors import DeadlineExceeded, PlannerError
 from planner.pipeline import candidates, inputs, result, rim
 from planner.pipeline.candidates import reachable, resolve_with, solve_nlp, tightened
 from planner.pipeline.checks import Candidate, fine_dt, sway_of, uniform_need
@@ -44,13 +44,25 @@ from planner.runtime import Runtime
 from planner.spec import PlanResult, PlanSpec
 
 
-def plan(spec: PlanSpec, rt: Runtime | None = None, cancel: Cancel | None = None) -> PlanResult:
+def plan(
+    spec: PlanSpec,
+    rt: Runtime | None = None,
+    cancel: Cancel | None = None,
+    deadline: float | None = None,
+) -> PlanResult:
     """Plan, suppress, verify: a trajectory is returned only after every check passed. ``rt``:
     the build caches and worker pool to use (the service's; default: this process's);
     ``cancel``: a flag whose setting stops the plan's NLP solves (in the workers too) at their
-    next iteration, and the plan with DeadlineExceeded."""
+    next iteration, and the plan with DeadlineExceeded; ``deadline``: the time.perf_counter()
+    by which its work must end (a server's, counted from the request's arrival, so that
+    queueing counts against it; default: ``spec.deadline`` seconds from now)."""
     t_begin = time.perf_counter()
-    deadline = t_begin + spec.deadline
+    deadline = t_begin + spec.deadline if deadline is None else deadline
+    if t_begin >= deadline:  # queued past its deadline: nothing is started
+        raise DeadlineExceeded(
+            f"the {spec.deadline:.1f} s deadline passed while the plan waited for its turn"
+        )
+    candidates.given_up(cancel)
     p = inputs.prepare(spec, deadline, rt or runtime.default(), cancel)
     ctx = p.context
     t_ik = time.perf_counter()

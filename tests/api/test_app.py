@@ -283,3 +283,26 @@ def test_chunked_bodies_are_read_and_still_bounded(client):
     big = b'{"type": "zvd", "omega": 7.0, "pad": "' + b"x" * (1 << 20) + b'"}'
     r = client.post("/v1/shapers", content=chunks(big, 1 << 16), headers=headers)
     assert r.status_code == 413 and r.json()["error"]["code"] == "body_too_large"
+
+
+def test_the_deadline_counts_from_the_request_arrival(client, monkeypatch):
+    """The plan's work is told to end ANSWER_RESERVE before the request's deadline, counted
+    from its arrival (queueing included), so that the answer comes within the deadline."""
+    import time
+
+    from api import app as app_module
+    from planner import defaults
+    from planner.errors import DeadlineExceeded
+
+    seen = {}
+
+    def fake_plan(spec, rt, cancel, deadline):
+        seen["left"] = deadline - time.perf_counter()
+        seen["asked"] = spec.deadline
+        raise DeadlineExceeded("stopped by the test")
+
+    monkeypatch.setattr(app_module.pipeline, "plan", fake_plan)
+    r = client.post("/v1/plans", json=seed_reference_request(deadline=7.0))
+    assert r.status_code == 504 and r.json()["error"]["code"] == "deadline_exceeded"
+    assert seen["asked"] == 7.0
+    assert 0 < seen["left"] <= 7.0 - defaults.ANSWER_RESERVE

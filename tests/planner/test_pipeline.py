@@ -342,3 +342,13 @@ def test_a_plan_given_up_stops_with_deadline_exceeded():
             pipeline.plan(seed_reference_spec(), cancel=stop)
     finally:
         stop.close()
+
+
+def test_a_plan_past_its_deadline_starts_nothing():
+    """A server's plan that waited in its queue beyond its deadline is refused before its IK."""
+    import time
+
+    spec = seed_reference_spec()
+    with pytest.raises(errors.DeadlineExceeded, match="waited for its turn") as e:
+        pipeline.plan(spec, deadline=time.perf_counter() - 0.01)
+    assert e.value.code == "deadline_exceeded"
