@@ -100,7 +100,7 @@ def test_every_planner_error_reaches_the_client_with_its_status_and_code(
 
     message = f"{error.code}: field segments, 3 (a count) is too few"
 
-    def refuse(spec, rt=None, cancel=None):
+    def refuse(spec, rt=None, cancel=None, deadline=None):
         raise error(message)
 
     monkeypatch.setattr(pipeline, "plan", refuse)
@@ -133,7 +133,7 @@ def test_a_504_stops_the_plan_behind_it(client, monkeypatch):
 
     seen = threading.Event()
 
-    def plan_until_stopped(spec, rt=None, cancel=None):
+    def plan_until_stopped(spec, rt=None, cancel=None, deadline=None):
         for _ in range(6000):
             if cancel.is_set():
                 seen.set()
