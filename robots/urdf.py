@@ -191,6 +191,14 @@ def _axis(joint) -> tuple[str, np.ndarray]:
     )
 
 
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis (3) with broadcasting; np.cross's axis handling costs more
+    than the product on the IK's small batches."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
+
+
 def _skew_exp(axis: np.ndarray, c, s):
     """Rotation about a unit axis by an angle with cosine c, sine s (Rodrigues), numpy/casadi."""
     x, y, z = axis
@@ -249,6 +257,11 @@ class URDFArm(CapsuleArm):
                 raise RobotModelError("the chain must be serial", "urdf")
         self._axes = np.array(self.axes)
         self._revolute = np.array([k == "R" for k in self.kinds])
+        # Rodrigues' terms of every joint axis a: R = c I + s [a]x + (1 - c) a a^T
+        self._rodrigues = [
+            (np.eye(3), np.array(_skew_exp(a, 0.0, 1.0)) - np.outer(a, a), np.outer(a, a))
+            for a in self.axes
+        ]
         self.position_lower = np.asarray(m.lowerPositionLimit, dtype=float).copy()
         self.position_upper = np.asarray(m.upperPositionLimit, dtype=float).copy()
         self.velocity_limits = np.asarray(m.velocityLimit, dtype=float).copy()
@@ -343,8 +356,9 @@ class URDFArm(CapsuleArm):
             motion = np.zeros((m, 4, 4))
             motion[:, 3, 3] = 1.0
             if self.kinds[k] == "R":
-                c, s = np.cos(q[:, k]), np.sin(q[:, k])
-                motion[:, :3, :3] = np.moveaxis(np.array(_skew_exp(self.axes[k], c, s)), -1, 0)
+                c, s = np.cos(q[:, k])[:, None, None], np.sin(q[:, k])[:, None, None]
+                eye, skew, outer = self._rodrigues[k]
+                motion[:, :3, :3] = c * eye + s * skew + (1 - c) * outer
             else:
                 motion[:, :3, :3] = np.eye(3)
                 motion[:, :3, 3] = q[:, k, None] * self.axes[k]
@@ -405,14 +419,14 @@ class URDFArm(CapsuleArm):
         u, x_t = target[:, :, 2], target[:, :, 0]
         x = rot[:, :, 0]
         yaw_err = np.arctan2(
-            np.einsum("mi,mi->m", np.cross(x_t, x), u), np.einsum("mi,mi->m", x_t, x)
+            np.einsum("mi,mi->m", _cross(x_t, x), u), np.einsum("mi,mi->m", x_t, x)
         )
         e = np.concatenate([p - pos, (z - u)[:, :2], yaw_err[:, None]], axis=1)
         frames = t[:, 1:]  # (m, n, 4, 4) joint frames
         axes_w = np.einsum("mnij,nj->mni", frames[:, :, :3, :3], self._axes)  # world joint axes
         rev = self._revolute[None, :, None]
-        lin = np.where(rev, np.cross(axes_w, p[:, None] - frames[:, :, :3, 3]), axes_w)
-        tilt = np.where(rev, np.cross(axes_w, z[:, None]), 0.0)[..., :2]
+        lin = np.where(rev, _cross(axes_w, p[:, None] - frames[:, :, :3, 3]), axes_w)
+        tilt = np.where(rev, _cross(axes_w, z[:, None]), 0.0)[..., :2]
         ang = np.where(rev[..., 0], np.einsum("mni,mi->mn", axes_w, u), 0.0)
         jac = np.concatenate([lin, tilt, ang[..., None]], axis=2).transpose(0, 2, 1)
         return e, jac
