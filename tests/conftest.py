@@ -24,3 +24,22 @@ def _empty_library():
     if service is not None:
         service.runtime.library.clear()
     yield
+
+
+@pytest.fixture(scope="session")
+def reference_plan():
+    """reference_plan(method) -> the PlanResult of the seed 000 reference request with that
+    suppression method and its defaults, planned once a session (a DP plan takes about 30 s;
+    several test files check the same one)."""
+    from planner import pipeline
+    from planner.spec import Suppression
+    from tests.factories import seed_reference_spec
+
+    plans = {}
+
+    def get(method: str):
+        if method not in plans:
+            plans[method] = pipeline.plan(seed_reference_spec(suppression=Suppression(method)))
+        return plans[method]
+
+    return get

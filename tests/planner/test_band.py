@@ -65,13 +65,13 @@ def _residuals(result, pend, ratios):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("method", ["nlp", "dp"])
-def test_a_band_flattens_the_residual_curve(method):
+def test_a_band_flattens_the_residual_curve(method, reference_plan):
     """The 0.2 m pendulum, +-10 %: with the band the simulated residual at both ends is within
     5 % of the unsuppressed residual and lower than without it, so the curve is flat about the
     nominal (its slope, by the ends, near zero next to the unbanded one)."""
     pend = SEED_PENDULUM
     band_ = (0.9 * pend.omega, 1.1 * pend.omega)
-    plain = pipeline.plan(seed_reference_spec(suppression=Suppression(method)))
+    plain = reference_plan(method)
     robust = pipeline.plan(seed_reference_spec(suppression=Suppression(method, omega_range=band_)))
     ratios = (0.9, 1.0, 1.1)
     before, after = _residuals(plain, pend, ratios), _residuals(robust, pend, ratios)

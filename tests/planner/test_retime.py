@@ -9,7 +9,6 @@ import pytest
 import robots
 from planner import defaults, pipeline, retime, verify
 from planner.pendulum import simulate
-from planner.spec import Suppression
 from tests.factories import SEED_PENDULUM, seed_reference_spec
 
 
@@ -91,9 +90,9 @@ def test_dp_model_agrees_with_the_simulator(reference_nlp):
 
 
 @pytest.mark.slow
-def test_dp_reference_case_keeps_the_path_and_ends_at_rest(reference_nlp):
+def test_dp_reference_case_keeps_the_path_and_ends_at_rest(reference_nlp, reference_plan):
     robot, _, traj = reference_nlp
-    res = pipeline.plan(seed_reference_spec(suppression=Suppression("dp")))
+    res = reference_plan("dp")
     m = res.metrics
     assert m.residual_sway_deg <= 0.05 * m.residual_sway_unshaped_deg
     assert m.residual_sway_deg <= defaults.RESIDUAL_TOLERANCE_DEG
