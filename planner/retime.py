@@ -171,12 +171,16 @@ def _build_model(robot: Robot, n_segments: int, n_steps: int, n_band: int) -> _M
     k4 = f(x + dt * k3, u)
     x_next = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
     step = ca.Function("dp_step", [x, u, par], [x_next])
-    lin = ca.Function("dp_linear", [x, u, par], [ca.jacobian(x_next, x), ca.jacobian(x_next, u)])
+    # common subexpressions (the pivot path's FK at the four RK stages) eliminated: the
+    # mapped linearisation 54.8 -> 35.0 ms a call for 250 steps, equal outputs
+    cse = {"cse": True}
+    jacs = [ca.jacobian(x_next, x), ca.jacobian(x_next, u)]
+    lin = ca.Function("dp_linear", [x, u, par], jacs, cse)
     xbar, gain = ca.SX.sym("xbar", x.numel()), ca.SX.sym("K", x.numel())
     ubar, kff, alpha = ca.SX.sym("ubar"), ca.SX.sym("kff"), ca.SX.sym("alpha")
     u_cl = ubar + alpha * kff + ca.dot(gain, x - xbar)
     closed = ca.Function(
-        "dp_closed", [x, ubar, xbar, gain, kff, alpha, par], [step(x, u_cl, par), u_cl]
+        "dp_closed", [x, ubar, xbar, gain, kff, alpha, par], [step(x, u_cl, par), u_cl], cse
     )
     # the linearisation in DP_THREADS threads (the reference case's dp plan over a +-10 % band:
     # its suppression 56.7 -> 43.7 s in-process on 2 cores); the roll-out is sequential
