@@ -10,8 +10,8 @@ SLOSH_TIMING_CACHE_MB, their defaults unless given), so after warm-up the memory
 under a bound. At the end it states the caches' bound (each process's memory after warm-up
 plus what its caches may add, the DP models' 16 x 11 MB and the library's 64 x 0.1 MB in the
 server; the solves' working memory and heap not given back come on top), the peak, and the
-range and trend (least squares) of the second half. Every request loop is bounded in count
-and in time, and only 127.0.0.1 is addressed.
+range and trend (least squares) of the second half, and each process's own peak (VmHWM).
+Every request loop is bounded in count and in time, and only 127.0.0.1 is addressed.
 
     python bench/soak.py [MINUTES [NLP_MB [TIMING_MB]]]
 """
@@ -59,6 +59,26 @@ def metric(url: str, name: str) -> float:
         if line.startswith(name + " "):
             return float(line.split()[1])
     raise KeyError(name)
+
+
+def peak_mb(pid: int) -> float:
+    """VmHWM: the process's largest resident set since its counter was reset [MB]."""
+    try:
+        for line in open(f"/proc/{pid}/status"):
+            if line.startswith("VmHWM:"):
+                return int(line.split()[1]) * 1024 / 1e6
+    except OSError:
+        pass
+    return float("nan")
+
+
+def reset_peak(pid: int) -> None:
+    """Start the process's VmHWM afresh from its present resident set (Linux clear_refs)."""
+    try:
+        with open(f"/proc/{pid}/clear_refs", "w") as f:
+            f.write("5")
+    except OSError:
+        pass
 
 
 def tree(pid: int) -> list[int]:
@@ -156,8 +176,10 @@ def main() -> None:
         ]
         for t in threads:
             t.start()
-        pids = tree(proc.pid)
+        pids = pids_at_start = tree(proc.pid)
         base = [rss_mb(p) for p in pids]  # after warm-up: the server, then its workers
+        for p in pids:
+            reset_peak(p)
         workers = int(os.environ.get("SLOSH_GUESS_PROCESSES", defaults.GUESS_PROCESSES))
         warm_mb = metric(url, "slosh_nlp_cache_bytes") / 1e6  # the warm-up's NLPs, in each
         caches = (1 + workers) * (nlp_mb - warm_mb) + timing_mb + DP_MB + LIBRARY_MB
@@ -189,6 +211,9 @@ def main() -> None:
             f" {caches:.0f} MB more at most); peak {max(m for _, m in totals):.0f} MB; second"
             f" half {late[:, 1].min():.0f}-{late[:, 1].max():.0f} MB, trend {slope:+.0f} MB/min"
         )
+        # per process (the server first): its own peak over its memory after warm-up
+        rise = [f"{b:.0f} -> {peak_mb(p):.0f}" for p, b in zip(pids_at_start, base, strict=True)]
+        print(f"each process after warm-up -> its peak [MB], the server first: {'; '.join(rise)}")
     finally:
         proc.terminate()
         proc.wait(timeout=30)
