@@ -15,8 +15,6 @@ round trip come on top, so the column "over the deadline" shows by how much).
 from __future__ import annotations
 
 import json
-import socket
-import subprocess
 import sys
 import threading
 import time
@@ -24,28 +22,13 @@ from pathlib import Path
 
 import httpx
 import numpy as np
+from latency import _server  # a uvicorn server on a free loopback port, once ready
+
+from planner import defaults
 
 ROOT = Path(__file__).resolve().parents[1]
 CONCURRENT = 12
 DEADLINE = 10.0  # [s] the server's default
-
-
-def _server() -> tuple[subprocess.Popen, str]:
-    with socket.socket() as sock:
-        sock.bind(("127.0.0.1", 0))
-        port = sock.getsockname()[1]
-    cmd = [sys.executable, "-m", "uvicorn", "api.app:app", "--port", str(port)]
-    proc = subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    url = f"http://127.0.0.1:{port}"
-    for _ in range(1500):
-        try:
-            if httpx.get(url + "/healthz", timeout=1.0).status_code == 200:
-                return proc, url
-        except httpx.HTTPError:
-            pass
-        time.sleep(0.2)
-    proc.kill()
-    raise RuntimeError("the server did not become ready")
 
 
 def _request(rng) -> dict:
@@ -85,7 +68,7 @@ def _round(url: str, rng) -> list[dict]:
 def main() -> None:
     rounds = int(sys.argv[1]) if len(sys.argv) > 1 else 5
     rng = np.random.default_rng(12)
-    proc, url = _server()
+    proc, url = _server(defaults.LIBRARY_SIZE)  # the server's defaults
     try:
         httpx.post(url + "/v1/plans", json=_request(rng), timeout=120.0)  # one solved plan
         results = []
