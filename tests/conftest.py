@@ -28,18 +28,21 @@ def _empty_library():
 
 @pytest.fixture(scope="session")
 def reference_plan():
-    """reference_plan(method) -> the PlanResult of the seed 000 reference request with that
-    suppression method and its defaults, planned once a session (a DP plan takes about 30 s;
-    several test files check the same one)."""
+    """reference_plan(suppression, liquid=None) -> the PlanResult of the seed 000 reference
+    request with that suppression (a Suppression, or a method name with its defaults) and
+    liquid (default the 0.2 m pendulum), planned once a session: a DP or NLP plan takes 15-30
+    s, and several test files check the same one."""
     from planner import pipeline
     from planner.spec import Suppression
-    from tests.factories import seed_reference_spec
+    from tests.factories import SEED_PENDULUM, seed_reference_spec
 
     plans = {}
 
-    def get(method: str):
-        if method not in plans:
-            plans[method] = pipeline.plan(seed_reference_spec(suppression=Suppression(method)))
-        return plans[method]
+    def get(suppression, liquid=None):
+        sup = Suppression(suppression) if isinstance(suppression, str) else suppression
+        key = (sup, liquid or SEED_PENDULUM)
+        if key not in plans:
+            plans[key] = pipeline.plan(seed_reference_spec(suppression=sup, liquid=key[1]))
+        return plans[key]
 
     return get

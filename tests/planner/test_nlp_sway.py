@@ -113,11 +113,9 @@ def test_in_nlp_pendulum_agrees_with_the_simulator(plain_ten):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("liquid", [SEED_PENDULUM, SEED_CONTAINER], ids=["pendulum", "container"])
-def test_nlp_beats_post_shaping_with_zvd(liquid):
+def test_nlp_beats_post_shaping_with_zvd(liquid, reference_plan):
     """Issue 6: no more residual than shape + ZVD, in at most 0.9 x its motion time, verified."""
-    nlp_res = pipeline.plan(
-        seed_reference_spec(liquid=liquid, suppression=Suppression("nlp"), deadline=120.0)
-    )
+    nlp_res = reference_plan("nlp", liquid)  # the factories' deadline: 120 s
     zvd = pipeline.plan(seed_reference_spec(liquid=liquid, suppression=Suppression("shape", "zvd")))
     m = nlp_res.metrics
     assert m.residual_sway_deg <= zvd.metrics.residual_sway_deg
