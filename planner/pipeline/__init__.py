@@ -60,7 +60,9 @@ def plan(
     deadline = t_begin + spec.deadline if deadline is None else deadline
     if t_begin >= deadline:  # queued past its deadline: nothing is started
         raise DeadlineExceeded(
-            f"the {spec.deadline:.1f} s deadline passed while the plan waited for its turn"
+            f"no time was left of the {spec.deadline:.1f} s deadline when the plan began (it "
+            "counts from the request's arrival: waiting for a turn counts too); send a longer "
+            f"deadline (at most {defaults.MAX_DEADLINE:.0f} s) or try again"
         )
     candidates.given_up(cancel)
     p = inputs.prepare(spec, deadline, rt or runtime.default(), cancel)

@@ -349,6 +349,6 @@ def test_a_plan_past_its_deadline_starts_nothing():
     import time
 
     spec = seed_reference_spec()
-    with pytest.raises(errors.DeadlineExceeded, match="waited for its turn") as e:
+    with pytest.raises(errors.DeadlineExceeded, match="no time was left of the") as e:
         pipeline.plan(spec, deadline=time.perf_counter() - 0.01)
     assert e.value.code == "deadline_exceeded"
