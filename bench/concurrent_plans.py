@@ -28,7 +28,7 @@ from planner import defaults
 
 ROOT = Path(__file__).resolve().parents[1]
 CONCURRENT = 12
-DEADLINE = 10.0  # [s] the server's default
+DEADLINE = defaults.DEADLINE  # [s] the server's default (SLOSH_DEADLINE unset)
 
 
 def _request(rng) -> dict:

@@ -259,8 +259,8 @@ class URDFArm(CapsuleArm):
         self._revolute = np.array([k == "R" for k in self.kinds])
         # Rodrigues' terms of every joint axis a: R = c I + s [a]x + (1 - c) a a^T
         self._rodrigues = [
-            (np.eye(3), np.array(_skew_exp(a, 0.0, 1.0)) - np.outer(a, a), np.outer(a, a))
-            for a in self.axes
+            (np.cross(np.eye(3), a), np.outer(a, a))
+            for a in self.axes  # rows e_i x a: [a]x
         ]
         self.position_lower = np.asarray(m.lowerPositionLimit, dtype=float).copy()
         self.position_upper = np.asarray(m.upperPositionLimit, dtype=float).copy()
@@ -357,8 +357,8 @@ class URDFArm(CapsuleArm):
             motion[:, 3, 3] = 1.0
             if self.kinds[k] == "R":
                 c, s = np.cos(q[:, k])[:, None, None], np.sin(q[:, k])[:, None, None]
-                eye, skew, outer = self._rodrigues[k]
-                motion[:, :3, :3] = c * eye + s * skew + (1 - c) * outer
+                skew, outer = self._rodrigues[k]
+                motion[:, :3, :3] = c * np.eye(3) + s * skew + (1 - c) * outer
             else:
                 motion[:, :3, :3] = np.eye(3)
                 motion[:, :3, 3] = q[:, k, None] * self.axes[k]
