@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import asyncio
+import contextlib
 import json
 import logging
 import os
@@ -23,7 +24,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 import robots
 import robots.registry
 from api import convert, motion, schemas
-from planner import defaults, heap, nlp, pipeline, slosh
+from planner import defaults, nlp, pipeline, slosh
 from planner.cancel import Cancel
 from planner.errors import DeadlineExceeded, PlannerError
 from planner.runtime import Runtime
@@ -43,7 +44,9 @@ class Settings:
     SLOSH_ROBOTS_DIR (a folder of robot descriptions NAME.json added at start),
     SLOSH_NLP_CACHE_MB (the estimated memory of the NLPs each process keeps [MB]),
     SLOSH_TIMING_CACHE_MB (that of the server's shaped re-timing NLPs [MB]),
-    SLOSH_LIBRARY (the solved plans kept for near repeats to warm-start from; 0: none)."""
+    SLOSH_WORKING_MB (what each process may hold beyond those budgets [MB]: past it, builds are
+    evicted and a guess worker replaced), SLOSH_LIBRARY (the solved plans kept for near repeats
+    to warm-start from; 0: none)."""
 
     def __init__(self) -> None:
         self.deadline = float(os.environ.get("SLOSH_DEADLINE", defaults.DEADLINE))
@@ -59,6 +62,9 @@ class Settings:
         )
         self.timing_cache_mb = float(
             os.environ.get("SLOSH_TIMING_CACHE_MB", defaults.SHAPE_TIMING_CACHE_BYTES / 1e6)
+        )
+        self.working_mb = float(
+            os.environ.get("SLOSH_WORKING_MB", defaults.PROCESS_WORKING_BYTES / 1e6)
         )
         self.library = int(os.environ.get("SLOSH_LIBRARY", defaults.LIBRARY_SIZE))
 
@@ -101,6 +107,7 @@ async def lifespan(app: FastAPI):
         robots_dir=settings.robots_dir,
         nlp_budget=settings.nlp_cache_mb * 1e6,
         timing_budget=settings.timing_cache_mb * 1e6,
+        working=settings.working_mb * 1e6,
         library_size=settings.library,
     )
     state = _State(settings, rt)
@@ -336,6 +343,21 @@ TIMING_CACHE_BYTES.set_function(
     lambda: app.state.planner.runtime.timings.weight if hasattr(app.state, "planner") else 0
 )
 
+MEMORY_EVICTIONS = Gauge(
+    "slosh_memory_evictions",
+    "builds the server process evicted to stay within its memory bound (SLOSH_WORKING_MB)",
+)
+MEMORY_EVICTIONS.set_function(
+    lambda: app.state.planner.runtime.memory_evictions if hasattr(app.state, "planner") else 0
+)
+WORKER_RESTARTS = Gauge(
+    "slosh_worker_restarts",
+    "guess worker pools replaced because a worker passed its memory bound",
+)
+WORKER_RESTARTS.set_function(
+    lambda: app.state.planner.runtime.workers.restarts if hasattr(app.state, "planner") else 0
+)
+
 
 @app.get(
     "/healthz",
@@ -448,8 +470,9 @@ async def plans(req: schemas.PlanRequest, request: Request):
         cancel.close()
         state.in_flight -= 1
         QUEUE_DEPTH.set(state.in_flight)
-        if state.in_flight == 0:
-            heap.trim()  # a plan's freed memory back to the system
+        if state.in_flight == 0:  # between plans, on the plan thread: the memory bound kept
+            with contextlib.suppress(RuntimeError):  # the executor is shut down: stopping
+                state.executor.submit(state.runtime.fit)
         if not done.cancelled():
             done.exception()  # retrieved: a plan that outlived its 504 is not logged as a bug
 

@@ -6,14 +6,17 @@ a mix of requests: the reference plan with its goal moved by a few mm, other met
 bad bodies. Every 30 s it prints the resident memory of the server and of its guess workers.
 The caches are bounded in count and in estimated bytes (the trajectory NLPs by NLP_MB in every
 process, the server's re-timing NLPs by TIMING_MB; the server's settings SLOSH_NLP_CACHE_MB and
-SLOSH_TIMING_CACHE_MB, their defaults unless given), so after warm-up the memory must stay flat
-under a bound. At the end it states the caches' bound (each process's memory after warm-up
-plus what its caches may add, the DP models' 16 x 11 MB and the library's 64 x 0.1 MB in the
-server; the solves' working memory and heap not given back come on top), the peak, and the
-range and trend (least squares) of the second half, and each process's own peak (VmHWM).
-Every request loop is bounded in count and in time, and only 127.0.0.1 is addressed.
+SLOSH_TIMING_CACHE_MB, their defaults unless given), and each process's resident memory by its
+caches' budgets plus WORKING_MB (SLOSH_WORKING_MB): past it, at the end of a plan or a solve, the
+process evicts builds, and a guess worker still past it is replaced. At the end it states the
+enforced bound (the server's and each worker's, the small helper processes at their measured
+size), the caches' bound (each process's memory after warm-up plus what its caches may add, the
+DP models' 16 x 11 MB and the library's 64 x 0.1 MB in the server), the peak, the range and trend
+(least squares) of the second half, each process's own peak (VmHWM), and the builds evicted and
+workers replaced to keep the bound. Every request loop is bounded in count and in time, and only
+127.0.0.1 is addressed.
 
-    python bench/soak.py [MINUTES [NLP_MB [TIMING_MB]]]
+    python bench/soak.py [MINUTES [NLP_MB [TIMING_MB [WORKING_MB]]]]
 """
 
 from __future__ import annotations
@@ -140,7 +143,13 @@ def main() -> None:
     minutes = float(sys.argv[1]) if len(sys.argv) > 1 else 10.0
     nlp_mb = float(sys.argv[2]) if len(sys.argv) > 2 else defaults.NLP_CACHE_BYTES / 1e6
     timing_mb = float(sys.argv[3]) if len(sys.argv) > 3 else defaults.SHAPE_TIMING_CACHE_BYTES / 1e6
-    env = {**os.environ, "SLOSH_NLP_CACHE_MB": str(nlp_mb), "SLOSH_TIMING_CACHE_MB": str(timing_mb)}
+    working_mb = float(sys.argv[4]) if len(sys.argv) > 4 else defaults.PROCESS_WORKING_BYTES / 1e6
+    env = {
+        **os.environ,
+        "SLOSH_NLP_CACHE_MB": str(nlp_mb),
+        "SLOSH_TIMING_CACHE_MB": str(timing_mb),
+        "SLOSH_WORKING_MB": str(working_mb),
+    }
     port = free_port()
     proc = subprocess.Popen(
         [
@@ -184,9 +193,14 @@ def main() -> None:
         warm_mb = metric(url, "slosh_nlp_cache_bytes") / 1e6  # the warm-up's NLPs, in each
         caches = (1 + workers) * (nlp_mb - warm_mb) + timing_mb + DP_MB + LIBRARY_MB
         bound = sum(base) + caches
+        helpers = sum(sorted(base[1:])[: len(base) - 1 - workers])  # fork server, tracker
+        enforced = (
+            nlp_mb + timing_mb + DP_MB + working_mb + workers * (nlp_mb + working_mb) + helpers
+        )
         print(
             f"budgets: trajectory NLPs {nlp_mb:.0f} MB a process ({warm_mb:.0f} MB of them built"
-            f" at warm-up), re-timing NLPs {timing_mb:.0f} MB; {workers} guess workers"
+            f" at warm-up), re-timing NLPs {timing_mb:.0f} MB, {working_mb:.0f} MB beyond them a"
+            f" process; {workers} guess workers"
         )
         print("| t [s] | server RSS [MB] | workers RSS [MB] | total [MB] | answers so far |")
         print("|---|---|---|---|---|")
@@ -207,13 +221,21 @@ def main() -> None:
         late = np.array([(t, m) for t, m in totals if t >= 30 * minutes])
         slope = np.polyfit(late[:, 0] / 60, late[:, 1], 1)[0]
         print(
-            f"caches' bound {bound:.0f} MB (after warm-up {sum(base):.0f} MB, the caches"
-            f" {caches:.0f} MB more at most); peak {max(m for _, m in totals):.0f} MB; second"
-            f" half {late[:, 1].min():.0f}-{late[:, 1].max():.0f} MB, trend {slope:+.0f} MB/min"
+            f"enforced bound {enforced:.0f} MB; caches' bound {bound:.0f} MB (after warm-up"
+            f" {sum(base):.0f} MB, the caches {caches:.0f} MB more at most); peak"
+            f" {max(m for _, m in totals):.0f} MB; second half"
+            f" {late[:, 1].min():.0f}-{late[:, 1].max():.0f} MB, trend {slope:+.0f} MB/min"
         )
         # per process (the server first): its own peak over its memory after warm-up
         rise = [f"{b:.0f} -> {peak_mb(p):.0f}" for p, b in zip(pids_at_start, base, strict=True)]
         print(f"each process after warm-up -> its peak [MB], the server first: {'; '.join(rise)}")
+        now = tree(proc.pid)
+        if now != pids_at_start:  # a worker pool was replaced: the new processes' peaks
+            print(f"processes now, peak [MB]: {'; '.join(f'{peak_mb(p):.0f}' for p in now)}")
+        print(
+            f"builds evicted by the server's bound: {metric(url, 'slosh_memory_evictions'):.0f};"
+            f" worker pools replaced: {metric(url, 'slosh_worker_restarts'):.0f}"
+        )
     finally:
         proc.terminate()
         proc.wait(timeout=30)

@@ -86,6 +86,20 @@ class BuildCache(Generic[T]):
                 self._on_evict()
             return value, False
 
+    def evict_oldest(self) -> bool:
+        """Evict the least recently used value (to make room in the process's memory, see
+        planner.runtime.Runtime.fit); False when the cache is empty."""
+        with self._lock:
+            if not self._values:
+                return False
+            old, gone = self._values.popitem(last=False)
+            self._weights.pop(old, None)
+            self.evictions += 1
+        del gone  # the last reference this cache held
+        if self._on_evict is not None:
+            self._on_evict()
+        return True
+
     @property
     def weight(self) -> float:
         """The estimated bytes of the values held (0 without ``weigh``)."""

@@ -118,6 +118,12 @@ SHAPE_TIMING_CACHE_BYTES = 8.0e8  # ... and at most this many bytes of them (mem
 SHAPE_TIMING_BYTES_PER_INSTRUCTION = 110.0  # bench/nlp_memory.py: resident bytes an instruction
 DP_MODEL_CACHE_SIZE = 16  # compiled DP dynamics kept per process (planner.retime), LRU evicted
 # (bench/nlp_memory.py: up to 11 MB each, 200-800 steps: the count bounds them to under 200 MB)
+DP_MODEL_BYTES = 11.0e6  # ... so they may hold DP_MODEL_CACHE_SIZE x this [B]
+PROCESS_WORKING_BYTES = 3.0e8  # [B] what a process may hold beyond its caches' byte budgets (the
+# interpreter and its libraries, a solve's working memory, heap not given back): past that, at the
+# end of a plan (server) or a solve (worker), its caches evict their least recently used builds
+# (planner.runtime.Runtime.fit), and a worker still past it is replaced (bench/soak.py: without
+# this the server rose 189 MB and each worker 313-321 MB past its caches' budget in 30 minutes)
 SHAPE_TIMING_MAX_ITER = 150  # IPOPT iterations of one of its solves
 SHAPE_TIMING_MUMPS_ORDER = 6  # QAMD: it solves 2.3 x faster than with MUMPS's default ordering
 SHAPE_TIMING_SOLVE_BUDGET = 2.0  # [s] it is tried only with this much of the deadline left

@@ -32,7 +32,13 @@ class Runtime:
     workers solve a plan's guesses side by side; each builds ``warm`` ((robot name, nlp.Shape)
     pairs) when it starts, after adding the robot descriptions of ``robots_dir`` to its
     registry (robots.registry.load_directory) as the service did; ``library_size``: the
-    solved plans kept (0: none, every plan solved from its guesses)."""
+    solved plans kept (0: none, every plan solved from its guesses).
+
+    The resident memory is bounded too, by measurement: ``memory_bound`` [B] (by default the
+    caches' byte budgets plus ``working``, what the process may hold beyond them) is kept by
+    :meth:`fit` at the end of each plan, and in each worker at the end of each solve (its bound
+    the trajectory NLPs' budget plus ``working``); a worker still past its bound with its caches
+    empty is replaced."""
 
     def __init__(
         self,
@@ -42,6 +48,8 @@ class Runtime:
         nlp_budget: float = defaults.NLP_CACHE_BYTES,
         library_size: int = defaults.LIBRARY_SIZE,
         timing_budget: float = defaults.SHAPE_TIMING_CACHE_BYTES,
+        working: float = defaults.PROCESS_WORKING_BYTES,
+        memory_bound: float | None = None,
     ) -> None:
         self.nlps: BuildCache = BuildCache(
             "nlp",
@@ -59,7 +67,23 @@ class Runtime:
         )
         self.models: BuildCache = BuildCache("dp", defaults.DP_MODEL_CACHE_SIZE)
         self.library = Library(library_size)
-        self.workers = Workers(processes, _start_worker, (tuple(warm), robots_dir, nlp_budget))
+        self.memory_bound = (
+            memory_bound
+            if memory_bound is not None
+            else nlp_budget
+            + timing_budget
+            + defaults.DP_MODEL_CACHE_SIZE * defaults.DP_MODEL_BYTES
+            + working
+        )
+        self.memory_evictions = 0  # builds evicted by fit (not by the caches' own bounds)
+        worker_bound = nlp_budget + working  # a worker keeps trajectory NLPs only
+        self.workers = Workers(
+            processes,
+            _start_worker,
+            (tuple(warm), robots_dir, nlp_budget, worker_bound),
+            after=_fit_default,
+            memory_bound=worker_bound,
+        )
         self.warm = tuple(warm)
         # a build for a later request (one without the time for it goes on without it)
         self._background = cf.ThreadPoolExecutor(1, thread_name_prefix="build")
@@ -106,6 +130,23 @@ class Runtime:
                 timer.cancel()
             cancel.close()
 
+    def fit(self) -> float | None:
+        """Give the heap's free pages back, then evict least recently used builds (from the cache
+        holding the most bytes first) until this process's resident set is within
+        ``memory_bound``; returns the resident set [B] (None where it cannot be read). A build
+        in use by a plan under way stays alive until that plan ends."""
+        heap.trim()
+        rss = heap.resident()
+        while rss is not None and rss > self.memory_bound:
+            held = [c for c in (self.nlps, self.timings, self.models) if len(c)]
+            if not held:
+                break
+            max(held, key=lambda c: (c.weight, len(c))).evict_oldest()
+            self.memory_evictions += 1
+            heap.trim()
+            rss = heap.resident()
+        return rss
+
     def in_background(self, build: Callable[[], object]) -> cf.Future:
         """Run ``build()`` on this runtime's one build thread."""
         return self._background.submit(build)
@@ -148,9 +189,18 @@ def _weight(built) -> float:
     return built.memory_estimate
 
 
-def _start_worker(warm, robots_dir=None, nlp_budget=defaults.NLP_CACHE_BYTES) -> None:
+def _fit_default() -> None:
+    """After each solve in a worker: keep its default runtime within its memory bound."""
+    if _DEFAULT is not None:
+        _DEFAULT.fit()
+
+
+def _start_worker(
+    warm, robots_dir=None, nlp_budget=defaults.NLP_CACHE_BYTES, memory_bound=None
+) -> None:
     """A worker process's initializer: its robots, then its warm NLP shapes, built into its
-    own default runtime (with one process: a worker never starts workers)."""
+    own default runtime (with one process: a worker never starts workers), bounded in memory
+    by ``memory_bound`` [B]."""
     global _DEFAULT
     import robots
     import robots.registry
@@ -159,7 +209,7 @@ def _start_worker(warm, robots_dir=None, nlp_budget=defaults.NLP_CACHE_BYTES) ->
     if robots_dir:
         robots.registry.load_directory(robots_dir)
     with _DEFAULT_LOCK:
-        _DEFAULT = Runtime(processes=1, nlp_budget=nlp_budget)
+        _DEFAULT = Runtime(processes=1, nlp_budget=nlp_budget, memory_bound=memory_bound)
     for robot_name, shape in warm:
         nlp.get(robots.get(robot_name), shape, _DEFAULT)
 

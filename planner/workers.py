@@ -5,7 +5,9 @@ thread-safe (coin-or/Ipopt#733), so they run in processes. Each worker keeps its
 process's :func:`planner.runtime.default`), made there on first use or by the pool's
 ``initializer``. A pool that breaks (a worker died) is replaced and the call's solves run again
 in the new one; if that one breaks too (a solve that crashes its process), the call fails with
-SolverFailed rather than crash this process.
+SolverFailed rather than crash this process. After each solve a worker runs ``after`` (its
+memory kept within its bound); a worker whose resident set still passes ``memory_bound`` after a
+call's solves is replaced with its pool, which starts afresh at once.
 """
 
 from __future__ import annotations
@@ -18,18 +20,30 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 
+from planner import heap
 from planner.errors import SolverFailed
 
 
 class Workers:
     """A pool of ``processes`` worker processes, started on first use (1: every solve runs in
-    the calling process); each runs ``initializer(*initargs)`` when it starts."""
+    the calling process); each runs ``initializer(*initargs)`` when it starts and ``after()``
+    (a module-level function) after each solve; ``memory_bound`` [B]: a worker's resident set
+    past which the pool is replaced (None: never)."""
 
-    def __init__(self, processes: int, initializer: Callable | None = None, initargs=()) -> None:
+    def __init__(
+        self,
+        processes: int,
+        initializer: Callable | None = None,
+        initargs=(),
+        after: Callable[[], None] | None = None,
+        memory_bound: float | None = None,
+    ) -> None:
         if processes < 1:
             raise ValueError(f"processes must be at least 1, got {processes}")
         self.processes = processes
         self._initializer, self._initargs = initializer, tuple(initargs)
+        self._after, self.memory_bound = after, memory_bound
+        self.restarts = 0  # pools replaced because a worker passed memory_bound
         self._lock = threading.Lock()
         self._pool: cf.ProcessPoolExecutor | None = None
 
@@ -67,9 +81,12 @@ class Workers:
         for _ in range(2):
             pool = self._get_pool()
             try:
-                return list(pool.map(fn, tasks))
+                out = list(pool.map(functools.partial(_then, fn, self._after), tasks))
             except cf.process.BrokenProcessPool:
                 self._drop(pool)
+                continue
+            self._replace_if_over(pool)
+            return out
         raise SolverFailed("a solver process died twice on this request (its NLP crashed IPOPT)")
 
     def map_as_completed(
@@ -79,7 +96,7 @@ class Workers:
         ``seen(result)`` in this process as each result arrives (first come, first seen). A
         broken pool is replaced and the tasks run again as :meth:`map_ordered` runs them."""
         pool = self._get_pool()
-        futures = {pool.submit(fn, t, *args): i for i, t in enumerate(tasks)}
+        futures = {pool.submit(_then, fn, self._after, t, *args): i for i, t in enumerate(tasks)}
         out: list = [None] * len(tasks)
         try:
             for fut in cf.as_completed(futures):
@@ -88,7 +105,19 @@ class Workers:
         except cf.process.BrokenProcessPool:
             self._drop(pool)
             return self.map_ordered(functools.partial(_call, fn, args), tasks)
+        self._replace_if_over(pool)
         return out
+
+    def _replace_if_over(self, pool: cf.ProcessPoolExecutor) -> None:
+        """Replace the pool when one of its workers' resident set passes memory_bound (its
+        solves' heap that its own ``after`` could not give back), and start the new one."""
+        if self.memory_bound is None:
+            return
+        pids = list(pool._processes)  # noqa: SLF001
+        if any((heap.resident(p) or 0.0) > self.memory_bound for p in pids):
+            self.restarts += 1
+            self._drop(pool)
+            self.start(wait=False)
 
     def _get_pool(self) -> cf.ProcessPoolExecutor | None:
         with self._lock:
@@ -108,6 +137,14 @@ class Workers:
             if self._pool is pool:
                 self._pool = None
         pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _then(fn: Callable, after: Callable[[], None] | None, *args):
+    """``fn(*args)`` in a worker, then ``after()``."""
+    out = fn(*args)
+    if after is not None:
+        after()
+    return out
 
 
 def _call(fn: Callable, args: tuple, task):

@@ -139,3 +139,14 @@ def test_an_eviction_gives_the_memory_back():
     assert trims == []
     c.get("b", lambda: 2)
     assert trims == [1] and "a" not in c
+
+
+def test_evict_oldest_takes_the_least_recently_used_and_gives_the_memory_back():
+    trims = []
+    c = BuildCache("t", 4, on_evict=lambda: trims.append(len(c)))
+    for k in "abc":
+        c.get(k, lambda k=k: k)
+    c.get("a", lambda: "a")  # a hit: "b" is now the least recently used
+    assert c.evict_oldest() and "b" not in c and len(c) == 2 and trims == [2]
+    assert c.evict_oldest() and c.evict_oldest() and not c.evict_oldest()
+    assert c.evictions == 3 and len(c) == 0
