@@ -350,6 +350,15 @@ MEMORY_EVICTIONS = Gauge(
 MEMORY_EVICTIONS.set_function(
     lambda: app.state.planner.runtime.memory_evictions if hasattr(app.state, "planner") else 0
 )
+WORKER_EVICTIONS = Gauge(
+    "slosh_worker_memory_evictions",
+    "builds the guess workers evicted to stay within their memory bound (SLOSH_WORKING_MB)",
+)
+WORKER_EVICTIONS.set_function(
+    lambda: (
+        app.state.planner.runtime.workers.worker_evictions if hasattr(app.state, "planner") else 0
+    )
+)
 WORKER_RESTARTS = Gauge(
     "slosh_worker_restarts",
     "guess worker pools replaced because a worker passed its memory bound",

@@ -233,7 +233,8 @@ def main() -> None:
         if now != pids_at_start:  # a worker pool was replaced: the new processes' peaks
             print(f"processes now, peak [MB]: {'; '.join(f'{peak_mb(p):.0f}' for p in now)}")
         print(
-            f"builds evicted by the server's bound: {metric(url, 'slosh_memory_evictions'):.0f};"
+            f"builds evicted by the server's bound: {metric(url, 'slosh_memory_evictions'):.0f},"
+            f" by the workers': {metric(url, 'slosh_worker_memory_evictions'):.0f};"
             f" worker pools replaced: {metric(url, 'slosh_worker_restarts'):.0f}"
         )
     finally:

@@ -189,10 +189,14 @@ def _weight(built) -> float:
     return built.memory_estimate
 
 
-def _fit_default() -> None:
-    """After each solve in a worker: keep its default runtime within its memory bound."""
-    if _DEFAULT is not None:
-        _DEFAULT.fit()
+def _fit_default() -> int:
+    """After each solve in a worker: keep its default runtime within its memory bound; returns
+    how many builds that evicted."""
+    if _DEFAULT is None:
+        return 0
+    before = _DEFAULT.memory_evictions
+    _DEFAULT.fit()
+    return _DEFAULT.memory_evictions - before
 
 
 def _start_worker(

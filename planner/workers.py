@@ -27,15 +27,16 @@ from planner.errors import SolverFailed
 class Workers:
     """A pool of ``processes`` worker processes, started on first use (1: every solve runs in
     the calling process); each runs ``initializer(*initargs)`` when it starts and ``after()``
-    (a module-level function) after each solve; ``memory_bound`` [B]: a worker's resident set
-    past which the pool is replaced (None: never)."""
+    (a module-level function returning how many builds it evicted, summed in
+    ``worker_evictions``) after each solve; ``memory_bound`` [B]: a worker's resident set past
+    which the pool is replaced (None: never)."""
 
     def __init__(
         self,
         processes: int,
         initializer: Callable | None = None,
         initargs=(),
-        after: Callable[[], None] | None = None,
+        after: Callable[[], int] | None = None,
         memory_bound: float | None = None,
     ) -> None:
         if processes < 1:
@@ -44,6 +45,7 @@ class Workers:
         self._initializer, self._initargs = initializer, tuple(initargs)
         self._after, self.memory_bound = after, memory_bound
         self.restarts = 0  # pools replaced because a worker passed memory_bound
+        self.worker_evictions = 0  # builds the workers evicted to stay within their bound
         self._lock = threading.Lock()
         self._pool: cf.ProcessPoolExecutor | None = None
 
@@ -81,7 +83,10 @@ class Workers:
         for _ in range(2):
             pool = self._get_pool()
             try:
-                out = list(pool.map(functools.partial(_then, fn, self._after), tasks))
+                out = [
+                    self._unwrap(r)
+                    for r in pool.map(functools.partial(_then, fn, self._after), tasks)
+                ]
             except cf.process.BrokenProcessPool:
                 self._drop(pool)
                 continue
@@ -100,12 +105,18 @@ class Workers:
         out: list = [None] * len(tasks)
         try:
             for fut in cf.as_completed(futures):
-                out[futures[fut]] = fut.result()
+                out[futures[fut]] = self._unwrap(fut.result())
                 seen(out[futures[fut]])
         except cf.process.BrokenProcessPool:
             self._drop(pool)
             return self.map_ordered(functools.partial(_call, fn, args), tasks)
         self._replace_if_over(pool)
+        return out
+
+    def _unwrap(self, result: tuple):
+        """A worker's (result, builds evicted after it): the result, the evictions counted."""
+        out, evicted = result
+        self.worker_evictions += evicted
         return out
 
     def _replace_if_over(self, pool: cf.ProcessPoolExecutor) -> None:
@@ -139,12 +150,10 @@ class Workers:
         pool.shutdown(wait=False, cancel_futures=True)
 
 
-def _then(fn: Callable, after: Callable[[], None] | None, *args):
-    """``fn(*args)`` in a worker, then ``after()``."""
+def _then(fn: Callable, after: Callable[[], int] | None, *args) -> tuple:
+    """``fn(*args)`` in a worker, then ``after()``: (the result, what after returned or 0)."""
     out = fn(*args)
-    if after is not None:
-        after()
-    return out
+    return out, (after() if after is not None else 0)
 
 
 def _call(fn: Callable, args: tuple, task):

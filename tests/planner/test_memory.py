@@ -109,10 +109,25 @@ def test_a_worker_past_its_bound_is_replaced_and_the_new_pool_serves():
 _TASKS_DONE = 0
 
 
-def _count_task() -> None:
+def _count_task() -> int:
     global _TASKS_DONE
     _TASKS_DONE += 1
+    return 0
 
 
 def _pid_and_count(_x: int) -> tuple[int, int]:
     return os.getpid(), sys.modules[__name__]._TASKS_DONE
+
+
+def test_the_workers_count_what_their_bound_evicted():
+    pool = Workers(2, after=_evict_two)
+    try:
+        assert len(pool.map_ordered(_pid_and_count, range(3))) == 3
+    finally:
+        pool.shutdown()
+    assert pool.worker_evictions == 6
+
+
+def _evict_two() -> int:
+    _count_task()
+    return 2
