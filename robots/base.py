@@ -164,11 +164,13 @@ class Robot(Protocol):
         nearest ``reference``; raises UnreachableError naming what is wrong."""
 
     def ik_path(
-        self, positions: np.ndarray, yaws: np.ndarray, reference=None, axes=None
+        self, positions: np.ndarray, yaws: np.ndarray, reference=None, axes=None, seed=None
     ) -> np.ndarray:
         """IK of a path of container poses (m, 3), (m,) -> (m, n_joints), on one branch; the
         container axis is ``axes`` (m, 3) (unit vectors, default upright: the world z axis),
-        reached by the smallest rotation from upright (:func:`container_rotations`)."""
+        reached by the smallest rotation from upright (:func:`container_rotations`). ``seed``
+        (m, n_joints) [rad]: a joint path near the answer on that branch (a numerical IK may
+        start there; one it does not lead to a continuous path is ignored)."""
 
     def ik_near(
         self, positions: np.ndarray, yaws: np.ndarray, references: np.ndarray

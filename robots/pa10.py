@@ -160,9 +160,10 @@ class PA10(CapsuleArm):
         return self.ik_path(pos[None], np.array([pose.yaw]), reference)[0]
 
     def ik_path(
-        self, positions: np.ndarray, yaws: np.ndarray, reference=None, axes=None
+        self, positions: np.ndarray, yaws: np.ndarray, reference=None, axes=None, seed=None
     ) -> np.ndarray:
-        """Analytic IK of a path of container poses (seed 000 eqs. 11-16), elbow-up.
+        """Analytic IK of a path of container poses (seed 000 eqs. 11-16), elbow-up (``seed``
+        is not needed and not used).
 
         positions: (m, 3) [m]; yaws: (m,) [rad]; axes: (m, 3) unit container axes (default
         upright; robots.base.container_rotations); returns (m, 6) [rad]. The wrist centre is

@@ -36,6 +36,8 @@ IK_ITERATIONS = 60
 IK_NEAR_ITERATIONS = 20  # of ik_near, from a reference one search step away
 IK_SEEDS = 8  # random seeds besides the reference (then 4 x as many)
 IK_COARSE = 25  # ik_path solves every IK_COARSE-th pose in sequence, then all from them
+IK_SEED_REACH = 0.3  # [rad] ik_path from a seed: no joint ends further than this from its seed
+IK_SEED_STEP = 2.0  # ... and no step between samples over this many times the seed's largest
 
 
 class RobotModelError(ValueError):
@@ -514,12 +516,16 @@ class URDFArm(CapsuleArm):
         return q, err < 1e-8
 
     def ik_path(
-        self, positions: np.ndarray, yaws: np.ndarray, reference=None, axes=None
+        self, positions: np.ndarray, yaws: np.ndarray, reference=None, axes=None, seed=None
     ) -> np.ndarray:
         """IK of a path of container poses on one branch: every IK_COARSE-th pose in sequence,
         each from the one before (the first from the upright IK nearest ``reference``), then
         every pose from the interpolation of those. ``axes`` (m, 3): the container axis of each
-        pose (default upright)."""
+        pose (default upright). With ``seed`` (m, n_joints), every pose from its seed at once
+        first (one batched Gauss-Newton, about 4 x faster on a shaped path): kept when every pose
+        converges within IK_SEED_REACH of its seed and no step between samples passes
+        IK_SEED_STEP x the seed's largest (so the path stays on the seed's branch), else the
+        sequence above."""
         pos = np.atleast_2d(np.asarray(positions, dtype=float))
         yaw = np.atleast_1d(np.asarray(yaws, dtype=float))
         u = None if axes is None else np.atleast_2d(np.asarray(axes, dtype=float))
@@ -528,6 +534,10 @@ class URDFArm(CapsuleArm):
         ):
             raise UnreachableError("container pose must be finite")
         n = pos.shape[0]
+        if seed is not None:
+            out = self._from_seed(pos, yaw, u, np.asarray(seed, dtype=float))
+            if out is not None:
+                return out
         idx = np.unique(np.r_[np.arange(0, n, IK_COARSE), n - 1])
         q0 = self.ik(ContainerPose(pos[idx[0]], float(yaw[idx[0]])), reference)
         if u is not None:  # the first pose may be tilted: from its upright solution
@@ -555,3 +565,17 @@ class URDFArm(CapsuleArm):
             i = int(bad[0])
             raise UnreachableError(f"pose {i} of the path is not reached ({err[i]:.1e} residual)")
         return out
+
+    def _from_seed(self, pos, yaw, axes, seed: np.ndarray) -> np.ndarray | None:
+        """ik_path's batched Gauss-Newton of every pose from its seed, or None (see there)."""
+        if seed.shape != (pos.shape[0], self.n_joints) or not np.all(np.isfinite(seed)):
+            return None
+        seed = np.clip(seed, self.position_lower, self.position_upper)
+        q, err = self._newton(seed, pos, yaw, seed, axes=axes)
+        if np.any(err > 1e-8) or np.abs(q - seed).max() > IK_SEED_REACH:
+            return None
+        if len(q) > 1:
+            allowed = IK_SEED_STEP * max(float(np.abs(np.diff(seed, axis=0)).max()), 1e-3)
+            if float(np.abs(np.diff(q, axis=0)).max()) > allowed:
+                return None
+        return q

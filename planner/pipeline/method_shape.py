@@ -134,8 +134,12 @@ def post_shape(
     if spec.suppression.decomposition == "wrist_and_yaw":
         heading = np.stack([np.cos(y_sh), np.sin(y_sh), np.zeros_like(y_sh)], axis=1)
         p_sh = p_sh + robot.hand_length * heading
+    # the joint path shaped alike: near the IK of the shaped poses (FK is smooth over the
+    # shaper's window), where a numerical IK starts (robots.urdf)
+    seed = shaping.shape(s.q, dt, trans)[:n]
+    seed = np.vstack([seed, np.repeat(seed[-1:], n - seed.shape[0], axis=0)])
     try:
-        q = robot.ik_path(p_sh, y_sh, reference=s.q[0])
+        q = robot.ik_path(p_sh, y_sh, reference=s.q[0], seed=seed)
     except UnreachableError as e:
         raise VerificationFailed(f"the shaped path leaves the workspace: {e}") from e
     return derivatives(q, dt)

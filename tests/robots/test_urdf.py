@@ -143,6 +143,38 @@ def test_ik_path_stays_on_its_branch(name):
     np.testing.assert_allclose(q[0], first, atol=1e-9)
 
 
+def _arc(arm):
+    """ik_path's test arc: 2 s of upright poses at 1 ms from the reference posture's pose."""
+    kin = arm.fk(arm.reference)
+    t = np.linspace(0.0, 1.0, 2001)
+    s = 10 * t**3 - 15 * t**4 + 6 * t**5
+    pos = kin.container_position[0] + np.outer(s, [-0.1, 0.25, 0.05])
+    return pos, kin.yaw[0] + 0.5 * s
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_ik_path_from_a_seed_gives_the_path_of_the_sequence(name):
+    """A seed near the answer (the sequence's path, each joint off by up to 0.05 rad, smoothly)
+    gives that path again in one batched solve: equal to 1e-8 rad for a 6-joint arm, a nearby
+    resolution of the redundancy for the 7-joint Panda; a seed on no branch of the path (2 rad
+    off) is ignored, and the sequence's path comes back."""
+    arm = robots.get(name)
+    pos, yaw = _arc(arm)
+    q = arm.ik_path(pos, yaw, reference=arm.reference)
+    wobble = 0.05 * np.sin(np.linspace(0.0, 3.0, len(q)))[:, None] * np.ones(arm.n_joints)
+    seeded = arm.ik_path(pos, yaw, reference=arm.reference, seed=q + wobble)
+    back = arm.fk(seeded)
+    assert np.abs(back.container_position - pos).max() < 1e-8
+    assert np.hypot(*back.container_rotation[:, :2, 2].T).max() < 1e-8
+    assert np.abs(np.diff(seeded, axis=0)).max() < 0.01
+    if arm.n_joints == 6:
+        np.testing.assert_allclose(seeded, q, atol=1e-8)
+    else:
+        assert np.abs(seeded - q).max() < 0.1
+    far = arm.ik_path(pos, yaw, reference=arm.reference, seed=q + 2.0)
+    np.testing.assert_allclose(far, q, atol=1e-12)
+
+
 def test_unreachable_pose_says_how_far():
     arm = robots.get("ur5")
     with pytest.raises(UnreachableError, match="mm away"):
