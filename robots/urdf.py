@@ -525,7 +525,9 @@ class URDFArm(CapsuleArm):
         first (one batched Gauss-Newton, about 4 x faster on a shaped path): kept when every pose
         converges within IK_SEED_REACH of its seed and no step between samples passes
         IK_SEED_STEP x the seed's largest (so the path stays on the seed's branch), else the
-        sequence above."""
+        sequence above. A redundant arm ignores the seed: solved pose by pose, its null space
+        would not move smoothly (the Panda example's shaped path then broke its jerk limits
+        36 x)."""
         pos = np.atleast_2d(np.asarray(positions, dtype=float))
         yaw = np.atleast_1d(np.asarray(yaws, dtype=float))
         u = None if axes is None else np.atleast_2d(np.asarray(axes, dtype=float))
@@ -534,7 +536,7 @@ class URDFArm(CapsuleArm):
         ):
             raise UnreachableError("container pose must be finite")
         n = pos.shape[0]
-        if seed is not None:
+        if seed is not None and self.n_joints <= 6:
             out = self._from_seed(pos, yaw, u, np.asarray(seed, dtype=float))
             if out is not None:
                 return out

@@ -155,9 +155,9 @@ def _arc(arm):
 @pytest.mark.parametrize("name", ARMS)
 def test_ik_path_from_a_seed_gives_the_path_of_the_sequence(name):
     """A seed near the answer (the sequence's path, each joint off by up to 0.05 rad, smoothly)
-    gives that path again in one batched solve: equal to 1e-8 rad for a 6-joint arm, a nearby
-    resolution of the redundancy for the 7-joint Panda; a seed on no branch of the path (2 rad
-    off) is ignored, and the sequence's path comes back."""
+    gives that path again in one batched solve, equal to 1e-8 rad (the 7-joint Panda ignores
+    seeds: its redundancy resolved pose by pose would not be smooth); a seed on no branch of
+    the path (2 rad off) is ignored, and the sequence's path comes back."""
     arm = robots.get(name)
     pos, yaw = _arc(arm)
     q = arm.ik_path(pos, yaw, reference=arm.reference)
@@ -167,10 +167,7 @@ def test_ik_path_from_a_seed_gives_the_path_of_the_sequence(name):
     assert np.abs(back.container_position - pos).max() < 1e-8
     assert np.hypot(*back.container_rotation[:, :2, 2].T).max() < 1e-8
     assert np.abs(np.diff(seeded, axis=0)).max() < 0.01
-    if arm.n_joints == 6:
-        np.testing.assert_allclose(seeded, q, atol=1e-8)
-    else:
-        assert np.abs(seeded - q).max() < 0.1
+    np.testing.assert_allclose(seeded, q, atol=1e-8)
     far = arm.ik_path(pos, yaw, reference=arm.reference, seed=q + 2.0)
     np.testing.assert_allclose(far, q, atol=1e-12)
 
