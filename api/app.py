@@ -479,9 +479,10 @@ async def plans(req: schemas.PlanRequest, request: Request):
         cancel.close()
         state.in_flight -= 1
         QUEUE_DEPTH.set(state.in_flight)
-        if state.in_flight == 0:  # between plans, on the plan thread: the memory bound kept
-            with contextlib.suppress(RuntimeError):  # the executor is shut down: stopping
-                state.executor.submit(state.runtime.fit)
+        # after every plan, on the plan threads: the memory bound kept (a server that is never
+        # idle must keep it too: bench/soak.py's server passed it when this waited for idle)
+        with contextlib.suppress(RuntimeError):  # the executor is shut down: stopping
+            state.executor.submit(state.runtime.fit)
         if not done.cancelled():
             done.exception()  # retrieved: a plan that outlived its 504 is not logged as a bug
 
