@@ -34,6 +34,7 @@ sys.path.insert(0, str(ROOT))
 import robots  # noqa: E402
 from api import convert, schemas  # noqa: E402
 from planner import errors, pipeline, tilt  # noqa: E402
+from planner.runtime import Runtime  # noqa: E402
 
 SCALES = (1, 2, 4, 8, 16)
 
@@ -68,6 +69,8 @@ def main() -> None:
         "jerk / limit | re-plans | tilt''' on the upright path / limit | plan [s] |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
+    rt = Runtime(library_size=0)  # every plan from its guesses: no plan of other limits reused
+    why = []
     try:
         for k in SCALES:
             pa10.jerk_limits = base * k
@@ -75,7 +78,7 @@ def main() -> None:
             t0 = time.perf_counter()
             try:
                 for on in (False, True):
-                    out.append(pipeline.plan(request(shaper, on)))
+                    out.append(pipeline.plan(request(shaper, on), rt))
             except errors.PlannerError as e:
                 print(f"| {k} | {base[0] * k:.0f} | {e.code}: {str(e)[:100]} |", flush=True)
                 continue
@@ -84,6 +87,7 @@ def main() -> None:
             mu, mt = up.metrics, tl.metrics
             lower = 100 * (1 - mt.max_relative_sway_deg / mu.max_relative_sway_deg)
             replans = sum(n.kind == "tilt_replanned" for n in tl.notes)
+            why += [f"K {k}: {n.text}: {n.faults}" for n in tl.notes if n.kind == "tilt_replanned"]
             need = tilt_jerk(up, request(shaper, False)) / (base[0] * k)
             print(
                 f"| {k} | {base[0] * k:.0f} | {mu.motion_time:.3f} | {mt.motion_time:.3f} | "
@@ -95,6 +99,9 @@ def main() -> None:
             )
     finally:
         pa10.jerk_limits = base
+        rt.close()
+    for line in why:
+        print(line)
     pend = pipeline.pendulum_of(request(shaper, False).liquid)
     print(
         f"pendulum length L = g / omega^2 = {pend.length * 1000:.1f} mm (omega "
