@@ -73,6 +73,9 @@ def test_metrics_in_the_prometheus_text_format(client):
         "slosh_nlp_cache_size",
         "slosh_nlp_cache_bytes",
         "slosh_timing_cache_bytes",
+        "slosh_memory_evictions",
+        "slosh_worker_memory_evictions",
+        "slosh_worker_restarts",
     ):
         assert f"# TYPE {name}" in text
     assert client.get("/metrics").headers["content-type"].startswith("text/plain")
