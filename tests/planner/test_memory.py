@@ -43,6 +43,7 @@ def test_fit_evicts_builds_until_the_process_is_within_its_bound():
     rt = Runtime(processes=1)
     try:
         rt.models.get("small", lambda: np.ones(1000))
+        heap.trim()  # what earlier tests freed: fit's own trim alone would give it back
         before = heap.resident()
         rt.memory_bound = before + BIG / 2
         rt.nlps.get("big", lambda: _Built(BIG))
