@@ -35,7 +35,7 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
-from planner import defaults  # noqa: E402
+from planner import defaults, heap  # noqa: E402
 
 CLIENTS = 3
 DP_MB = defaults.DP_MODEL_CACHE_SIZE * 11.0  # bench/nlp_memory.py: up to 11 MB a DP model
@@ -50,10 +50,8 @@ def free_port() -> int:
 
 
 def rss_mb(pid: int) -> float:
-    try:
-        return int(open(f"/proc/{pid}/statm").read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1e6
-    except OSError:
-        return 0.0
+    """The resident set of process ``pid`` [MB] (0 once it is gone)."""
+    return (heap.resident(pid) or 0.0) / 1e6
 
 
 def metric(url: str, name: str) -> float:

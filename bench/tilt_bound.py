@@ -16,11 +16,9 @@ turn the container also carry the path, whose time-optimal motion already uses t
 
 from __future__ import annotations
 
-import json
 import math
 import pathlib
 import sys
-from dataclasses import replace
 
 import numpy as np
 from scipy import optimize, sparse
@@ -28,19 +26,14 @@ from scipy.interpolate import CubicSpline
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(ROOT))
-from api import convert, schemas  # noqa: E402
+from tilt_jerk import request  # noqa: E402  (bench/: the reference case, tilt on or off)
+
 from planner import pipeline, tilt  # noqa: E402
 from planner.runtime import Runtime  # noqa: E402
 
 DT = 0.01  # [s] grid of the LP
 JERKS = (5.0, 15.0, 30.0, 45.0, 75.0, 150.0)  # [rad/s^3] the tilt's third derivative at most
 TAIL = 1.0  # [s] at rest after the motion, where the liquid must still follow the container
-
-
-def request():
-    body = json.loads((ROOT / "examples" / "reference.json").read_text())
-    spec = convert.plan_spec(schemas.PlanRequest.model_validate(body))
-    return replace(spec, suppression=replace(spec.suppression, method="shape"), deadline=120.0)
 
 
 def liquid_angles(times: np.ndarray, positions: np.ndarray, pend) -> np.ndarray:
@@ -79,7 +72,7 @@ def closest_tilt(theta_p: np.ndarray, jerk: float) -> float:
 
 
 def main() -> None:
-    spec = request()
+    spec = request("zvd", False)
     rt = Runtime(library_size=0)
     try:
         r = pipeline.plan(spec, rt)

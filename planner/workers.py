@@ -66,7 +66,7 @@ class Workers:
     def pids(self) -> tuple[int, ...]:
         """The process ids of the workers started so far."""
         pool = self._pool
-        return tuple(pool._processes) if pool is not None else ()  # noqa: SLF001
+        return _pids(pool) if pool is not None else ()
 
     def shutdown(self) -> None:
         """End the workers (they finish the solve under way, which its deadline bounds)."""
@@ -124,8 +124,7 @@ class Workers:
         solves' heap that its own ``after`` could not give back), and start the new one."""
         if self.memory_bound is None:
             return
-        pids = list(pool._processes)  # noqa: SLF001
-        if any((heap.resident(p) or 0.0) > self.memory_bound for p in pids):
+        if any((heap.resident(p) or 0.0) > self.memory_bound for p in _pids(pool)):
             self.restarts += 1
             self._drop(pool)
             self.start(wait=False)
@@ -148,6 +147,11 @@ class Workers:
             if self._pool is pool:
                 self._pool = None
         pool.shutdown(wait=False, cancel_futures=True)
+
+
+def _pids(pool: cf.ProcessPoolExecutor) -> tuple[int, ...]:
+    """The process ids of a pool's workers started so far."""
+    return tuple(pool._processes)  # noqa: SLF001
 
 
 def _then(fn: Callable, after: Callable[[], int] | None, *args) -> tuple:

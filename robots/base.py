@@ -142,6 +142,7 @@ class Robot(Protocol):
     hand_length: float  # [m] wrist centre to container centre, horizontal when upright
     reach_centre: np.ndarray  # (3,) [m] every robot capsule stays within reach(c) of it
     wrist_index: int  # index of the wrist centre in Kinematics.frames
+    ik_seeded: bool  # whether ik_path starts from its ``seed`` (else a caller need not make one)
 
     @property
     def n_joints(self) -> int: ...
@@ -212,6 +213,7 @@ class CapsuleArm:
     or the request's container)."""
 
     link_capsules: tuple[LinkCapsule, ...]
+    ik_seeded = False  # an analytic IK needs no seed
 
     @property
     def capsule_names(self) -> tuple[str, ...]:

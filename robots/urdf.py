@@ -536,7 +536,7 @@ class URDFArm(CapsuleArm):
         ):
             raise UnreachableError("container pose must be finite")
         n = pos.shape[0]
-        if seed is not None and self.n_joints <= 6:
+        if seed is not None and self.ik_seeded:
             out = self._from_seed(pos, yaw, u, np.asarray(seed, dtype=float))
             if out is not None:
                 return out
@@ -567,6 +567,11 @@ class URDFArm(CapsuleArm):
             i = int(bad[0])
             raise UnreachableError(f"pose {i} of the path is not reached ({err[i]:.1e} residual)")
         return out
+
+    @property
+    def ik_seeded(self) -> bool:
+        """Whether ik_path starts from its seed: a non-redundant arm does, a redundant one not."""
+        return self.n_joints <= 6
 
     def _from_seed(self, pos, yaw, axes, seed: np.ndarray) -> np.ndarray | None:
         """ik_path's batched Gauss-Newton of every pose from its seed, or None (see there)."""

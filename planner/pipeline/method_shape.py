@@ -129,20 +129,23 @@ def post_shape(
     # at rest after the longer of the two, up to the next sample of the returned grid
     k = max(int(round(spec.sample_period / dt)), 1)
     n = int(math.ceil((max(p_sh.shape[0], y_sh.shape[0]) - 1) / k)) * k + 1
-    p_sh = np.vstack([p_sh, np.repeat(p_sh[-1:], n - p_sh.shape[0], axis=0)])
-    y_sh = np.concatenate([y_sh, np.repeat(y_sh[-1:], n - y_sh.shape[0])])
+    p_sh, y_sh = _held(p_sh, n), _held(y_sh, n)
     if spec.suppression.decomposition == "wrist_and_yaw":
         heading = np.stack([np.cos(y_sh), np.sin(y_sh), np.zeros_like(y_sh)], axis=1)
         p_sh = p_sh + robot.hand_length * heading
     # the joint path shaped alike: near the IK of the shaped poses (FK is smooth over the
     # shaper's window), where a numerical IK starts (robots.urdf)
-    seed = shaping.shape(s.q, dt, trans)[:n]
-    seed = np.vstack([seed, np.repeat(seed[-1:], n - seed.shape[0], axis=0)])
+    seed = _held(shaping.shape(s.q, dt, trans)[:n], n) if robot.ik_seeded else None
     try:
         q = robot.ik_path(p_sh, y_sh, reference=s.q[0], seed=seed)
     except UnreachableError as e:
         raise VerificationFailed(f"the shaped path leaves the workspace: {e}") from e
     return derivatives(q, dt)
+
+
+def _held(x: np.ndarray, n: int) -> np.ndarray:
+    """``x`` (m, ...) held at its last sample to n samples (m <= n)."""
+    return np.concatenate([x, np.repeat(x[-1:], n - x.shape[0], axis=0)])
 
 
 def _resolve_limits(robot, used: nlp.Limits, faults, report, unshaped) -> tuple[nlp.Limits, str]:
