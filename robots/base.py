@@ -164,6 +164,14 @@ class Robot(Protocol):
         """Joint configuration (n_joints,) [rad] of an upright container pose, on the branch
         nearest ``reference``; raises UnreachableError naming what is wrong."""
 
+    def ik_batch(
+        self, positions: np.ndarray, yaws: np.ndarray, reference: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """ik() of independent upright poses (m, 3) [m], (m,) [rad] at once, each on the branch
+        nearest ``reference`` ((n_joints,) or (m, n_joints) [rad]): q (m, n_joints) [rad] and
+        ok (m,) bool (False where the pose is not reached; q is then the closest found, or NaN
+        from an arm whose IK finds none)."""
+
     def ik_path(
         self, positions: np.ndarray, yaws: np.ndarray, reference=None, axes=None, seed=None
     ) -> np.ndarray:
@@ -232,6 +240,22 @@ class CapsuleArm:
             ]
         )
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    def ik_batch(
+        self, positions: np.ndarray, yaws: np.ndarray, reference: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Robot.ik_batch by one ik() a pose (an arm with a batched IK overrides it)."""
+        pos = np.atleast_2d(np.asarray(positions, dtype=float))
+        refs = [reference] * len(pos) if reference is None or np.ndim(reference) == 1 else reference
+        q = np.full((len(pos), self.n_joints), np.nan)
+        ok = np.zeros(len(pos), dtype=bool)
+        for i, (p, yaw) in enumerate(zip(pos, np.atleast_1d(yaws), strict=True)):
+            try:
+                q[i] = self.ik(ContainerPose(p, float(yaw)), reference=refs[i])
+                ok[i] = True
+            except UnreachableError:
+                pass
+        return q, ok
 
     def ik_near(
         self, positions: np.ndarray, yaws: np.ndarray, references: np.ndarray

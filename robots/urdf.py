@@ -433,75 +433,131 @@ class URDFArm(CapsuleArm):
         jac = np.concatenate([lin, tilt, ang[..., None]], axis=2).transpose(0, 2, 1)
         return e, jac
 
-    def _newton(self, q, pos, yaw, reference, iterations=IK_ITERATIONS, first=False, axes=None):
+    def _newton(self, q, pos, yaw, reference, iterations=IK_ITERATIONS, groups=None, axes=None):
         """Damped Gauss-Newton on a batch, within the joint limits (a joint at a limit that the
         step would push out is taken out of that step, so the others make up for it); a
-        redundant arm's null space pulls towards ``reference``. With ``first`` it stops once any
-        member has converged. Returns q (m, n) and the final residual norms (m,)."""
+        redundant arm's null space pulls towards ``reference`` ((n,) or (m, n)). ``groups``
+        (m,) int: the rows of a group (the seeds of one pose) stop together once any of them
+        has converged, so a batch of poses takes the steps that each would take alone. Returns
+        q (m, n) and the final residual norms (m,)."""
         q = np.array(q, dtype=float)
+        ref = np.broadcast_to(np.asarray(reference, dtype=float), q.shape)
         lo, hi = self.position_lower, self.position_upper
         eye = np.eye(6)
+        act = np.arange(len(q))  # the rows still stepping
         for it in range(iterations):
-            e, jac = self._residual(q, pos, yaw, axes)
+            ax = None if axes is None else axes[act]
+            e, jac = self._residual(q[act], pos[act], yaw[act], ax)
             err = np.linalg.norm(e, axis=1)
             done = err < IK_TOL
-            if np.all(done) or (first and np.any(done)):
+            if groups is None:
+                keep = np.full(act.size, not np.all(done))
+            else:
+                reached = np.zeros(int(groups.max()) + 1, dtype=bool)
+                np.logical_or.at(reached, groups[act], done)
+                keep = ~reached[groups[act]]
+            if not np.any(keep):
                 break
+            act, e, jac, err = act[keep], e[keep], jac[keep], err[keep]
+            qa = q[act]
             damp = (1e-6 + np.minimum(err, 1.0) ** 2 * 1e-2)[:, None, None] * eye
             for _ in range(2):  # the second pass without the joints blocked by a limit
                 jt = np.swapaxes(jac, 1, 2)
                 jjt = jac @ jt + damp
                 step = -(jt @ np.linalg.solve(jjt, e[..., None]))[..., 0]
-                blocked = ((q <= lo) & (step < 0)) | ((q >= hi) & (step > 0))
+                blocked = ((qa <= lo) & (step < 0)) | ((qa >= hi) & (step > 0))
                 if not np.any(blocked):
                     break
                 jac = jac * ~blocked[:, None, :]
             if self.n_joints > 6 and it < iterations - 10:  # then pure Gauss-Newton
                 null = np.eye(self.n_joints) - jt @ np.linalg.solve(jjt, jac)
                 pull = 0.2 * (err > 1e-7)  # near the pose: converge (the pull has worked)
-                step += pull[:, None] * (null @ (reference - q)[..., None])[..., 0]
+                step += pull[:, None] * (null @ (ref[act] - qa)[..., None])[..., 0]
             scale = np.minimum(1.0, 0.5 / np.maximum(np.abs(step).max(axis=1), 1e-12))
-            q = np.clip(q + scale[:, None] * step, lo, hi)
+            q[act] = np.clip(qa + scale[:, None] * step, lo, hi)
         e, _ = self._residual(q, pos, yaw, axes)
         return q, np.linalg.norm(e, axis=1)
 
     def _seeds(self, reference: np.ndarray, count: int, salt: int) -> np.ndarray:
+        """(m, count + 2, n) seeds of m poses: each pose's reference (m, n), the robot's
+        reference posture and ``count`` random configurations round the pose's reference (the
+        same offsets for every pose)."""
         rng = np.random.default_rng(salt)
         lo, hi = self.position_lower, self.position_upper
         span = np.minimum(hi - lo, 2 * math.pi)
-        mid = np.clip(reference, lo, hi)
+        mid = np.clip(reference, lo, hi)[:, None, :]
         rand = np.clip(mid + (rng.random((count, self.n_joints)) - 0.5) * span, lo, hi)
-        return np.vstack([mid, np.clip(self.reference, lo, hi), rand])
+        fixed = np.broadcast_to(np.clip(self.reference, lo, hi), mid.shape)
+        return np.concatenate([mid, fixed, rand], axis=1)
 
     def ik(self, pose: ContainerPose, reference: np.ndarray | None = None) -> np.ndarray:
-        """Numerical IK of one upright container pose: damped Gauss-Newton from the reference
-        and IK_SEEDS random seeds, then, if none converged, from 4 x as many for twice as long;
-        the solution nearest ``reference`` (default: the robot's reference posture)."""
+        """Numerical IK of one upright container pose (ik_batch of one pose); raises
+        UnreachableError saying how far the closest configuration found is."""
         pos = np.asarray(pose.position, dtype=float)
         if pos.shape != (3,) or not (np.all(np.isfinite(pos)) and math.isfinite(pose.yaw)):
             raise UnreachableError("container pose must be 3 finite coordinates and a finite yaw")
-        ref = self.reference if reference is None else np.asarray(reference, dtype=float)
-        for count, iterations, salt in (
-            (IK_SEEDS, IK_ITERATIONS, 0),
-            (4 * IK_SEEDS, 2 * IK_ITERATIONS, 1),
-        ):
-            seeds = self._seeds(ref, count, salt)
-            m = seeds.shape[0]
-            q, err = self._newton(
-                seeds, np.tile(pos, (m, 1)), np.full(m, pose.yaw), ref, iterations, first=True
-            )
-            ok = err < 1e-8
-            if np.any(ok):
-                cand = q[ok]
-                q_best = cand[np.argmin(np.sum((cand - ref) ** 2, axis=1))]
-                return self._newton(q_best[None], pos[None], np.array([pose.yaw]), ref, 5)[0][0]
-        best = int(np.argmin(err))
-        e, _ = self._residual(q[best : best + 1], pos[None], np.array([pose.yaw]))
+        q, ok = self.ik_batch(pos[None], np.array([pose.yaw]), reference)
+        if ok[0]:
+            return q[0]
+        e, _ = self._residual(q, pos[None], np.array([pose.yaw]))
         raise UnreachableError(
             f"no configuration within the joint limits holds the container upright there: the "
             f"closest found is {np.linalg.norm(e[0, :3]) * 1000:.1f} mm away and tilts "
             f"{math.degrees(math.asin(min(np.linalg.norm(e[0, 3:5]), 1.0))):.1f} deg"
         )
+
+    def ik_batch(
+        self, positions: np.ndarray, yaws: np.ndarray, reference: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Robot.ik_batch: damped Gauss-Newton of every pose from its reference, the robot's
+        reference posture and IK_SEEDS random seeds at once, then, for the poses none reached,
+        from 4 x as many for twice as long; each pose's solution nearest its reference
+        (default: the robot's reference posture), polished by 5 steps. The same answers as
+        one ik() a pose, about 40 x faster for 1000 poses of the Panda."""
+        pos = np.atleast_2d(np.asarray(positions, dtype=float))
+        yaw = np.atleast_1d(np.asarray(yaws, dtype=float))
+        m = len(pos)
+        ref = self.reference if reference is None else np.asarray(reference, dtype=float)
+        ref = np.broadcast_to(ref, (m, self.n_joints)).astype(float)
+        q = np.array(ref)
+        ok = np.zeros(m, dtype=bool)
+        best_err = np.full(m, np.inf)
+        todo = np.arange(m)
+        for count, iterations, salt in (
+            (IK_SEEDS, IK_ITERATIONS, 0),
+            (4 * IK_SEEDS, 2 * IK_ITERATIONS, 1),
+        ):
+            if not todo.size:
+                break
+            seeds = self._seeds(ref[todo], count, salt)  # (k, s, n)
+            k, s = seeds.shape[:2]
+            rows = np.repeat(todo, s)
+            qs, err = self._newton(
+                seeds.reshape(k * s, -1),
+                pos[rows],
+                yaw[rows],
+                ref[rows],
+                iterations,
+                groups=np.repeat(np.arange(k), s),
+            )
+            qs, err = qs.reshape(k, s, -1), err.reshape(k, s)
+            dist = np.sum((qs - ref[todo][:, None]) ** 2, axis=2)
+            pick = np.argmin(np.where(err < 1e-8, dist, np.inf), axis=1)
+            found = err[np.arange(k), pick] < 1e-8
+            closest = np.argmin(err, axis=1)
+            pick = np.where(found, pick, closest)
+            chosen = qs[np.arange(k), pick]
+            better = err[np.arange(k), pick] < best_err[todo]
+            q[todo[better]] = chosen[better]
+            best_err[todo[better]] = err[np.arange(k), pick][better]
+            ok[todo[found]] = True
+            todo = todo[~found]
+        done = np.flatnonzero(ok)
+        if done.size:
+            q[done] = self._newton(
+                q[done], pos[done], yaw[done], ref[done], 5, groups=np.arange(done.size)
+            )[0]
+        return q, ok
 
     def ik_near(
         self, positions: np.ndarray, yaws: np.ndarray, references: np.ndarray

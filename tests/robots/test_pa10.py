@@ -105,6 +105,16 @@ def test_unreachable_poses_are_named(pos, match):
         ROBOT.ik(ContainerPose(np.array(pos, dtype=float), 0.0))
 
 
+def test_ik_batch_is_one_ik_a_pose():
+    """The PA10's ik_batch (CapsuleArm's loop over its analytic ik): the same answers, an
+    unreachable pose flagged with NaN joints."""
+    pos = np.array([[0.6, 0.2, 0.3], [3.0, 0.0, 0.3], [0.4, -0.5, 0.5]])
+    q, ok = ROBOT.ik_batch(pos, np.array([0.0, 0.0, 1.0]))
+    assert ok.tolist() == [True, False, True]
+    assert np.isnan(q[1]).all()
+    np.testing.assert_array_equal(q[2], ROBOT.ik(ContainerPose(pos[2], 1.0)))
+
+
 def test_joint_limit_is_named():
     # straight behind the base: S1 = 180 deg exceeds its 177 deg limit
     with pytest.raises(UnreachableError, match="S1") as e:

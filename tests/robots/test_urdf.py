@@ -111,16 +111,34 @@ def test_ik_round_trips_1000_upright_poses(name):
     arm = robots.get(name)
     pos, yaw = _upright_poses(arm, np.random.default_rng(7), 1000)
     assert len(pos) == 1000
-    worst = 0.0
-    for p, y in zip(pos, yaw, strict=True):
-        q = arm.ik(ContainerPose(p, float(y)))
-        kin = arm.fk(q)
-        assert np.all(q >= arm.position_lower - 1e-12) and np.all(q <= arm.position_upper + 1e-12)
-        worst = max(worst, float(np.linalg.norm(kin.container_position[0] - p)))
-        assert np.hypot(*kin.container_rotation[0, :2, 2]) < 1e-8  # arccos: 1.5e-8 grain
-        assert abs(math.remainder(kin.yaw[0] - y, 2 * math.pi)) < 1e-8
+    q, ok = arm.ik_batch(pos, yaw)
+    assert ok.all()
+    kin = arm.fk(q)
+    assert np.all(q >= arm.position_lower - 1e-12) and np.all(q <= arm.position_upper + 1e-12)
+    worst = float(np.linalg.norm(kin.container_position - pos, axis=1).max())
+    assert np.hypot(*kin.container_rotation[:, :2, 2].T).max() < 1e-8  # arccos: 1.5e-8 grain
+    assert np.abs(np.remainder(kin.yaw - yaw + np.pi, 2 * np.pi) - np.pi).max() < 1e-8
     print(f"{name}: worst FK(IK(x)) error {worst:.2e} m")
     assert worst < 1e-6
+
+
+@pytest.mark.parametrize("name", ARMS)
+def test_ik_batch_gives_the_answers_of_one_ik_a_pose(name):
+    """The batched IK takes each pose's steps as ik() of that pose alone: the same answers, an
+    unreached pose flagged (ik raises there), per-pose references honoured."""
+    arm = robots.get(name)
+    pos, yaw = _upright_poses(arm, np.random.default_rng(3), 12)
+    far = np.vstack([pos, [[5.0, 0.0, 0.5]]])
+    refs = np.vstack(
+        [arm.reference] * 6
+        + [np.clip(arm.reference + 0.3, arm.position_lower, arm.position_upper)] * 7
+    )
+    q, ok = arm.ik_batch(far, np.r_[yaw, 0.0], refs)
+    assert ok.tolist() == [True] * 12 + [False]
+    for i in range(12):
+        np.testing.assert_array_equal(q[i], arm.ik(ContainerPose(pos[i], float(yaw[i])), refs[i]))
+    with pytest.raises(UnreachableError):
+        arm.ik(ContainerPose(far[12], 0.0))
 
 
 @pytest.mark.parametrize("name", ARMS)
