@@ -137,6 +137,12 @@ SPILL_ATTEMPTS = 3  # slower re-runs of a method whose motion would spill
 
 # tilting compensation (suppression.tilt, planner/tilt.py)
 TILT_COMPENSATION_MAX_DEG = 30.0  # [deg] the compensating tilt saturates (smoothly) at this
+TILT_GRID_DT = 0.02  # [s] grid of the jerk-bounded tilt's linear program (planner.tilt)
+TILT_MAP_STEP = 0.05  # the tilt offset (sin of the angle) of its central-difference joint map
+TILT_LIMIT_FRACTION = 0.95  # ... which plans the joints to this fraction of their limits
+TILT_BOUNDED_ATTEMPTS = 4  # ... tightening a joint's cap by its excess after each dense check
+TILT_RELATIVE_TARGET = 0.1  # the tilt aims to keep the liquid within this of its upright peak
+TILT_SLOWDOWNS = (1.15, 1.3, 1.5)  # ... re-planning the motion this much slower until it does
 TILT_ATTEMPTS = 4  # re-plans, each slower, of a tilted motion that breaks a joint limit
 TILT_MAX_SLOWDOWN = 1.5  # ... each at most this much slower than the one before
 

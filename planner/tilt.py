@@ -20,8 +20,8 @@ a C2 blend, so axis, rate and angular acceleration are zero at the end.
 from __future__ import annotations
 
 import numpy as np
-from scipy import signal
-from scipy.interpolate import CubicSpline
+from scipy import optimize, signal, sparse
+from scipy.interpolate import BSpline, CubicSpline
 
 from planner import defaults
 from planner.pendulum import Pendulum
@@ -85,3 +85,113 @@ def relative_angles(directions: np.ndarray, axes: np.ndarray) -> np.ndarray:
     a = np.asarray(axes, dtype=float)
     cross = np.linalg.norm(np.cross(d, -a), axis=-1)
     return np.arctan2(cross, np.sum(d * -a, axis=-1))
+
+
+def relative_in_transit(sway, times: np.ndarray, axes: np.ndarray) -> np.ndarray:
+    """(m,) angle [rad] between a simulated pendulum (planner.pendulum.SwayHistory) and the
+    container axis at its samples up to the end of the motion; axes (n, 3) at ``times`` (n,)."""
+    moving = sway.times <= sway.motion_end + 1e-12
+    at = np.column_stack([np.interp(sway.times[moving], times, a) for a in axes.T])
+    return relative_angles(sway.directions[moving], at)
+
+
+def bounded_offsets(
+    h: float,
+    target: np.ndarray,
+    q: np.ndarray,
+    maps: np.ndarray,
+    envelopes: tuple[np.ndarray, ...],
+    caps: tuple[np.ndarray, ...],
+    limit: float,
+) -> tuple[BSpline, float]:
+    """The container tilt that keeps the liquid closest to the container axis within the
+    joints' limits: a linear program (scipy's HiGHS) on a uniform grid of k points, step h.
+
+    The tilt is given by offsets c(t) (the axis is (-c, sqrt(1 - |c|^2)), as in
+    compensation_axes), a uniform cubic B-spline of t whose control points (one a grid point)
+    are the variables: its velocity and acceleration at a grid point are the central first and
+    second differences of the control points, and its jerk on an interval is their third
+    difference over h^3, exactly. The joints move by q + maps c to first order in c, and their
+    tilt part is taken as the B-spline with control points maps c, so its derivatives are
+    those differences too. The program minimises the largest relative offset |target - c| at
+    the grid points (an octagon round it, within 8 % of the circle) with every joint's
+    position within its range and its velocity, acceleration (at the grid points) and jerk (on
+    the intervals) within the caps, each added to the envelope of the path without the tilt
+    there. The tilt and its first two derivatives are zero at both ends; each control point
+    is within ``limit``. Where the program has no solution, the tilt is zero.
+
+    h: [s]; target: (k, 2) the liquid's offsets (pendulum_offsets' x / L) at h * arange(k);
+    q: (k, n) [rad] the joints without the tilt there; maps: (k, n, 2) [rad] dq/dc;
+    envelopes: (lowest, highest) velocity (k, n), acceleration (k, n) and jerk (k - 1, n) of
+    the joints without the tilt, about each grid point and on each interval [rad/s^d], in that
+    order (six arrays); caps: lower and upper positions (n,) [rad], then the velocity,
+    acceleration and jerk that each of those rows may reach in magnitude, (n,) or of their
+    envelope's shape [rad/s^d] (inf: none). Returns (c as a BSpline of t [s] with values (2,), the largest
+    relative offset at the grid points)."""
+    k, n = q.shape
+    nv = 2 * k + 1  # control points c_x, c_y, then e
+    lower, upper, *rates = caps
+    rows, rhs = [], []
+
+    def add(mat, bound, box=False):
+        """Rows mat z <= bound; with ``box``, only those that the box |c| <= limit leaves
+        binding (most joints are far from most caps most of the time)."""
+        keep = np.isfinite(bound)
+        if box:
+            keep &= abs(mat).sum(axis=1).A1 * limit > bound
+        keep = np.flatnonzero(keep)
+        if keep.size:
+            rows.append(mat[keep])
+            rhs.append(bound[keep])
+
+    # the spline's values at the grid points, (c[i-1] + 4 c[i] + c[i+1]) / 6 (c zero outside)
+    value = sparse.diags([1.0, 4.0, 1.0], [-1, 0, 1], shape=(k, k)) / 6.0
+    col = sparse.csr_matrix(np.ones((k, 1)))
+    for ang in np.arange(4) * np.pi / 4:  # the relative offset within e in four directions
+        d = sparse.hstack([np.cos(ang) * value, np.sin(ang) * value])
+        proj = target @ np.array([np.cos(ang), np.sin(ang)])
+        add(sparse.hstack([-d, -col]).tocsr(), -proj)  # proj - d.c <= e
+        add(sparse.hstack([d, -col]).tocsr(), proj)  # d.c - proj <= e
+
+    def joints(weights):  # (n k, nv): per joint, the grid rows ``weights`` of maps_j c
+        return sparse.hstack(
+            [
+                sparse.vstack([weights @ sparse.diags(maps[:, j, a]) for j in range(n)])
+                for a in range(2)
+            ]
+            + [sparse.csr_matrix((n * weights.shape[0], 1))]
+        ).tocsr()
+
+    at = joints(value)
+    flat = q.T.reshape(-1)
+    add(at, np.repeat(upper, k) - flat, box=True)
+    add(-at, flat - np.repeat(lower, k), box=True)
+    stencils = (  # the control points' differences (c zero outside the grid)
+        sparse.diags([-0.5, 0.5], [-1, 1], shape=(k, k)) / h,
+        sparse.diags([1.0, -2.0, 1.0], [-1, 0, 1], shape=(k, k)) / h**2,
+        sparse.diags([-1.0, 3.0, -3.0, 1.0], [-1, 0, 1, 2], shape=(k - 1, k)) / h**3,
+    )
+    for d, (stencil, cap) in enumerate(zip(stencils, rates, strict=True)):
+        low, high = envelopes[2 * d].T.reshape(-1), envelopes[2 * d + 1].T.reshape(-1)
+        cap = np.broadcast_to(cap, (stencil.shape[0], n)).T.reshape(-1)
+        mat = joints(stencil)
+        add(mat, cap - high, box=True)
+        add(-mat, cap + low, box=True)
+    bounds = [(-limit, limit)] * (2 * k) + [(0.0, None)]
+    for axis in range(2):
+        for i in (0, 1, 2, k - 3, k - 2, k - 1):
+            bounds[axis * k + i] = (0.0, 0.0)
+    cost = np.zeros(nv)
+    cost[-1] = 1.0
+    a_ub = sparse.vstack(rows).tocsc()
+    res = optimize.linprog(
+        cost, A_ub=a_ub, b_ub=np.concatenate(rhs), bounds=bounds, method="highs-ipm"
+    )
+    ctrl = np.zeros((k + 2, 2))  # c[-1] .. c[k], the outer two zero
+    if res.status == 0:
+        ctrl[1:-1] = np.column_stack([res.x[:k], res.x[k : 2 * k]])
+        worst = float(res.x[-1])
+    else:
+        worst = float(np.linalg.norm(target, axis=1).max())
+    knots = h * (np.arange(k + 6) - 3.0)  # B_i centred on grid point i - 1
+    return BSpline(knots, ctrl, 3), worst  # extrapolated within rounding of the end

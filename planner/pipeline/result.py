@@ -42,11 +42,7 @@ def assemble(p: Prepared, outcome, wave, spill_notes: list, marks: tuple) -> Pla
     sway_unshaped = sway if unshaped is final else sway_of(robot, unshaped.q, dt, pend)
     kin = robot.fk(final.q)  # once, on the dense grid; the response takes every k-th sample
     axes = kin.container_rotation[:, :, 2]
-    moving = sway.times <= sway.motion_end + 1e-12
-    relative = tilt.relative_angles(
-        sway.directions[moving],
-        np.column_stack([np.interp(sway.times[moving], final.times, a) for a in axes.T]),
-    )
+    relative = tilt.relative_in_transit(sway, final.times, axes)
     z_acc = vertical_acceleration(kin.container_position[:, 2], dt)
     w_lo, w_hi = slosh.frequency_band(pend.omega, z_acc, pend.gravity)
     robust = motion_band(spec, pend, z_acc)

@@ -8,6 +8,7 @@ import time
 from dataclasses import replace
 
 import numpy as np
+from scipy.interpolate import CubicSpline
 
 from planner import (
     defaults,
@@ -19,6 +20,7 @@ from planner.errors import (
     VerificationFailed,
 )
 from planner.notes import Note
+from planner.pendulum import simulate
 from planner.pipeline.checks import (
     Candidate,
     Context,
@@ -27,46 +29,190 @@ from planner.pipeline.checks import (
     derivatives,
     geometric,
     slowed,
+    sway_grid,
     uniform_need,
 )
 from planner.pipeline.methods import own_timing, run_method
 from robots.base import UnreachableError
 
 
-def tilted(ctx: Context, outcome: Outcome) -> tuple[Outcome, verify.Report]:
-    """Tilting compensation of a method's verified motion (seed 001 sec. 3.2, planner/tilt.py):
-    the same container path, its axis following the liquid's linear pendulum; mapped to joints
-    by IK on the motion's branch and verified on the dense grid against the commanded axes.
-    The pivot's path is unchanged, so the simulated sway (in the world) is too. Returns (the
-    tilted outcome, its dense report)."""
-    robot, spec, dt = ctx.robot, ctx.spec, ctx.dt
-    final = outcome.final
+def _verified(ctx: Context, outcome: Outcome, axes: np.ndarray, note: str):
+    """The outcome's container path with its axis along ``axes`` (m, 3): mapped to joints by IK
+    on the motion's branch (from the upright joints as seed) and checked on the dense grid
+    against those axes. Returns (the tilted outcome, its dense report)."""
+    robot, final = ctx.robot, outcome.final
     kin = robot.fk(final.q)
-    axes = tilt.compensation_axes(final.times, kin.container_position, ctx.pend)
     try:
         q = robot.ik_path(
-            kin.container_position, np.unwrap(kin.yaw), reference=final.q[0], axes=axes
+            kin.container_position,
+            np.unwrap(kin.yaw),
+            reference=final.q[0],
+            axes=axes,
+            seed=final.q,
         )
     except UnreachableError as e:
         raise VerificationFailed(f"tilt: the tilted path leaves the workspace: {e}") from None
-    motion = derivatives(q, dt)
-    report = dense_check(robot, motion, spec, ctx.lim, axes=axes)
+    motion = derivatives(q, ctx.dt)
+    report = dense_check(robot, motion, ctx.spec, ctx.lim, axes=axes)
     peak = math.degrees(float(np.arccos(np.clip(axes[:, 2], -1.0, 1.0)).max()))
-    note = Note("tilt", f"tilt: the container follows its liquid, up to {peak:.1f} deg off upright")
-    return replace(outcome, final=motion, report=report, notes=(*outcome.notes, note)), report
+    notes = (*outcome.notes, Note("tilt", f"{note}, up to {peak:.1f} deg off upright"))
+    return replace(outcome, final=motion, report=report, notes=notes), report
+
+
+def tilted(ctx: Context, outcome: Outcome) -> tuple[Outcome, verify.Report]:
+    """Tilting compensation that follows the liquid's linear pendulum exactly (planner/tilt.py):
+    the same container path, whatever joint jerk it takes. The pivot's path is unchanged, so
+    the simulated sway (in the world) is too. Returns (the tilted outcome, its dense report)."""
+    final = outcome.final
+    pos = ctx.robot.fk(final.q).container_position
+    axes = tilt.compensation_axes(final.times, pos, ctx.pend)
+    return _verified(ctx, outcome, axes, "tilt: the container follows its liquid")
+
+
+def bounded(ctx: Context, outcome: Outcome) -> tuple[Outcome, verify.Report]:
+    """Tilting compensation within the joints' limits (planner.tilt.bounded_offsets): on a
+    TILT_GRID_DT grid, the tilt that keeps the liquid closest to the container axis with every
+    joint's velocity, acceleration and jerk within TILT_LIMIT_FRACTION of its limit (or within
+    the upright motion's own, where that is higher). The joints move by the tilt's first-order
+    map (central differences of ik_path with the container tilted by TILT_MAP_STEP more and
+    less about each horizontal axis), taken about the last program's tilt: a sequence of
+    linear programs. A dense check that finds a joint over a limit tightens that joint's cap
+    by the excess, up to TILT_BOUNDED_ATTEMPTS programs in all. The motion's timing is
+    unchanged. Returns (the tilted outcome, its dense report)."""
+    robot, final, lim = ctx.robot, outcome.final, ctx.lim
+    t_end = float(final.times[-1])
+    k = max(int(math.ceil(t_end / defaults.TILT_GRID_DT)), 8)
+    tc = np.linspace(0.0, t_end, k + 1)
+    h = float(tc[1] - tc[0])
+    kin = robot.fk(final.q)
+    pos, yaw = kin.container_position, np.unwrap(kin.yaw)
+    acc = CubicSpline(final.times, pos[:, :2], bc_type="clamped")(final.times, 2)
+    liquid = tilt.pendulum_offsets(final.times, acc, ctx.pend)[0]
+
+    def grid(x):
+        return np.stack([np.interp(tc, final.times, col) for col in np.atleast_2d(x.T)], 1)
+
+    qc, pc, yc, target = grid(final.q), grid(pos), grid(yaw)[:, 0], grid(liquid)
+
+    def tilted_ik(off, seed):
+        up = np.sqrt(np.clip(1.0 - np.sum(off**2, axis=1), 0.0, 1.0))
+        try:
+            return robot.ik_path(
+                pc, yc, reference=seed[0], axes=np.column_stack([-off, up]), seed=seed
+            )
+        except UnreachableError as e:
+            raise VerificationFailed(f"tilt: a tilted pose leaves the workspace: {e}") from None
+
+    def linearised(off, q_off):  # q(c) = base + maps c about the tilt ``off``
+        maps = np.empty((k + 1, robot.n_joints, 2))
+        for a in range(2):
+            d = np.zeros((k + 1, 2))
+            d[:, a] = defaults.TILT_MAP_STEP
+            plus, minus = tilted_ik(off + d, q_off), tilted_ik(off - d, q_off)
+            maps[:, :, a] = (plus - minus) / (2.0 * defaults.TILT_MAP_STEP)
+        return q_off - np.einsum("kjc,kc->kj", maps, off), maps
+
+    # the upright motion's envelopes: about each grid point (velocity, acceleration), on each
+    # interval (jerk); and the magnitudes each may reach
+    node = np.minimum(np.rint(final.times / h).astype(int), k)
+    span = np.minimum((final.times / h).astype(int), k - 1)
+    env = []
+    for x, bins, m in ((final.qd, node, k + 1), (final.qdd, node, k + 1), (final.qddd, span, k)):
+        lo, hi = np.full((m, x.shape[1]), np.inf), np.full((m, x.shape[1]), -np.inf)
+        np.minimum.at(lo, bins, x)
+        np.maximum.at(hi, bins, x)
+        env += [lo, hi]
+    frac = np.full((3, robot.n_joints), defaults.TILT_LIMIT_FRACTION)  # velocity, acc., jerk
+    limits = np.stack([lim.velocity, lim.accel, lim.jerk])
+    own = [np.maximum(np.abs(env[2 * d]), np.abs(env[2 * d + 1])) for d in range(3)]
+    bound = math.sin(math.radians(defaults.TILT_COMPENSATION_MAX_DEG))
+    base, maps = linearised(np.zeros((k + 1, 2)), qc)
+    for _ in range(defaults.TILT_BOUNDED_ATTEMPTS):
+        moved = [e + d for e, d in zip(env, _rates(base - qc, h), strict=True)]
+        caps = (
+            lim.position_lower,
+            lim.position_upper,
+            *(np.maximum(frac[d] * limits[d], own[d]) for d in range(3)),
+        )
+        spline, worst = tilt.bounded_offsets(h, target, base, maps, moved, caps, bound)
+        dense = spline(np.clip(final.times, 0.0, tc[-1]))
+        up = np.sqrt(np.clip(1.0 - np.sum(dense**2, axis=1), 0.0, 1.0))
+        left = 100.0 * worst / max(float(np.linalg.norm(target, axis=1).max()), 1e-12)
+        text = (
+            f"tilt: the container follows its liquid within the joints' limits (by the linear "
+            f"model its offset from the axis stays within {left:.0f} % of the upright one)"
+        )
+        result, report = _verified(ctx, outcome, np.column_stack([-dense, up]), text)
+        if report.ok or geometric(report) or time.perf_counter() > ctx.deadline:
+            break
+        names = list(robot.joint_names)
+        for f in report.faults:
+            if f.kind in ("velocity", "acceleration", "jerk") and f.subject in names:
+                row = ("velocity", "acceleration", "jerk").index(f.kind)
+                frac[row, names.index(f.subject)] *= 0.98 / f.amount
+        off = spline(tc)
+        base, maps = linearised(off, tilted_ik(off, base + np.einsum("kjc,kc->kj", maps, off)))
+    return result, report
+
+
+def _rates(x: np.ndarray, h: float) -> list[np.ndarray]:
+    """The velocity, acceleration (k, n) and jerk (k - 1, n) of values x (k, n) on a grid of
+    step h, by the differences of planner.tilt.bounded_offsets, each twice (as the lowest and
+    the highest of an envelope)."""
+    pad = np.vstack([x[:1], x, x[-1:]])
+    v = (pad[2:] - pad[:-2]) / (2 * h)
+    a = (pad[2:] - 2 * pad[1:-1] + pad[:-2]) / h**2
+    j = (pad[3:] - 3 * pad[2:-1] + 3 * pad[1:-2] - pad[:-3]) / h**3
+    return [v, v, a, a, j, j]
+
+
+def _relative_peak(ctx: Context, motion: verify.Samples) -> float:
+    """Peak angle [rad] in transit of the simulated pendulum off the container axis."""
+    t, pos, axes = sway_grid(ctx.robot, motion.q, ctx.dt, axes=True)
+    return float(tilt.relative_in_transit(simulate(t, pos, ctx.pend), t, axes).max())
 
 
 def run_tilted(ctx: Context, candidates: list[Candidate]) -> tuple[Outcome, list[str]]:
-    """run_method, then the tilting compensation when the request asks for it. A tilt makes
-    the wrist follow the liquid, whose joint jerk may pass the limits: then the method runs
-    again on the NLP motion slowed by 1.02 x the uniform stretch that would hold them (the
-    tilt's jerk falls about as the cube of the slow-down, bench/tilt.py), by at most
-    TILT_MAX_SLOWDOWN a time and at most TILT_ATTEMPTS times. Returns (outcome, notes)."""
+    """run_method, then the tilting compensation when the request asks for it: the
+    jerk-bounded tilt (``bounded``) of the method's motion, and, while the liquid's sway
+    relative to the container stays above TILT_RELATIVE_TARGET of the upright motion's peak,
+    of the method's motion re-planned from the NLP motion slowed by each of TILT_SLOWDOWNS
+    (the tilt's joints then have more of their limits to spare); the first that reaches the
+    target, else the one with the least relative sway. Where no bounded tilt passes the dense
+    check, the tilt that follows the liquid exactly (``tilted``), re-planned slower until it
+    holds the limits (at most TILT_ATTEMPTS times, each by at most TILT_MAX_SLOWDOWN).
+    Returns (outcome, notes)."""
     spec = ctx.spec
     outcome = run_method(ctx, candidates)
     if not spec.suppression.tilt:
         return outcome, []
-    slow, notes = 1.0, []
+    first, upright = outcome, _relative_peak(ctx, outcome.final)
+    best, notes = None, []
+    slows = (1.0,) if own_timing(spec.suppression.method) else (1.0, *defaults.TILT_SLOWDOWNS)
+    for slow in slows:
+        if slow > 1.0:
+            if time.perf_counter() > ctx.deadline:
+                break
+            outcome = run_method(ctx, slowed(candidates, slow))
+        result, report = bounded(ctx, outcome)
+        if not report.ok:
+            continue
+        peak = _relative_peak(ctx, result.final)
+        if best is None or peak < best[0]:
+            best = (peak, slow, result)
+        if peak <= defaults.TILT_RELATIVE_TARGET * upright:
+            break
+    if best is not None:
+        peak, slow, result = best
+        if slow > 1.0:
+            text = (
+                f"tilt: planned again from the NLP motion {slow:.2f} x slower, where the tilt "
+                f"keeps the liquid within {math.degrees(peak):.1f} deg of the container axis "
+                f"({math.degrees(upright):.1f} deg upright at full speed)"
+            )
+            notes.append(Note("tilt_replanned", text))
+        return result, notes
+    slow, outcome = 1.0, first
     for attempt in range(defaults.TILT_ATTEMPTS + 1):
         result, report = tilted(ctx, outcome)
         if report.ok:

@@ -117,13 +117,16 @@ def test_the_tilted_wave_model_matches_the_simulated_pendulum_relative_to_the_co
 @pytest.mark.slow
 def test_a_tilted_plan_keeps_the_liquid_still_relative_to_the_container():
     """The reference case with the seed cup, "shape": with the tilt the sway relative to the
-    container in transit is at least 90 % lower and the residual no worse; the container is
-    upright at rest and the returned joints move within their velocity limits."""
+    container in transit is at least 90 % lower and the residual no worse, in a motion at most
+    1.5 x as long (the jerk-bounded tilt on a slowed motion; the tilt that followed the liquid
+    exactly needed 2.0 x); the container is upright at rest and the returned joints move
+    within their velocity limits."""
     spec = seed_reference_spec(liquid=SEED_CUP, suppression=Suppression("shape"))
     upright = pipeline.plan(spec)
     tilted = pipeline.plan(replace(spec, suppression=Suppression("shape", tilt=True)))
     m0, m1 = upright.metrics, tilted.metrics
     assert m1.max_relative_sway_deg <= 0.1 * m0.max_relative_sway_deg
+    assert m1.motion_time <= 1.5 * m0.motion_time
     assert m1.residual_sway_deg <= m0.residual_sway_deg
     assert m1.max_wave_height < m0.max_wave_height
     assert m1.max_tilt_deg > 1.0  # it did tilt
@@ -131,3 +134,56 @@ def test_a_tilted_plan_keeps_the_liquid_still_relative_to_the_container():
     robot = registry.get("pa10")
     assert np.all(np.abs(tilted.qd) <= robot.velocity_limits * (1 + 1e-6))
     assert any(n.kind == "tilt" for n in tilted.notes)
+
+
+def _lp_case(jerk: float):
+    """A 3 s sway of the seed cup's pendulum to follow with two 'joints' that are the tilt's
+    two offsets themselves (maps the identity), at rest, the jerk capped at ``jerk``."""
+    h, k = 0.02, 151
+    t = h * np.arange(k)
+    target = np.column_stack([0.2 * np.sin(2 * np.pi * t / 0.8), 0.1 * np.sin(2 * np.pi * t / 1.2)])
+    target *= np.sin(np.pi * t / t[-1])[:, None] ** 2
+    maps = np.broadcast_to(np.eye(2), (k, 2, 2))
+    zero = [np.zeros((k, 2))] * 4 + [np.zeros((k - 1, 2))] * 2
+    caps = (np.full(2, -1.0), np.full(2, 1.0), np.full(2, np.inf), np.full(2, np.inf))
+    caps = (*caps, np.full(2, jerk))
+    return t, target, tilt.bounded_offsets(h, target, np.zeros((k, 2)), maps, zero, caps, 0.5)
+
+
+@pytest.mark.parametrize("jerk", [20.0, 200.0, 5000.0])
+def test_the_bounded_tilt_holds_its_jerk_cap_and_follows_as_closely_as_it_can(jerk):
+    """The linear program's tilt, checked on a 1 ms grid by the B-spline's own derivatives: its
+    jerk within the cap (the third difference of the control points is the spline's jerk,
+    exactly), zero with its first two derivatives at both ends; the relative offset at the grid
+    points within the reported worst (the octagon: at most 1 / cos 22.5 deg over); the worst
+    falls as the cap rises, to nearly nothing when the cap is no constraint."""
+    t, target, (spline, worst) = _lp_case(jerk)
+    fine = np.linspace(0.0, t[-1], 3001)
+    assert np.abs(spline(fine, 3)).max() <= jerk * (1 + 1e-6)
+    for d in range(3):
+        np.testing.assert_allclose(spline(np.array([0.0, t[-1]]), d), 0.0, atol=1e-9)
+    rel = np.linalg.norm(target - spline(t), axis=1).max()
+    assert rel <= worst / math.cos(math.pi / 8) + 1e-9
+    assert worst < np.linalg.norm(target, axis=1).max()
+    worse = _lp_case(jerk / 2)[2][1]
+    assert worse >= worst - 1e-9
+    if jerk >= 5000.0:
+        assert worst < 0.01 * np.linalg.norm(target, axis=1).max()
+
+
+def test_the_bounded_tilt_keeps_a_joint_within_the_cap_left_by_the_upright_motion():
+    """A joint whose upright motion already uses part of its jerk: the tilt's part is held to
+    what is left (cap less the upright envelope), and where the upright motion alone is at the
+    cap the tilt cannot add to it."""
+    t, target, _ = _lp_case(1.0)
+    k, h = t.size, t[1] - t[0]
+    maps = np.zeros((k, 1, 2))
+    maps[:, 0, 0] = 2.0  # one joint, turned twice as far as the x offset
+    used = np.full((k - 1, 1), 30.0)  # the upright jerk on every interval
+    env = [np.zeros((k, 1))] * 4 + [-used, used]
+    caps = (np.full(1, -9.0), np.full(1, 9.0), np.full(1, np.inf), np.full(1, np.inf), 50.0)
+    spline, _ = tilt.bounded_offsets(h, target, np.zeros((k, 1)), maps, env, caps, 0.5)
+    joint_jerk = 2.0 * spline(np.linspace(0.0, t[-1], 3001), 3)[:, 0]
+    assert np.all(joint_jerk <= 20.0 * (1 + 1e-6))  # 50 less the upright 30 upwards
+    assert np.all(joint_jerk >= -80.0 * (1 + 1e-6))  # and 50 + 30 downwards
+    assert joint_jerk.max() > 19.0  # it uses what is left
