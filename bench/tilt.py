@@ -7,7 +7,12 @@ simulated nonlinear pendulum relative to the container axis in transit (and how 
 is than upright), the residual sway, the peak and residual wave at the wall, the largest tilt,
 and how many slower re-plans the tilt needed to hold the joint limits.
 
-A second table asks how much of the swing a tilt along seed 001 eq. 13's quasi-static
+A second table gives the price of the tilt: the jerk-bounded tilt (planner.tilt.bounded_offsets)
+of the method's motion slowed by each factor (the planner takes the first factor of
+TILT_SLOWDOWNS that leaves at most TILT_RELATIVE_TARGET of the upright sway): the motion time
+against the relative sway it leaves.
+
+A third table asks how much of the swing a tilt along seed 001 eq. 13's quasi-static
 apparent gravity would leave on the upright plan's own path (a model-only figure: no IK, no
 joint check), next to the tilt that follows the linear pendulum (planner/tilt.py).
 
@@ -25,7 +30,7 @@ from dataclasses import replace
 import numpy as np
 
 from api import convert, schemas
-from planner import errors, pipeline, tilt
+from planner import defaults, errors, pipeline, tilt
 from planner.pendulum import simulate
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -40,6 +45,8 @@ CASES = (
     ("panda_transfer", "shape", "ei2"),
     ("ur5_transfer", "shape", "zvd"),
 )
+FRONTIER = (("reference", "shape", "zvd"), ("reference+pendulum", "shape", "zvd"))
+SLOWDOWNS = (1.0, 1.1, 1.15, 1.2, 1.3, 1.4, 1.5)
 
 
 def request(example: str, method: str, shaper: str, on: bool):
@@ -112,6 +119,31 @@ def main() -> None:
                 f"| {example} | {method} | {shaper} | {on} | {m.motion_time:.3f} | {ratio} | "
                 f"{m.max_relative_sway_deg:.2f} | {lower} | {m.residual_sway_deg:.3f} | {wave} | "
                 f"{m.max_tilt_deg:.1f} | {replans} | {took:.1f} |",
+                flush=True,
+            )
+    print()
+    print("The jerk-bounded tilt on the method's motion slowed by a factor:")
+    print(
+        "| example | slowed | motion [s] | / upright | relative sway [deg] | lower by | "
+        "residual [deg] |"
+    )
+    print("|---|---|---|---|---|---|---|")
+    for example, method, shaper in FRONTIER:
+        base = pipeline.plan(request(example, method, shaper, False)).metrics
+        for slow in SLOWDOWNS:
+            saved = defaults.TILT_SLOWDOWNS, defaults.TILT_RELATIVE_TARGET
+            # only this factor (and full speed, which the planner tries first), the lower kept
+            defaults.TILT_SLOWDOWNS = () if slow == 1.0 else (slow,)
+            defaults.TILT_RELATIVE_TARGET = 0.0
+            try:
+                m = pipeline.plan(request(example, method, shaper, True)).metrics
+            finally:
+                defaults.TILT_SLOWDOWNS, defaults.TILT_RELATIVE_TARGET = saved
+            print(
+                f"| {example} | {slow:.2f} | {m.motion_time:.3f} | "
+                f"{m.motion_time / base.motion_time:.2f} | {m.max_relative_sway_deg:.2f} | "
+                f"{100 * (1 - m.max_relative_sway_deg / base.max_relative_sway_deg):.1f} % | "
+                f"{m.residual_sway_deg:.3f} |",
                 flush=True,
             )
     print()

@@ -139,6 +139,7 @@ SPILL_ATTEMPTS = 3  # slower re-runs of a method whose motion would spill
 TILT_COMPENSATION_MAX_DEG = 30.0  # [deg] the compensating tilt saturates (smoothly) at this
 TILT_GRID_DT = 0.02  # [s] grid of the jerk-bounded tilt's linear program (planner.tilt)
 TILT_MAP_STEP = 0.05  # the tilt offset (sin of the angle) of its central-difference joint map
+TILT_EXCESS_WEIGHT = 1e3  # ... where a cap is passed (soft caps), the excess's price
 TILT_LIMIT_FRACTION = 0.95  # ... which plans the joints to this fraction of their limits
 TILT_BOUNDED_ATTEMPTS = 4  # ... tightening a joint's cap by its excess after each dense check
 TILT_RELATIVE_TARGET = 0.1  # the tilt aims to keep the liquid within this of its upright peak

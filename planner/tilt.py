@@ -103,7 +103,7 @@ def bounded_offsets(
     envelopes: tuple[np.ndarray, ...],
     caps: tuple[np.ndarray, ...],
     limit: float,
-) -> tuple[BSpline, float]:
+) -> tuple[BSpline, float, float]:
     """The container tilt that keeps the liquid closest to the container axis within the
     joints' limits: a linear program (scipy's HiGHS) on a uniform grid of k points, step h.
 
@@ -126,46 +126,55 @@ def bounded_offsets(
     the joints without the tilt, about each grid point and on each interval [rad/s^d], in that
     order (six arrays); caps: lower and upper positions (n,) [rad], then the velocity,
     acceleration and jerk that each of those rows may reach in magnitude, (n,) or of their
-    envelope's shape [rad/s^d] (inf: none). Returns (c as a BSpline of t [s] with values (2,), the largest
-    relative offset at the grid points)."""
+    envelope's shape [rad/s^d] (inf: none).
+
+    The caps are soft: one variable, the largest excess over them (in rad for a position, as a
+    fraction of the cap for a rate), costs TILT_EXCESS_WEIGHT times the relative offset, so
+    the program always has a solution, and where the upright motion (or the tilt it is
+    linearised about) already passes a cap it finds the tilt that passes it least. Returns (c
+    as a BSpline of t [s] with values (2,), the largest relative offset at the grid points,
+    the largest excess: 0 when every cap holds; inf and no tilt if HiGHS found no solution)."""
     k, n = q.shape
-    nv = 2 * k + 1  # control points c_x, c_y, then e
     lower, upper, *rates = caps
     rows, rhs = [], []
 
-    def add(mat, bound, box=False):
-        """Rows mat z <= bound; with ``box``, only those that the box |c| <= limit leaves
-        binding (most joints are far from most caps most of the time)."""
+    def add(mat, bound, e=0.0, scale=None):
+        """Rows mat c - e * err - scale * excess <= bound over the variables (c_x, c_y, err,
+        excess); a joint row (``scale``: its cap, the unit of the excess) only where the box
+        |c| <= limit leaves it binding (most joints are far from most caps most of the time)."""
+        bound = np.asarray(bound, dtype=float)
         keep = np.isfinite(bound)
-        if box:
+        if scale is not None:
             keep &= abs(mat).sum(axis=1).A1 * limit > bound
         keep = np.flatnonzero(keep)
         if keep.size:
-            rows.append(mat[keep])
+            extra = np.zeros((keep.size, 2))
+            extra[:, 0] = -e
+            if scale is not None:
+                extra[:, 1] = -np.broadcast_to(scale, bound.shape)[keep]
+            rows.append(sparse.hstack([mat[keep], sparse.csr_matrix(extra)]))
             rhs.append(bound[keep])
 
     # the spline's values at the grid points, (c[i-1] + 4 c[i] + c[i+1]) / 6 (c zero outside)
     value = sparse.diags([1.0, 4.0, 1.0], [-1, 0, 1], shape=(k, k)) / 6.0
-    col = sparse.csr_matrix(np.ones((k, 1)))
-    for ang in np.arange(4) * np.pi / 4:  # the relative offset within e in four directions
-        d = sparse.hstack([np.cos(ang) * value, np.sin(ang) * value])
+    for ang in np.arange(4) * np.pi / 4:  # the relative offset within err in four directions
+        d = sparse.hstack([np.cos(ang) * value, np.sin(ang) * value]).tocsr()
         proj = target @ np.array([np.cos(ang), np.sin(ang)])
-        add(sparse.hstack([-d, -col]).tocsr(), -proj)  # proj - d.c <= e
-        add(sparse.hstack([d, -col]).tocsr(), proj)  # d.c - proj <= e
+        add(-d, -proj, e=1.0)  # proj - d.c <= err
+        add(d, proj, e=1.0)  # d.c - proj <= err
 
-    def joints(weights):  # (n k, nv): per joint, the grid rows ``weights`` of maps_j c
+    def joints(weights):  # (n m, 2 k): per joint, the m rows ``weights`` of maps_j c
         return sparse.hstack(
             [
                 sparse.vstack([weights @ sparse.diags(maps[:, j, a]) for j in range(n)])
                 for a in range(2)
             ]
-            + [sparse.csr_matrix((n * weights.shape[0], 1))]
         ).tocsr()
 
     at = joints(value)
     flat = q.T.reshape(-1)
-    add(at, np.repeat(upper, k) - flat, box=True)
-    add(-at, flat - np.repeat(lower, k), box=True)
+    add(at, np.repeat(upper, k) - flat, scale=1.0)  # the excess in rad
+    add(-at, flat - np.repeat(lower, k), scale=1.0)
     stencils = (  # the control points' differences (c zero outside the grid)
         sparse.diags([-0.5, 0.5], [-1, 1], shape=(k, k)) / h,
         sparse.diags([1.0, -2.0, 1.0], [-1, 0, 1], shape=(k, k)) / h**2,
@@ -175,14 +184,14 @@ def bounded_offsets(
         low, high = envelopes[2 * d].T.reshape(-1), envelopes[2 * d + 1].T.reshape(-1)
         cap = np.broadcast_to(cap, (stencil.shape[0], n)).T.reshape(-1)
         mat = joints(stencil)
-        add(mat, cap - high, box=True)
-        add(-mat, cap + low, box=True)
-    bounds = [(-limit, limit)] * (2 * k) + [(0.0, None)]
+        add(mat, cap - high, scale=cap)  # the excess as a fraction of the cap
+        add(-mat, cap + low, scale=cap)
+    bounds = [(-limit, limit)] * (2 * k) + [(0.0, None), (0.0, None)]
     for axis in range(2):
         for i in (0, 1, 2, k - 3, k - 2, k - 1):
             bounds[axis * k + i] = (0.0, 0.0)
-    cost = np.zeros(nv)
-    cost[-1] = 1.0
+    cost = np.zeros(2 * k + 2)
+    cost[-2:] = 1.0, defaults.TILT_EXCESS_WEIGHT
     a_ub = sparse.vstack(rows).tocsc()
     res = optimize.linprog(
         cost, A_ub=a_ub, b_ub=np.concatenate(rhs), bounds=bounds, method="highs-ipm"
@@ -190,8 +199,8 @@ def bounded_offsets(
     ctrl = np.zeros((k + 2, 2))  # c[-1] .. c[k], the outer two zero
     if res.status == 0:
         ctrl[1:-1] = np.column_stack([res.x[:k], res.x[k : 2 * k]])
-        worst = float(res.x[-1])
+        worst, excess = float(res.x[-2]), float(res.x[-1])
     else:
-        worst = float(np.linalg.norm(target, axis=1).max())
+        worst, excess = float(np.linalg.norm(target, axis=1).max()), np.inf
     knots = h * (np.arange(k + 6) - 3.0)  # B_i centred on grid point i - 1
-    return BSpline(knots, ctrl, 3), worst  # extrapolated within rounding of the end
+    return BSpline(knots, ctrl, 3), worst, excess  # extrapolated within rounding of the end

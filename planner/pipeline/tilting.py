@@ -69,7 +69,7 @@ def tilted(ctx: Context, outcome: Outcome) -> tuple[Outcome, verify.Report]:
     return _verified(ctx, outcome, axes, "tilt: the container follows its liquid")
 
 
-def bounded(ctx: Context, outcome: Outcome) -> tuple[Outcome, verify.Report]:
+def bounded(ctx: Context, outcome: Outcome) -> tuple[Outcome, verify.Report] | None:
     """Tilting compensation within the joints' limits (planner.tilt.bounded_offsets): on a
     TILT_GRID_DT grid, the tilt that keeps the liquid closest to the container axis with every
     joint's velocity, acceleration and jerk within TILT_LIMIT_FRACTION of its limit (or within
@@ -78,7 +78,7 @@ def bounded(ctx: Context, outcome: Outcome) -> tuple[Outcome, verify.Report]:
     less about each horizontal axis), taken about the last program's tilt: a sequence of
     linear programs. A dense check that finds a joint over a limit tightens that joint's cap
     by the excess, up to TILT_BOUNDED_ATTEMPTS programs in all. The motion's timing is
-    unchanged. Returns (the tilted outcome, its dense report)."""
+    unchanged. Returns (the tilted outcome, its dense report), None if HiGHS finds no tilt."""
     robot, final, lim = ctx.robot, outcome.final, ctx.lim
     t_end = float(final.times[-1])
     k = max(int(math.ceil(t_end / defaults.TILT_GRID_DT)), 8)
@@ -134,7 +134,9 @@ def bounded(ctx: Context, outcome: Outcome) -> tuple[Outcome, verify.Report]:
             lim.position_upper,
             *(np.maximum(frac[d] * limits[d], own[d]) for d in range(3)),
         )
-        spline, worst = tilt.bounded_offsets(h, target, base, maps, moved, caps, bound)
+        spline, worst, excess = tilt.bounded_offsets(h, target, base, maps, moved, caps, bound)
+        if not math.isfinite(excess):
+            return None
         dense = spline(np.clip(final.times, 0.0, tc[-1]))
         up = np.sqrt(np.clip(1.0 - np.sum(dense**2, axis=1), 0.0, 1.0))
         left = 100.0 * worst / max(float(np.linalg.norm(target, axis=1).max()), 1e-12)
@@ -194,10 +196,13 @@ def run_tilted(ctx: Context, candidates: list[Candidate]) -> tuple[Outcome, list
             if time.perf_counter() > ctx.deadline:
                 break
             outcome = run_method(ctx, slowed(candidates, slow))
-        result, report = bounded(ctx, outcome)
-        if not report.ok:
+        tilted_ = bounded(ctx, outcome)
+        if tilted_ is None or not tilted_[1].ok:
             continue
+        result = tilted_[0]
         peak = _relative_peak(ctx, result.final)
+        if peak >= _relative_peak(ctx, outcome.final):
+            continue  # no room for a tilt that helps
         if best is None or peak < best[0]:
             best = (peak, slow, result)
         if peak <= defaults.TILT_RELATIVE_TARGET * upright:

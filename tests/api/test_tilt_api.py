@@ -8,8 +8,10 @@ from tests.factories import TEST_DEADLINE, seed_reference_request
 
 
 def test_a_tilted_plan_returns_the_axes_its_joints_give(client):
+    """Method "none" (the cheapest to re-plan slower: the 90 % figure of method "shape" is
+    tests/planner/test_tilt.py's)."""
     body = seed_reference_request(
-        suppression={"method": "shape", "tilt": True}, deadline=TEST_DEADLINE
+        suppression={"method": "none", "tilt": True}, deadline=TEST_DEADLINE
     )
     r = client.post("/v1/plans", json=body)
     assert r.status_code == 200, r.text
@@ -22,7 +24,7 @@ def test_a_tilted_plan_returns_the_axes_its_joints_give(client):
     tilt_deg = np.degrees(np.arccos(np.clip(axes[:, 2], -1, 1)))
     m = out["metrics"]
     assert tilt_deg.max() > 1.0 and abs(tilt_deg.max() - m["max_tilt_deg"]) < 0.5
-    assert m["max_relative_sway_deg"] < 0.1 * m["max_sway_deg"]
+    assert m["max_relative_sway_deg"] < m["max_sway_deg"]  # the tilt helps
     assert any(n.startswith("tilt: the container follows its liquid") for n in out["notes"])
 
 

@@ -157,7 +157,8 @@ def test_the_bounded_tilt_holds_its_jerk_cap_and_follows_as_closely_as_it_can(je
     exactly), zero with its first two derivatives at both ends; the relative offset at the grid
     points within the reported worst (the octagon: at most 1 / cos 22.5 deg over); the worst
     falls as the cap rises, to nearly nothing when the cap is no constraint."""
-    t, target, (spline, worst) = _lp_case(jerk)
+    t, target, (spline, worst, excess) = _lp_case(jerk)
+    assert excess == 0.0
     fine = np.linspace(0.0, t[-1], 3001)
     assert np.abs(spline(fine, 3)).max() <= jerk * (1 + 1e-6)
     for d in range(3):
@@ -182,7 +183,8 @@ def test_the_bounded_tilt_keeps_a_joint_within_the_cap_left_by_the_upright_motio
     used = np.full((k - 1, 1), 30.0)  # the upright jerk on every interval
     env = [np.zeros((k, 1))] * 4 + [-used, used]
     caps = (np.full(1, -9.0), np.full(1, 9.0), np.full(1, np.inf), np.full(1, np.inf), 50.0)
-    spline, _ = tilt.bounded_offsets(h, target, np.zeros((k, 1)), maps, env, caps, 0.5)
+    spline, _, excess = tilt.bounded_offsets(h, target, np.zeros((k, 1)), maps, env, caps, 0.5)
+    assert excess < 1e-9
     joint_jerk = 2.0 * spline(np.linspace(0.0, t[-1], 3001), 3)[:, 0]
     assert np.all(joint_jerk <= 20.0 * (1 + 1e-6))  # 50 less the upright 30 upwards
     assert np.all(joint_jerk >= -80.0 * (1 + 1e-6))  # and 50 + 30 downwards
