@@ -12,6 +12,11 @@ container (93 % less). The linear pendulum is a second-order low pass of the acc
 the axis is smooth where the path is (its third derivative is bounded by the path's jerk), which
 is what jerk-limited joints need (seed 001 notes that eq. 13 on an unfiltered path is not).
 
+That tilt turns with about the pivot's jerk over the pendulum length, many times what a
+wrist has to spare on a time-optimal path (bench/tilt_jerk.py). bounded_offsets plans instead
+the tilt that keeps the liquid closest to the axis while the joints stay within their limits:
+a linear program over a B-spline tilt, the joints moved by the tilt's first-order map.
+
 At the end of the motion the container must be upright and still: the pendulum's state there
 (zero after a shaper tuned to it, small otherwise) is removed over the last pendulum period by
 a C2 blend, so axis, rate and angular acceleration are zero at the end.

@@ -1,5 +1,6 @@
-"""Tilting compensation of a method's verified motion (seed 001 sec. 3.2), re-planned slower
-when the tilt breaks a joint limit."""
+"""Tilting compensation of a method's verified motion (seed 001 sec. 3.2): a tilt planned
+within the joints' limits on the motion as it is, or re-planned slower until the liquid stays
+close to the container axis; the tilt that follows the liquid exactly where that fails."""
 
 from __future__ import annotations
 
@@ -108,8 +109,16 @@ def bounded(ctx: Context, outcome: Outcome) -> tuple[Outcome, verify.Report] | N
         for a in range(2):
             d = np.zeros((k + 1, 2))
             d[:, a] = defaults.TILT_MAP_STEP
-            plus, minus = tilted_ik(off + d, q_off), tilted_ik(off - d, q_off)
-            maps[:, :, a] = (plus - minus) / (2.0 * defaults.TILT_MAP_STEP)
+            sides = []
+            for sign in (1.0, -1.0):  # one-sided where a joint's range ends (nlp rides them)
+                try:
+                    sides.append(tilted_ik(off + sign * d, q_off))
+                except VerificationFailed:
+                    sides.append(q_off)
+            if sides[0] is q_off and sides[1] is q_off:
+                raise VerificationFailed("tilt: the path cannot tilt either way about an axis")
+            width = (2.0 - (sides[0] is q_off) - (sides[1] is q_off)) * defaults.TILT_MAP_STEP
+            maps[:, :, a] = (sides[0] - sides[1]) / width
         return q_off - np.einsum("kjc,kc->kj", maps, off), maps
 
     # the upright motion's envelopes: about each grid point (velocity, acceleration), on each
@@ -181,8 +190,11 @@ def run_tilted(ctx: Context, candidates: list[Candidate]) -> tuple[Outcome, list
     of the method's motion re-planned from the NLP motion slowed by each of TILT_SLOWDOWNS
     (the tilt's joints then have more of their limits to spare); the first that reaches the
     target, else the one with the least relative sway. Where no bounded tilt passes the dense
-    check, the tilt that follows the liquid exactly (``tilted``), re-planned slower until it
-    holds the limits (at most TILT_ATTEMPTS times, each by at most TILT_MAX_SLOWDOWN).
+    check, and on a redundant arm (whose IK resolves each tilted path's redundancy on its own,
+    so the first-order joint map does not hold: the Panda's tilted joints reached 1.2-4.9 x
+    their acceleration limits), the tilt that follows the liquid exactly (``tilted``),
+    re-planned slower until it holds the limits (at most TILT_ATTEMPTS times, each by at most
+    TILT_MAX_SLOWDOWN).
     Returns (outcome, notes)."""
     spec = ctx.spec
     outcome = run_method(ctx, candidates)
@@ -191,12 +203,17 @@ def run_tilted(ctx: Context, candidates: list[Candidate]) -> tuple[Outcome, list
     first, upright = outcome, _relative_peak(ctx, outcome.final)
     best, notes = None, []
     slows = (1.0,) if own_timing(spec.suppression.method) else (1.0, *defaults.TILT_SLOWDOWNS)
+    if not ctx.robot.ik_seeded:  # a redundant arm's IK does not follow the map's seed
+        slows = ()
     for slow in slows:
         if slow > 1.0:
             if time.perf_counter() > ctx.deadline:
                 break
             outcome = run_method(ctx, slowed(candidates, slow))
-        tilted_ = bounded(ctx, outcome)
+        try:
+            tilted_ = bounded(ctx, outcome)
+        except VerificationFailed:  # a tilted path left the joint ranges: try the next
+            continue
         if tilted_ is None or not tilted_[1].ok:
             continue
         result = tilted_[0]
@@ -209,13 +226,19 @@ def run_tilted(ctx: Context, candidates: list[Candidate]) -> tuple[Outcome, list
             break
     if best is not None:
         peak, slow, result = best
+        target = defaults.TILT_RELATIVE_TARGET
+        text = (
+            f"tilt: the liquid stays within {math.degrees(peak):.2f} deg of the container axis "
+            f"in transit ({100 * peak / upright:.0f} % of the {math.degrees(upright):.2f} deg "
+            "of the upright motion at full speed)"
+        )
         if slow > 1.0:
-            text = (
-                f"tilt: planned again from the NLP motion {slow:.2f} x slower, where the tilt "
-                f"keeps the liquid within {math.degrees(peak):.1f} deg of the container axis "
-                f"({math.degrees(upright):.1f} deg upright at full speed)"
-            )
-            notes.append(Note("tilt_replanned", text))
+            text += f", planned again from the NLP motion {slow:.2f} x slower"
+        if peak > target * upright and len(slows) > 1:
+            text += f"; within {target:.0%} it needs a motion slower than {slows[-1]:.2f} x"
+        elif peak > target * upright:
+            text += f"; within {target:.0%} it needs a slower motion, which nlp does not re-plan"
+        notes.append(Note("tilt_replanned" if slow > 1.0 else "tilt", text))
         return result, notes
     slow, outcome = 1.0, first
     for attempt in range(defaults.TILT_ATTEMPTS + 1):
