@@ -143,7 +143,7 @@ TILT_EXCESS_WEIGHT = 1e3  # ... where a cap is passed (soft caps), the excess's 
 TILT_LIMIT_FRACTION = 0.95  # ... which plans the joints to this fraction of their limits
 TILT_BOUNDED_ATTEMPTS = 4  # ... tightening a joint's cap by its excess after each dense check
 TILT_RELATIVE_TARGET = 0.1  # the tilt aims to keep the liquid within this of its upright peak
-TILT_SLOWDOWNS = (1.1, 1.2, 1.3, 1.4, 1.5)  # ... re-planning the motion this much slower until it does
+TILT_SLOWDOWNS = (1.1, 1.2, 1.3, 1.4, 1.5)  # ... re-planning the motion this much slower
 TILT_ATTEMPTS = 4  # re-plans, each slower, of a tilted motion that breaks a joint limit
 TILT_MAX_SLOWDOWN = 1.5  # ... each at most this much slower than the one before
 

@@ -203,7 +203,7 @@ def run_tilted(ctx: Context, candidates: list[Candidate]) -> tuple[Outcome, list
     first, upright = outcome, _relative_peak(ctx, outcome.final)
     best, notes = None, []
     slows = (1.0,) if own_timing(spec.suppression.method) else (1.0, *defaults.TILT_SLOWDOWNS)
-    if not ctx.robot.ik_seeded:  # a redundant arm's IK does not follow the map's seed
+    if ctx.robot.n_joints > 6:  # a redundant arm's tilted IK does not follow the map
         slows = ()
     for slow in slows:
         if slow > 1.0:
