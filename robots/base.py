@@ -247,25 +247,24 @@ class CapsuleArm:
         """Robot.ik_batch by one ik() a pose (an arm with a batched IK overrides it)."""
         pos = np.atleast_2d(np.asarray(positions, dtype=float))
         refs = [reference] * len(pos) if reference is None or np.ndim(reference) == 1 else reference
-        q = np.full((len(pos), self.n_joints), np.nan)
-        ok = np.zeros(len(pos), dtype=bool)
-        for i, (p, yaw) in enumerate(zip(pos, np.atleast_1d(yaws), strict=True)):
-            try:
-                q[i] = self.ik(ContainerPose(p, float(yaw)), reference=refs[i])
-                ok[i] = True
-            except UnreachableError:
-                pass
-        return q, ok
+        return self._one_by_one(
+            pos, np.atleast_1d(yaws), refs, np.full((len(pos), self.n_joints), np.nan)
+        )
 
     def ik_near(
         self, positions: np.ndarray, yaws: np.ndarray, references: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
         """Robot.ik_near by one ik() a pose (an arm with a batched IK overrides it)."""
-        q = np.array(references, dtype=float)
+        refs = np.array(references, dtype=float)
+        return self._one_by_one(positions, yaws, refs, refs.copy())
+
+    def _one_by_one(self, positions, yaws, references, q: np.ndarray):
+        """ik() of each pose from its reference into q (m, n_joints), left as it is where the
+        pose is not reached: (q, ok (m,))."""
         ok = np.zeros(len(q), dtype=bool)
         for i, (p, yaw) in enumerate(zip(positions, yaws, strict=True)):
             try:
-                q[i] = self.ik(ContainerPose(p, float(yaw)), reference=q[i])
+                q[i] = self.ik(ContainerPose(p, float(yaw)), reference=references[i])
                 ok[i] = True
             except UnreachableError:
                 pass
