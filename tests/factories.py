@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import pathlib
 
 import numpy as np
 
@@ -39,6 +40,32 @@ def seed_reference_request(**overrides) -> dict:
     }
     req.update(overrides)
     return req
+
+
+def scara_urdf() -> str:
+    """tests/data/scara.urdf: a four-joint SCARA (a slide among them) of collision cylinders."""
+    return (pathlib.Path(__file__).parent / "data" / "scara.urdf").read_text()
+
+
+def scara_request(**robot_overrides) -> dict:
+    """A request with its own robot, the SCARA, from its URDF (``robot_overrides`` change the
+    robot's fields)."""
+    robot = {
+        "urdf": scara_urdf(),
+        "name": "scara",
+        "base_frame": "base_link",
+        "tool_frame": "flange",
+        "mount": {"xyz": [0.0, 0.0, -0.15]},
+        "reference": [0.3, 0.6, 0.1, 0.0],
+    }
+    robot.update(robot_overrides)
+    return {
+        "robot": robot,
+        "start": {"position": [0.5, -0.3, 0.3], "yaw": 0.0},
+        "goal": {"position": [0.3, 0.5, 0.35], "yaw": 1.0},
+        "suppression": {"method": "shape"},
+        "deadline": TEST_DEADLINE,
+    }
 
 
 def seed_reference_spec(**overrides):

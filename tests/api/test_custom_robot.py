@@ -1,39 +1,18 @@
 """A request's own robot from its URDF (issue 16): planned, cached by its description, and
 refused with invalid_robot naming the element when it cannot be used."""
 
-import pathlib
-
 import pytest
 
 from robots import registry
-from tests.factories import TEST_DEADLINE
+from tests.factories import scara_request, scara_urdf
 
-SCARA = (pathlib.Path(__file__).parents[1] / "data" / "scara.urdf").read_text()
-
-
-def _scara(**overrides):
-    robot = {
-        "urdf": SCARA,
-        "name": "scara",
-        "base_frame": "base_link",
-        "tool_frame": "flange",
-        "mount": {"xyz": [0.0, 0.0, -0.15]},
-        "reference": [0.3, 0.6, 0.1, 0.0],
-    }
-    robot.update(overrides)
-    return {
-        "robot": robot,
-        "start": {"position": [0.5, -0.3, 0.3], "yaw": 0.0},
-        "goal": {"position": [0.3, 0.5, 0.35], "yaw": 1.0},
-        "suppression": {"method": "shape"},
-        "deadline": TEST_DEADLINE,
-    }
+SCARA = scara_urdf()
 
 
 def test_a_scara_from_its_urdf_plans_and_its_nlp_is_kept(client):
     """Four joints (a slide among them), capsules fitted to its collision cylinders; the second
     request of the same description reuses the loaded robot and its NLP."""
-    first = client.post("/v1/plans", json=_scara())
+    first = client.post("/v1/plans", json=scara_request())
     assert first.status_code == 200, first.text
     body = first.json()
     assert body["trajectory"]["joint_names"] == ["shoulder", "elbow", "slide", "wrist"]
@@ -43,7 +22,7 @@ def test_a_scara_from_its_urdf_plans_and_its_nlp_is_kept(client):
     m = body["metrics"]
     assert m["max_velocity_ratio"] <= 1 + 1e-6 and m["max_tilt_deg"] < 1e-6
     assert m["residual_sway_deg"] < 0.05 * m["residual_sway_unshaped_deg"]
-    second = client.post("/v1/plans", json=_scara())
+    second = client.post("/v1/plans", json=scara_request())
     assert second.status_code == 200
     again = second.json()
     assert again["solver"]["cache_hit"] and not any("loaded" in n for n in again["notes"])
@@ -61,7 +40,7 @@ def test_a_scara_from_its_urdf_plans_and_its_nlp_is_kept(client):
     ],
 )
 def test_unusable_robots_are_422_invalid_robot(client, overrides, element):
-    r = client.post("/v1/plans", json=_scara(**overrides))
+    r = client.post("/v1/plans", json=scara_request(**overrides))
     assert r.status_code == 422, r.text
     err = r.json()["error"]
     assert err["code"] == "invalid_robot" and err["message"].startswith(element), err
@@ -71,7 +50,7 @@ def test_meshes_cannot_come_with_a_request_so_capsules_are_asked_for(client):
     ur5 = (registry.example_robot_data() / "robots/ur_description/urdf/ur5_robot.urdf").read_text()
     r = client.post(
         "/v1/plans",
-        json=_scara(urdf=ur5, tool_frame="tool0", reference=None, jerk_limits=[50.0] * 6),
+        json=scara_request(urdf=ur5, tool_frame="tool0", reference=None, jerk_limits=[50.0] * 6),
     )
     assert r.status_code == 422
     err = r.json()["error"]

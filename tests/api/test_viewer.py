@@ -2,6 +2,7 @@
 real server: it loads without a console error, plans the reference example, shows the API's own
 motion time and residual, animates, and draws something."""
 
+import json
 import os
 import shutil
 import sys
@@ -10,6 +11,7 @@ import httpx
 import pytest
 
 from tests.api.test_server import ROOT, start_server, stop
+from tests.factories import scara_request
 
 CHROMIUM = os.environ.get("SLOSH_CHROMIUM") or shutil.which("chromium")
 
@@ -65,14 +67,10 @@ def test_the_viewer_plans_the_reference_example_and_animates_it():
             assert before != after  # the drawn arm moved between two frames
             shot = page.screenshot()
             assert len(shot) > 20_000  # a PNG of a blank page is a few kB
-            # another robot: the page draws whatever capsules the API returns
+            # another robot: the page draws whatever capsules the API returns (a request's own
+            # four-joint SCARA: its NLPs build in a few seconds, a built-in arm's in 20-30 s)
             page.click("#play")  # pause
-            page.select_option("#examples", "panda_transfer")
-            page.evaluate(  # its first plan builds the Panda's NLPs: more than the default 10 s
-                "(() => { const t = document.getElementById('request');"
-                " const r = JSON.parse(t.value); r.deadline = 90;"
-                " t.value = JSON.stringify(r); })()"
-            )
+            page.fill("#request", json.dumps({**scara_request(), "deadline": 90}))
             page.click("#plan")
             page.wait_for_function(
                 "document.getElementById('status').textContent.startsWith('planned') ||"
@@ -80,7 +78,7 @@ def test_the_viewer_plans_the_reference_example_and_animates_it():
                 timeout=180_000,
             )
             assert page.get_attribute("#status", "class") != "error", page.inner_text("#status")
-            assert page.evaluate("window.viewerState.plan.trajectory.joint_names.length") == 7
+            assert page.evaluate("window.viewerState.plan.trajectory.joint_names.length") == 4
             got = page.evaluate("window.viewerState.plan.metrics.motion_time")
             assert page.inner_text("#motion-time") == f"{got:.3f}"
             assert _ink(page, "scene") > 2000
