@@ -11,6 +11,7 @@ from planner import defaults, pipeline, runtime
 from planner.library import Entry, Library, key
 from planner.slosh import Container
 from planner.spec import Suppression
+from robots import registry
 from robots.base import ContainerPose
 from tests.factories import seed_reference_spec
 
@@ -121,8 +122,11 @@ def test_a_near_repeat_warm_starts_and_is_as_good_as_a_cold_plan():
     assert "warm_start" not in [n.kind for n in cold.notes]
     assert m.motion_time <= 1.01 * cold.metrics.motion_time
     assert m.residual_sway_deg <= 1.25 * cold.metrics.residual_sway_deg
-    far = pipeline.plan(_moved_goal(spec, -0.3, 0.3))
-    assert "warm_start" not in [n.kind for n in far.notes]
+    far = _moved_goal(spec, -0.3, 0.3)  # the library's own lookup, not a fourth plan
+    robot = registry.get("pa10")
+    q0 = robot.ik(far.start)
+    assert rt.library.near(key(robot, far), q0, robot.ik(far.goal, reference=q0)) is None
+    assert rt.library.near(key(robot, near), cold.q[0], cold.q[-1]) is not None
 
 
 @pytest.mark.slow
