@@ -218,7 +218,7 @@ def run_tilted(ctx: Context, candidates: list[Candidate]) -> tuple[Outcome, list
             continue
         result = tilted_[0]
         peak = _relative_peak(ctx, result.final)
-        if peak >= _relative_peak(ctx, outcome.final):
+        if peak >= (upright if slow == 1.0 else _relative_peak(ctx, outcome.final)):
             continue  # no room for a tilt that helps
         if best is None or peak < best[0]:
             best = (peak, slow, result)
