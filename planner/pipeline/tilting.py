@@ -194,22 +194,35 @@ def run_tilted(ctx: Context, candidates: list[Candidate]) -> tuple[Outcome, list
     so the first-order joint map does not hold: the Panda's tilted joints reached 1.2-4.9 x
     their acceleration limits), the tilt that follows the liquid exactly (``tilted``),
     re-planned slower until it holds the limits (at most TILT_ATTEMPTS times, each by at most
-    TILT_MAX_SLOWDOWN).
-    Returns (outcome, notes)."""
+    TILT_MAX_SLOWDOWN). With a verified tilt in hand, a re-plan that would not end before
+    the deadline (taking as long as the one before) is not started, and one the deadline stops
+    is dropped: the tilt in hand comes back, its note saying that a longer deadline would
+    give a closer one. Returns (outcome, notes)."""
     spec = ctx.spec
+    began = time.perf_counter()
     outcome = run_method(ctx, candidates)
     if not spec.suppression.tilt:
         return outcome, []
     first, upright = outcome, _relative_peak(ctx, outcome.final)
-    best, notes = None, []
+    best, notes, cut = None, [], None
     slows = (1.0,) if own_timing(spec.suppression.method) else (1.0, *defaults.TILT_SLOWDOWNS)
     if ctx.robot.n_joints > 6:  # a redundant arm's tilted IK does not follow the map
         slows = ()
     for slow in slows:
         if slow > 1.0:
-            if time.perf_counter() > ctx.deadline:
+            now = time.perf_counter()
+            # with a tilt in hand, no re-plan that the deadline would cut (as long as the last)
+            if now > ctx.deadline or (best is not None and 2 * now - began > ctx.deadline):
+                cut = slow
                 break
-            outcome = run_method(ctx, slowed(candidates, slow))
+            began = now
+            try:
+                outcome = run_method(ctx, slowed(candidates, slow))
+            except DeadlineExceeded:
+                if best is None:
+                    raise
+                cut = slow
+                break
         try:
             tilted_ = bounded(ctx, outcome)
         except VerificationFailed:  # a tilted path left the joint ranges: try the next
@@ -234,7 +247,12 @@ def run_tilted(ctx: Context, candidates: list[Candidate]) -> tuple[Outcome, list
         )
         if slow > 1.0:
             text += f", planned again from the NLP motion {slow:.2f} x slower"
-        if peak > target * upright and len(slows) > 1:
+        if peak > target * upright and cut is not None:
+            text += (
+                f"; the {spec.deadline:.0f} s deadline left no time to plan it {cut:.2f} x "
+                f"slower: send a longer deadline for a tilt within {target:.0%}"
+            )
+        elif peak > target * upright and len(slows) > 1:
             text += f"; within {target:.0%} it needs a motion slower than {slows[-1]:.2f} x"
         elif peak > target * upright:
             text += f"; within {target:.0%} it needs a slower motion, which nlp does not re-plan"
