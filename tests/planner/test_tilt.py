@@ -189,3 +189,30 @@ def test_the_bounded_tilt_keeps_a_joint_within_the_cap_left_by_the_upright_motio
     assert np.all(joint_jerk <= 20.0 * (1 + 1e-6))  # 50 less the upright 30 upwards
     assert np.all(joint_jerk >= -80.0 * (1 + 1e-6))  # and 50 + 30 downwards
     assert joint_jerk.max() > 19.0  # it uses what is left
+
+
+@pytest.mark.slow
+def test_a_deadline_during_the_slower_re_plans_keeps_the_tilt_in_hand(monkeypatch):
+    """The deadline stops the first slower re-plan (its run_method raises as a deadline would):
+    the full-speed bounded tilt comes back, verified, its note saying a longer deadline gives
+    a closer one."""
+    from planner.errors import DeadlineExceeded
+    from planner.pipeline import tilting
+
+    real, calls = tilting.run_method, []
+
+    def cut(ctx, candidates):
+        calls.append(len(calls))
+        if len(calls) > 1:
+            raise DeadlineExceeded("stopped by the test's deadline")
+        return real(ctx, candidates)
+
+    monkeypatch.setattr(tilting, "run_method", cut)
+    spec = seed_reference_spec(liquid=SEED_CUP, suppression=Suppression("shape", tilt=True))
+    r = pipeline.plan(spec)
+    assert len(calls) == 2  # the method at full speed, then the re-plan the deadline stopped
+    assert r.metrics.max_relative_sway_deg < r.metrics.max_sway_deg
+    assert r.metrics.max_tilt_deg > 1.0
+    assert r.metrics.max_velocity_ratio <= 1.0 + 1e-6 and r.metrics.max_jerk_ratio <= 1.0 + 1e-6
+    (note,) = [n for n in r.notes if n.text.startswith("tilt: the liquid stays within")]
+    assert "send a longer deadline" in note.text and note.kind == "tilt"
