@@ -7,7 +7,8 @@ COPY pyproject.toml README.md ./
 COPY planner ./planner
 COPY robots ./robots
 COPY api ./api
-# the same install command as tests/api/test_server.py::test_docker_install_command_in_a_fresh_venv
+# the install that tests/api/test_server.py::test_docker_install_command_in_a_fresh_venv repeats
+# (there with --no-compile: the byte-compiled dependencies only speed up the image's start)
 RUN pip install --no-cache-dir . && useradd --create-home --uid 10001 planner
 USER planner
 WORKDIR /home/planner

@@ -148,3 +148,36 @@ def random_scene_2_spec(**overrides):
     )
     fields.update(overrides)
     return PlanSpec(**fields)
+
+
+def random_scene_38_spec(**overrides):
+    """Scene 38 of ``bench/scenes.py random`` (seed 1938), a low box of two capsules between
+    start and goal, the seed pendulum, method "shape": the NLP's motion verifies, its shaped
+    path swings joint E1 out of its range, and the re-solve for it fails."""
+    from planner.geometry import Capsule
+    from planner.spec import PlanSpec, Suppression
+    from robots.base import ContainerPose
+
+    z = 0.09816497
+    fields = dict(
+        robot="pa10",
+        start=ContainerPose(np.array([-0.18842266, 0.52170043, 0.32542861]), 2.140995656163593),
+        goal=ContainerPose(np.array([-0.54576797, -0.48071065, 0.26625561]), 3.8369325469198214),
+        obstacles=(
+            Capsule(
+                np.array([-0.62903324, 0.13208265, z]),
+                np.array([-0.61095069, -0.19966949, z]),
+                0.04,
+            ),
+            Capsule(
+                np.array([-0.70891467, 0.12772862, z]),
+                np.array([-0.69083211, -0.20402353, z]),
+                0.04,
+            ),
+        ),
+        liquid=SEED_PENDULUM,
+        suppression=Suppression("shape"),
+        deadline=120.0,
+    )
+    fields.update(overrides)
+    return PlanSpec(**fields)

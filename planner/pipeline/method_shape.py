@@ -21,6 +21,7 @@ from planner import (
     verify,
 )
 from planner.errors import (
+    SolverFailed,
     VerificationFailed,
 )
 from planner.notes import Note, path_fault
@@ -468,10 +469,37 @@ def _warm_repair(
     return _timing_found(traj, timed, f", from its guess; {why}"), None
 
 
+def slowed_clear(robot, traj, spec, lim, dt, trans, rot, stretch: float, deadline: float):
+    """The NLP motion ``traj`` slowed uniformly beyond ``stretch`` (by SHAPED_SLOWDOWNS, to at
+    most MAX_UNIFORM_STRETCH) until its shaped path keeps clear and inside the joint ranges:
+    the repair of a geometric fault of the shaping when the re-solve for it fails. Shaping
+    averages the path over the shaper's duration, so the shaped path strays from the NLP's
+    (which keeps its margin) by about its acceleration times the shaper's variance, which a
+    slow-down cuts faster than it slows (the reference case: 71 mm, 26 mm 2 x slower;
+    tests/planner/test_pipeline.py). Random scene 38 of bench/scenes.py plans this way.
+    Returns (stretch, shaped motion, its dense report) once no geometric fault is left (a limit
+    may be), else None."""
+    for factor in defaults.SHAPED_SLOWDOWNS:
+        k = stretch * factor
+        if k > defaults.MAX_UNIFORM_STRETCH + 1e-9 or time.perf_counter() > deadline:
+            return None
+        slow = np.full(int(round(traj.duration / dt)) + 1, k)
+        unshaped = derivatives(spline.warped(traj, slow, dt, spec.sample_period), dt)
+        try:
+            final = post_shape(robot, unshaped, spec, dt, trans, rot)
+        except VerificationFailed:  # still out of a joint's range: slower again
+            continue
+        report = dense_check(robot, final, spec, lim)
+        if not geometric(report):
+            return k, final, report
+    return None
+
+
 def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
     """Methods "shape" and "none" on one NLP solution, verified; repaired when it fails. A joint
     too fast after shaping re-times the unshaped motion (repair_shaped; a uniform slow-down if
-    that finds nothing); lost clearance re-solves the NLP with a larger margin."""
+    that finds nothing); lost clearance re-solves the NLP with a larger margin, and where that
+    solve fails, slows the NLP motion until its shaped path keeps clear (slowed_clear)."""
     robot, q0, qf, spec, lim, pend, dt, deadline = ctx.parts
     notes = (
         [] if cand.name == "straight" else [Note("initial_guess", f"initial guess: {cand.name}")]
@@ -544,9 +572,26 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
             text = f"repair {attempt + 1}: slowed the NLP motion uniformly by {stretch:.3f}"
             notes.append(Note("slowed", text, faults))
         else:
-            used, how = _resolve_limits(robot, used, faults, report, unshaped)
-            traj = resolve_with(robot, q0, qf, spec, used, traj, deadline, ctx.rt)
-            stretch = 1.0
+            tighter, how = _resolve_limits(robot, used, faults, report, unshaped)
+            try:
+                traj = resolve_with(robot, q0, qf, spec, tighter, traj, deadline, ctx.rt)
+            except SolverFailed as e:
+                slowed = None
+                if shaping_on:
+                    slowed = slowed_clear(robot, traj, spec, lim, dt, trans, rot, stretch, deadline)
+                if slowed is None:
+                    raise
+                stretch, final, report = slowed
+                text = (
+                    f"repair {attempt + 1}: the re-solve with {how} failed ({e}); slowed the NLP "
+                    f"motion uniformly by {stretch:.3f} instead, so that its shaped path strays "
+                    "less from the NLP's"
+                )
+                notes.append(Note("slowed", text, faults))
+                if report.ok:
+                    return Outcome(cand, final, original, report, tuple(notes))
+                continue  # a limit left over: the uniform slow-down above on the next attempt
+            used, stretch = tighter, 1.0
             notes.append(Note("resolved", f"repair {attempt + 1}: re-solved with {how}", faults))
     raise VerificationFailed(
         f"no verified trajectory after {attempt} repair{'' if attempt == 1 else 's'}: "

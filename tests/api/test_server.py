@@ -103,7 +103,9 @@ def test_docker_install_command_in_a_fresh_venv(tmp_path):
     venv = tmp_path / "venv"
     subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True)
     py = str(venv / "bin" / "python")
-    subprocess.run([py, "-m", "pip", "install", "--quiet", str(ROOT)], check=True, timeout=1200)
+    # --no-compile: byte-compiling numpy, scipy and casadi is not what is tested (54 -> 39 s)
+    pip = [py, "-m", "pip", "install", "--quiet", "--no-compile", str(ROOT)]
+    subprocess.run(pip, check=True, timeout=1200)
     run_dir = tmp_path / "run"
     run_dir.mkdir()
     proc, url = start_server(py, run_dir, {"SLOSH_WARMUP": "0"})

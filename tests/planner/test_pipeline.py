@@ -15,6 +15,7 @@ from tests.factories import (
     SEED_PENDULUM,
     post_near_start_spec,
     random_scene_2_spec,
+    random_scene_38_spec,
     seed_reference_spec,
     two_posts_spec,
 )
@@ -162,6 +163,48 @@ def test_a_shaped_motion_that_needs_a_large_slow_down_is_refused():
     limit = r"only a [\d.]+ x slow-down would hold the limits \(at most 2.0 x is tried\)"
     with pytest.raises(errors.VerificationFailed, match=limit):
         pipeline.plan(spec)
+
+
+@pytest.mark.slow
+def test_a_shaped_path_no_re_solve_mends_is_slowed_until_it_keeps_inside():
+    """Random scene 38 was a 422 verification_failed: the NLP's motion verifies, the shaped path
+    swings E1 past -137 deg, and the re-solve with E1's bound moved inside stops at IPOPT's
+    iteration limit. Now the NLP motion is slowed uniformly until its shaped path keeps inside
+    (the shaping strays less from a slower path), and that motion is verified."""
+    result = pipeline.plan(random_scene_38_spec())
+    slowed = [n for n in result.notes if n.kind == "slowed" and "re-solve" in n.text]
+    assert slowed and slowed[0].faults, [str(n) for n in result.notes]
+    m = result.metrics
+    assert m.min_clearance >= 0.0 and m.max_tilt_deg <= 1.0
+    assert m.max_velocity_ratio <= 1.0 + 1e-6 and m.max_jerk_ratio <= 1.0 + 1e-6
+    assert m.residual_sway_deg <= 0.05 * m.residual_sway_unshaped_deg
+
+
+def test_the_shaped_path_strays_less_from_a_slower_motion():
+    """What slowed_clear relies on: shaping averages the container's path over the shaper's
+    duration, so its distance from the NLP's path falls faster than the slow-down (the
+    reference case: 71 mm at full speed, 26 mm 2 x slower)."""
+    from planner import spline, verify
+    from planner.pipeline.checks import derivatives
+    from planner.pipeline.method_shape import post_shape, shapers_for
+
+    spec = seed_reference_spec(suppression=Suppression("shape"))
+    robot = robots.get("pa10")
+    lim = pipeline.limits_of(robot, spec)
+    q0, qf = pipeline.endpoints(robot, spec, lim)
+    traj = pipeline.solve_nlp(robot, q0, qf, spec, lim, deadline=math.inf)[0].solution.trajectory
+    dt = 0.002
+    trans, rot = shapers_for(robot, spec, SEED_PENDULUM, verify.Samples.of_spline(traj, dt))
+    strays = []
+    for k in (1.0, 1.5, 2.0):
+        slow = np.full(int(round(traj.duration / dt)) + 1, k)
+        unshaped = derivatives(spline.warped(traj, slow, dt, spec.sample_period), dt)
+        shaped = post_shape(robot, unshaped, spec, dt, trans, rot)
+        p_u = robot.fk(unshaped.q).container_position
+        p_s = robot.fk(shaped.q).container_position
+        strays.append(np.linalg.norm(p_s[:, None] - p_u[None], axis=2).min(axis=1).max())
+    assert strays[0] > 0.02  # the premise: shaping moves this path by centimetres
+    assert strays[1] < strays[0] / 1.5 and strays[2] < strays[0] / 2.0
 
 
 def test_a_plan_whose_nlp_tilts_between_samples_is_returned_verified():
