@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 import time
 from dataclasses import replace
+from functools import partial
 
 import numpy as np
 
@@ -495,11 +496,51 @@ def slowed_clear(robot, traj, spec, lim, dt, trans, rot, stretch: float, deadlin
     return None
 
 
+class LastResort(VerificationFailed):
+    """No verified motion from this candidate, but ``slowed()`` may give one: a slower motion
+    that run_method takes only when no candidate verified (the slow-down costs motion time, and
+    the time it takes is then taken from no faster candidate)."""
+
+    def __init__(self, message: str, slowed):
+        super().__init__(message)
+        self.slowed = slowed
+
+
+def _slowed_outcome(ctx: Context, cand, original, traj, trans, rot, stretch, notes):
+    """The Outcome of the NLP motion ``traj`` slowed uniformly until its shaped path keeps clear
+    and in range (slowed_clear), and further when a limit is left over; None if none verifies
+    within MAX_UNIFORM_STRETCH."""
+    robot, _, _, spec, lim, _, dt, deadline = ctx.parts
+    found = slowed_clear(robot, traj, spec, lim, dt, trans, rot, stretch, deadline)
+    if found is None:
+        return None
+    k, final, report = found
+    for _ in range(2):  # a velocity or jerk limit left: the uniform slow-down it needs
+        if report.ok:
+            break
+        k *= uniform_need(report)
+        if k > defaults.MAX_UNIFORM_STRETCH or time.perf_counter() > deadline:
+            return None
+        slow = np.full(int(round(traj.duration / dt)) + 1, k)
+        unshaped = derivatives(spline.warped(traj, slow, dt, spec.sample_period), dt)
+        final = post_shape(robot, unshaped, spec, dt, trans, rot)
+        report = dense_check(robot, final, spec, lim)
+    if not report.ok:
+        return None
+    last = notes[-1]
+    text = (
+        f"{last.text}; no other candidate verified, so the NLP motion was slowed uniformly by "
+        f"{k:.3f}: its shaped path strays less from the NLP's"
+    )
+    notes = (*notes[:-1], Note("slowed", text, last.faults))
+    return Outcome(cand, final, original, report, notes)
+
+
 def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
     """Methods "shape" and "none" on one NLP solution, verified; repaired when it fails. A joint
     too fast after shaping re-times the unshaped motion (repair_shaped; a uniform slow-down if
     that finds nothing); lost clearance re-solves the NLP with a larger margin, and where that
-    solve fails, slows the NLP motion until its shaped path keeps clear (slowed_clear)."""
+    solve fails, a LastResort: the NLP motion slowed until its shaped path keeps clear."""
     robot, q0, qf, spec, lim, pend, dt, deadline = ctx.parts
     notes = (
         [] if cand.name == "straight" else [Note("initial_guess", f"initial guess: {cand.name}")]
@@ -576,21 +617,12 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
             try:
                 traj = resolve_with(robot, q0, qf, spec, tighter, traj, deadline, ctx.rt)
             except SolverFailed as e:
-                slowed = None
-                if shaping_on:
-                    slowed = slowed_clear(robot, traj, spec, lim, dt, trans, rot, stretch, deadline)
-                if slowed is None:
+                if not shaping_on:
                     raise
-                stretch, final, report = slowed
-                text = (
-                    f"repair {attempt + 1}: the re-solve with {how} failed ({e}); slowed the NLP "
-                    f"motion uniformly by {stretch:.3f} instead, so that its shaped path strays "
-                    "less from the NLP's"
-                )
-                notes.append(Note("slowed", text, faults))
-                if report.ok:
-                    return Outcome(cand, final, original, report, tuple(notes))
-                continue  # a limit left over: the uniform slow-down above on the next attempt
+                why = f"repair {attempt + 1}: the re-solve with {how} failed ({e})"
+                slower = (traj, trans, rot, stretch, [*notes, Note("slowed", why, faults)])
+                resort = partial(_slowed_outcome, ctx, cand, original, *slower)
+                raise LastResort(str(e), resort) from e
             used, stretch = tighter, 1.0
             notes.append(Note("resolved", f"repair {attempt + 1}: re-solved with {how}", faults))
     raise VerificationFailed(

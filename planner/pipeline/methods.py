@@ -66,7 +66,7 @@ def run_method(ctx: Context, candidates: list[Candidate]) -> Outcome:
     if spec.suppression.method == "auto":
         return run_auto(ctx, candidates)
     method = REGISTRY[spec.suppression.method]
-    outcome, errors = None, []
+    outcome, errors, resorts = None, [], []
     for cand in candidates[: method.candidates]:
         given_up(ctx.cancel)
         if outcome is not None and time.perf_counter() > deadline:
@@ -75,12 +75,19 @@ def run_method(ctx: Context, candidates: list[Candidate]) -> Outcome:
             result = method.suppress(ctx, cand)
         except (VerificationFailed, SolverFailed) as e:
             errors.append(f"{cand.name}: {e}")
+            resorts += [e.slowed] if isinstance(e, method_shape.LastResort) else []
             continue
         except DeadlineExceeded as e:  # a verified motion of an earlier candidate still counts
             errors.append(f"{cand.name}: {e}")
             break
         if outcome is None or result.final.times[-1] < outcome.final.times[-1]:
             outcome = result
+    for slowed in resorts if outcome is None else ():  # only when no candidate verified
+        if time.perf_counter() > deadline:
+            break
+        outcome = slowed()
+        if outcome is not None:
+            break
     if outcome is None:
         if time.perf_counter() > deadline:  # a solve stopped there: out of time, not infeasible
             raise DeadlineExceeded(
