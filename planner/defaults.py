@@ -129,7 +129,8 @@ SHAPE_TIMING_MUMPS_ORDER = 6  # QAMD: it solves 2.3 x faster than with MUMPS's d
 SHAPE_TIMING_SOLVE_BUDGET = 2.0  # [s] it is tried only with this much of the deadline left
 SHAPE_TIMING_BUILD_BUDGET = 5.0  # [s] ... and this much more when it is not built yet
 MAX_UNIFORM_STRETCH = 2.0  # a shaped motion that needs a larger uniform slow-down is refused
-SHAPED_SLOWDOWNS = (1.1, 1.2, 1.35, 1.5, 1.7, 2.0)  # tried when a re-solve for clearance fails
+SHAPED_SLOWDOWNS = (1.1, 1.2, 1.35, 1.5, 1.7, 2.0)  # tried when a shaping re-solve fails ...
+SHAPED_SLOWDOWN_BISECTIONS = 2  # ... then the step to the first that passes halved this often
 
 # spill check (planner/spill.py, issue 17)
 SPILL_MARGIN = 0.003  # [m] the wave at the wall keeps this far below the rim

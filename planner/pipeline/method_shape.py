@@ -479,21 +479,39 @@ def slowed_clear(robot, traj, spec, lim, dt, trans, rot, stretch: float, deadlin
     slow-down cuts faster than it slows (the reference case: 71 mm, 26 mm 2 x slower;
     tests/planner/test_pipeline.py). Random scene 38 of bench/scenes.py plans this way.
     Returns (stretch, shaped motion, its dense report) once no geometric fault is left (a limit
-    may be), else None."""
-    for factor in defaults.SHAPED_SLOWDOWNS:
-        k = stretch * factor
-        if k > defaults.MAX_UNIFORM_STRETCH + 1e-9 or time.perf_counter() > deadline:
-            return None
+    may be), else None; the slow-down is then narrowed by SHAPED_SLOWDOWN_BISECTIONS halvings
+    of the step from the last one that failed."""
+
+    def shaped_at(k):
         slow = np.full(int(round(traj.duration / dt)) + 1, k)
         unshaped = derivatives(spline.warped(traj, slow, dt, spec.sample_period), dt)
         try:
             final = post_shape(robot, unshaped, spec, dt, trans, rot)
-        except VerificationFailed:  # still out of a joint's range: slower again
-            continue
+        except VerificationFailed:  # still out of a joint's range
+            return None
         report = dense_check(robot, final, spec, lim)
-        if not geometric(report):
-            return k, final, report
-    return None
+        return None if geometric(report) else (k, final, report)
+
+    failed, found = stretch, None
+    for factor in defaults.SHAPED_SLOWDOWNS:
+        k = stretch * factor
+        if k > defaults.MAX_UNIFORM_STRETCH + 1e-9 or time.perf_counter() > deadline:
+            return None
+        found = shaped_at(k)
+        if found is not None:
+            break
+        failed = k
+    if found is None:
+        return None
+    for _ in range(defaults.SHAPED_SLOWDOWN_BISECTIONS):
+        if time.perf_counter() > deadline:
+            break
+        closer = shaped_at(0.5 * (failed + found[0]))
+        if closer is None:
+            failed = 0.5 * (failed + found[0])
+        else:
+            found = closer
+    return found
 
 
 class LastResort(VerificationFailed):
