@@ -470,6 +470,13 @@ def _warm_repair(
     return _timing_found(traj, timed, f", from its guess; {why}"), None
 
 
+def slowed_down(traj, k: float, dt: float, spec: PlanSpec) -> verify.Samples:
+    """The NLP motion ``traj`` slowed uniformly by ``k`` (its clock k x longer), sampled every
+    ``dt`` [s] with its derivatives."""
+    slow = np.full(int(round(traj.duration / dt)) + 1, k)
+    return derivatives(spline.warped(traj, slow, dt, spec.sample_period), dt)
+
+
 def slowed_clear(robot, traj, spec, lim, dt, trans, rot, stretch: float, deadline: float):
     """The NLP motion ``traj`` slowed uniformly beyond ``stretch`` (by SHAPED_SLOWDOWNS, to at
     most MAX_UNIFORM_STRETCH) until its shaped path keeps clear and inside the joint ranges:
@@ -483,10 +490,8 @@ def slowed_clear(robot, traj, spec, lim, dt, trans, rot, stretch: float, deadlin
     of the step from the last one that failed."""
 
     def shaped_at(k):
-        slow = np.full(int(round(traj.duration / dt)) + 1, k)
-        unshaped = derivatives(spline.warped(traj, slow, dt, spec.sample_period), dt)
         try:
-            final = post_shape(robot, unshaped, spec, dt, trans, rot)
+            final = post_shape(robot, slowed_down(traj, k, dt, spec), spec, dt, trans, rot)
         except VerificationFailed:  # still out of a joint's range
             return None
         report = dense_check(robot, final, spec, lim)
@@ -539,9 +544,10 @@ def _slowed_outcome(ctx: Context, cand, original, traj, trans, rot, stretch, not
         k *= uniform_need(report)
         if k > defaults.MAX_UNIFORM_STRETCH or time.perf_counter() > deadline:
             return None
-        slow = np.full(int(round(traj.duration / dt)) + 1, k)
-        unshaped = derivatives(spline.warped(traj, slow, dt, spec.sample_period), dt)
-        final = post_shape(robot, unshaped, spec, dt, trans, rot)
+        try:
+            final = post_shape(robot, slowed_down(traj, k, dt, spec), spec, dt, trans, rot)
+        except VerificationFailed:
+            return None
         report = dense_check(robot, final, spec, lim)
     if not report.ok:
         return None
@@ -581,8 +587,7 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
         elif stretch == 1.0:
             unshaped = verify.Samples.of_spline(traj.on_grid(spec.sample_period), dt)
         else:
-            slow = np.full(int(round(traj.duration / dt)) + 1, stretch)
-            unshaped = derivatives(spline.warped(traj, slow, dt, spec.sample_period), dt)
+            unshaped = slowed_down(traj, stretch, dt, spec)
         try:
             final = post_shape(robot, unshaped, spec, dt, trans, rot) if shaping_on else unshaped
             report = dense_check(robot, final, spec, lim)

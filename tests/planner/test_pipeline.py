@@ -184,9 +184,8 @@ def test_the_shaped_path_strays_less_from_a_slower_motion():
     """What slowed_clear relies on: shaping averages the container's path over the shaper's
     duration, so its distance from the NLP's path falls faster than the slow-down (the
     reference case: 71 mm at full speed, 26 mm 2 x slower)."""
-    from planner import spline, verify
-    from planner.pipeline.checks import derivatives
-    from planner.pipeline.method_shape import post_shape, shapers_for
+    from planner import verify
+    from planner.pipeline.method_shape import post_shape, shapers_for, slowed_down
 
     spec = seed_reference_spec(suppression=Suppression("shape"))
     robot = robots.get("pa10")
@@ -197,8 +196,7 @@ def test_the_shaped_path_strays_less_from_a_slower_motion():
     trans, rot = shapers_for(robot, spec, SEED_PENDULUM, verify.Samples.of_spline(traj, dt))
     strays = []
     for k in (1.0, 1.5, 2.0):
-        slow = np.full(int(round(traj.duration / dt)) + 1, k)
-        unshaped = derivatives(spline.warped(traj, slow, dt, spec.sample_period), dt)
+        unshaped = slowed_down(traj, k, dt, spec)
         shaped = post_shape(robot, unshaped, spec, dt, trans, rot)
         p_u = robot.fk(unshaped.q).container_position
         p_s = robot.fk(shaped.q).container_position
