@@ -27,7 +27,7 @@ from planner.errors import (
 )
 from planner.notes import Note, path_fault
 from planner.pendulum import Pendulum
-from planner.pipeline.candidates import given_up, resolve_with
+from planner.pipeline.candidates import given_up, resolve_with, solve_nlp
 from planner.pipeline.checks import (
     Candidate,
     Context,
@@ -529,6 +529,29 @@ class LastResort(VerificationFailed):
         self.slowed = slowed
 
 
+def _last_resort(ctx: Context, cand, original, tighter, traj, trans, rot, stretch, notes):
+    """LastResort.slowed: the slowed motion (_slowed_outcome); where no slow-down keeps the
+    shaped path clear (the NLP's own path runs at the fault, random scene 32 of
+    bench/scenes.py: E1 at its bound), the structured guesses solved afresh with the ``tighter``
+    limits the failed re-solve had, each shaped and verified as a candidate of its own."""
+    slowed = _slowed_outcome(ctx, cand, original, traj, trans, rot, stretch, notes)
+    if slowed is not None:
+        return slowed
+    robot, q0, qf, spec, _, _, _, deadline = ctx.parts
+    try:
+        fresh = solve_nlp(robot, q0, qf, spec, tighter, deadline, ctx.rt, ctx.cancel)
+    except (SolverFailed, VerificationFailed):
+        return None
+    why = Note("resolved", f"{notes[-1].text}; solved afresh from the guesses with it instead")
+    for c in fresh:
+        try:
+            out = suppress_and_verify(ctx, c)
+        except VerificationFailed:
+            continue
+        return replace(out, notes=(why, *out.notes))
+    return None
+
+
 def _slowed_outcome(ctx: Context, cand, original, traj, trans, rot, stretch, notes):
     """The Outcome of the NLP motion ``traj`` slowed uniformly until its shaped path keeps clear
     and in range (slowed_clear), and further when a limit is left over; None if none verifies
@@ -644,7 +667,7 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
                     raise
                 why = f"repair {attempt + 1}: the re-solve with {how} failed ({e})"
                 slower = (traj, trans, rot, stretch, [*notes, Note("slowed", why, faults)])
-                resort = partial(_slowed_outcome, ctx, cand, original, *slower)
+                resort = partial(_last_resort, ctx, cand, original, tighter, *slower)
                 raise LastResort(str(e), resort) from e
             used, stretch = tighter, 1.0
             notes.append(Note("resolved", f"repair {attempt + 1}: re-solved with {how}", faults))
