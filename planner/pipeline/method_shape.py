@@ -587,7 +587,8 @@ def suppress_and_verify(ctx: Context, cand: Candidate) -> Outcome:
     """Methods "shape" and "none" on one NLP solution, verified; repaired when it fails. A joint
     too fast after shaping re-times the unshaped motion (repair_shaped; a uniform slow-down if
     that finds nothing); lost clearance re-solves the NLP with a larger margin, and where that
-    solve fails, a LastResort: the NLP motion slowed until its shaped path keeps clear."""
+    solve fails, a LastResort: the NLP motion slowed until its shaped path keeps clear, or the
+    guesses solved afresh with the tighter limits."""
     robot, q0, qf, spec, lim, pend, dt, deadline = ctx.parts
     notes = (
         [] if cand.name == "straight" else [Note("initial_guess", f"initial guess: {cand.name}")]
