@@ -477,6 +477,16 @@ def slowed_down(traj, k: float, dt: float, spec: PlanSpec) -> verify.Samples:
     return derivatives(spline.warped(traj, slow, dt, spec.sample_period), dt)
 
 
+def _shaped_slowed(robot, traj, spec, lim, dt, trans, rot, k: float):
+    """(shaped motion, its dense report) of the NLP motion ``traj`` slowed by ``k``, or None
+    when the shaped path leaves a joint's range (its IK fails)."""
+    try:
+        final = post_shape(robot, slowed_down(traj, k, dt, spec), spec, dt, trans, rot)
+    except VerificationFailed:
+        return None
+    return final, dense_check(robot, final, spec, lim)
+
+
 def slowed_clear(robot, traj, spec, lim, dt, trans, rot, stretch: float, deadline: float):
     """The NLP motion ``traj`` slowed uniformly beyond ``stretch`` (by SHAPED_SLOWDOWNS, to at
     most MAX_UNIFORM_STRETCH) until its shaped path keeps clear and inside the joint ranges:
@@ -490,12 +500,8 @@ def slowed_clear(robot, traj, spec, lim, dt, trans, rot, stretch: float, deadlin
     of the step from the last one that failed."""
 
     def shaped_at(k):
-        try:
-            final = post_shape(robot, slowed_down(traj, k, dt, spec), spec, dt, trans, rot)
-        except VerificationFailed:  # still out of a joint's range
-            return None
-        report = dense_check(robot, final, spec, lim)
-        return None if geometric(report) else (k, final, report)
+        checked = _shaped_slowed(robot, traj, spec, lim, dt, trans, rot, k)
+        return None if checked is None or geometric(checked[1]) else (k, *checked)
 
     failed, found = stretch, None
     for factor in defaults.SHAPED_SLOWDOWNS:
@@ -520,17 +526,17 @@ def slowed_clear(robot, traj, spec, lim, dt, trans, rot, stretch: float, deadlin
 
 
 class LastResort(VerificationFailed):
-    """No verified motion from this candidate, but ``slowed()`` may give one: a slower motion
-    that run_method takes only when no candidate verified (the slow-down costs motion time, and
-    the time it takes is then taken from no faster candidate)."""
+    """No verified motion from this candidate, but ``resort()`` may give one (_last_resort: a
+    slower motion, or a fresh solve), which run_method takes only when no candidate verified
+    (it costs motion time, and the time it takes is then taken from no faster candidate)."""
 
-    def __init__(self, message: str, slowed):
+    def __init__(self, message: str, resort):
         super().__init__(message)
-        self.slowed = slowed
+        self.resort = resort
 
 
 def _last_resort(ctx: Context, cand, original, tighter, traj, trans, rot, stretch, notes):
-    """LastResort.slowed: the slowed motion (_slowed_outcome); where no slow-down keeps the
+    """LastResort.resort: the slowed motion (_slowed_outcome); where no slow-down keeps the
     shaped path clear (the NLP's own path runs at the fault, random scene 32 of
     bench/scenes.py: E1 at its bound), the structured guesses solved afresh with the ``tighter``
     limits the failed re-solve had, each shaped and verified as a candidate of its own."""
@@ -567,11 +573,10 @@ def _slowed_outcome(ctx: Context, cand, original, traj, trans, rot, stretch, not
         k *= uniform_need(report)
         if k > defaults.MAX_UNIFORM_STRETCH or time.perf_counter() > deadline:
             return None
-        try:
-            final = post_shape(robot, slowed_down(traj, k, dt, spec), spec, dt, trans, rot)
-        except VerificationFailed:
+        checked = _shaped_slowed(robot, traj, spec, lim, dt, trans, rot, k)
+        if checked is None:
             return None
-        report = dense_check(robot, final, spec, lim)
+        final, report = checked
     if not report.ok:
         return None
     last = notes[-1]

@@ -75,17 +75,17 @@ def run_method(ctx: Context, candidates: list[Candidate]) -> Outcome:
             result = method.suppress(ctx, cand)
         except (VerificationFailed, SolverFailed) as e:
             errors.append(f"{cand.name}: {e}")
-            resorts += [e.slowed] if isinstance(e, method_shape.LastResort) else []
+            resorts += [e.resort] if isinstance(e, method_shape.LastResort) else []
             continue
         except DeadlineExceeded as e:  # a verified motion of an earlier candidate still counts
             errors.append(f"{cand.name}: {e}")
             break
         if outcome is None or result.final.times[-1] < outcome.final.times[-1]:
             outcome = result
-    for slowed in resorts if outcome is None else ():  # only when no candidate verified
+    for resort in resorts if outcome is None else ():  # only when no candidate verified
         if time.perf_counter() > deadline:
             break
-        outcome = slowed()
+        outcome = resort()
         if outcome is not None:
             break
     if outcome is None:
