@@ -23,7 +23,7 @@ from starlette.exceptions import HTTPException as StarletteHTTPException
 
 import robots
 import robots.registry
-from api import convert, motion, schemas
+from api import convert, motion, schemas, validation
 from planner import defaults, nlp, pipeline, slosh
 from planner.cancel import Cancel
 from planner.errors import DeadlineExceeded, PlannerError
@@ -189,36 +189,6 @@ class BodyLimit:
 app.add_middleware(BodyLimit)
 
 
-def _describe(err: dict) -> str:
-    if err.get("type") == "json_invalid":
-        return f"body: not valid JSON ({err.get('ctx', {}).get('error', 'decode error')})"
-    loc = [str(p) for p in err.get("loc", ()) if p != "body"]
-    where = ".".join(p for p in loc if not _is_branch(p)) or "body"
-    got = repr(err.get("input"))
-    got = got if len(got) <= 80 else got[:77] + "..."
-    hint = ""
-    if loc and loc[-1].endswith("yaw") and err.get("type", "").startswith(("less", "greater")):
-        hint = " (radians; did you send degrees?)"
-    elif loc and loc[-1].endswith("_deg") and err.get("type", "").startswith(("less", "greater")):
-        hint = " (degrees)"
-    return f"{where}: {err.get('msg', 'invalid')}{hint} (got {got})"
-
-
-def _mismatch(branch, errs: list[dict]) -> bool:
-    """A branch of another JSON type than the value sent (a name for an object, ...)."""
-    sent = next(
-        (e.get("input") for e in errs if len(e.get("loc", ())) and e["loc"][-1] == branch), None
-    )
-    if not isinstance(branch, str) or sent is None:
-        return False
-    return (branch[:1].isupper()) != isinstance(sent, dict)
-
-
-def _is_branch(part: str) -> bool:
-    """A union member's tag in a validation error's location (Pose, Joints, str, ...)."""
-    return part[:1].isupper() or part in ("str", "constrained-str")
-
-
 @app.exception_handler(RequestValidationError)
 async def on_validation(request: Request, exc: RequestValidationError):
     errors = exc.errors()
@@ -230,34 +200,19 @@ async def on_validation(request: Request, exc: RequestValidationError):
                 "invalid_request",
                 f"the body must be JSON with content-type application/json, got {kind!r}",
             )
-    message = "; ".join(_describe(e) for e in _most_likely(errors)[:5])
-    if len(errors) > 5:
-        message += f"; and {len(errors) - 5} more"
-    return _error(422, "invalid_request", message)
+    schema, components = _body_schema(request)
+    return _error(422, "invalid_request", validation.message(errors, schema, components))
 
 
-def _most_likely(errors: list[dict]) -> list[dict]:
-    """For a value that matches no branch of a union (a pose or joints, a container or a
-    pendulum, a robot name or a URDF arm), the errors of the branch that came closest (the
-    fewest errors under it) instead of every branch's."""
-    by_branch: dict[tuple, list[dict]] = {}
-    for e in errors:
-        loc = tuple(e.get("loc", ()))
-        for i, part in enumerate(loc):
-            if isinstance(part, str) and _is_branch(part):
-                by_branch.setdefault(loc[:i], []).append(e)
-                break
-        else:
-            by_branch.setdefault(loc, []).append(e)
-    out = []
-    for prefix, errs in by_branch.items():
-        branches: dict = {}
-        for e in errs:
-            branches.setdefault(
-                e["loc"][len(prefix)] if len(e["loc"]) > len(prefix) else "", []
-            ).append(e)
-        out += min(branches.items(), key=lambda kv: (_mismatch(kv[0], kv[1]), len(kv[1])))[1]
-    return out
+def _body_schema(request: Request) -> tuple[dict | None, dict]:
+    """The OpenAPI schema of the request body of the route ``request`` reached, and the
+    document's component schemas (for the units of the fields that failed)."""
+    doc = app.openapi()
+    route = request.scope.get("route")
+    path = getattr(route, "path_format", request.url.path)
+    op = doc.get("paths", {}).get(path, {}).get(request.method.lower(), {})
+    body = op.get("requestBody", {}).get("content", {}).get("application/json", {})
+    return body.get("schema"), doc.get("components", {}).get("schemas", {})
 
 
 @app.exception_handler(StarletteHTTPException)

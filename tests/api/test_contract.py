@@ -34,11 +34,76 @@ def test_messages_name_the_likely_branch_and_the_unit(client):
         "/v1/plans", json=seed_reference_request(start={"position": [0.3, -1.0, 0.2], "yaw": 90})
     )
     msg = r.json()["error"]["message"]
-    assert msg.startswith("start.yaw:") and "did you send degrees?" in msg
+    assert msg.startswith("start.yaw [rad]:") and "did you send degrees?" in msg
     assert "joints" not in msg  # not the other branch of the union
     r = client.post("/v1/plans", json=seed_reference_request(robot={"urdf": "<robot/>"}))
     msg = r.json()["error"]["message"]
     assert "robot.base_frame: Field required" in msg and "valid string" not in msg
+
+
+@pytest.mark.parametrize(
+    ("change", "named"),
+    [
+        (
+            {"obstacles": [{"a": [0.7, 0.5, 0], "b": [0.7, 0.5, 0.5], "radius": -0.1}]},
+            "obstacles.0.radius [m]: Input should be greater than 0 (got -0.1)",
+        ),
+        ({"start": {"position": [0.3, "x", 0.2], "yaw": 0.0}}, "start.position.1 [m]:"),
+        ({"start": {"joints": [0.0, 0.0, "a"]}}, "start.joints.2 [rad]:"),
+        ({"deadline": -1}, "deadline [s]: Input should be greater than 0 (got -1)"),
+        (
+            {"suppression": {"method": "nlp", "residual_tolerance_deg": 50}},
+            "suppression.residual_tolerance_deg [deg]:",
+        ),
+        (
+            {"liquid": {"pendulum": {"length": 0.2, "damping_ratio": 2}}},
+            "liquid.pendulum.damping_ratio [-]:",
+        ),
+    ],
+)
+def test_a_schema_error_names_the_field_its_unit_and_the_value(client, change, named):
+    r = client.post("/v1/plans", json={**seed_reference_request(), **change})
+    assert r.status_code == 422 and r.json()["error"]["code"] == "invalid_request"
+    assert named in r.json()["error"]["message"]
+
+
+def test_every_number_of_every_request_body_has_a_unit(client):
+    """What the schema-error messages take their unit from: every float field of a request
+    body declares one in its description ("[-]" when dimensionless); counts need none."""
+    from api import validation
+
+    doc = client.get("/openapi.json").json()
+    comps = doc["components"]["schemas"]
+
+    def kinds(node):
+        out = set()
+        for b in validation._branches([node], comps):
+            out |= {b["type"]} if "type" in b else set()
+            out |= kinds(b["items"]) if "items" in b else set()
+        return out
+
+    missing, found = [], []
+
+    def walk(node, loc, body, seen):
+        for b in validation._branches([node], comps):
+            for name, prop in b.get("properties", {}).items():
+                if (b.get("title"), name) in seen:
+                    continue
+                seen.add((b.get("title"), name))
+                if "number" in kinds(prop):
+                    found.append(loc + (name,))
+                    if validation.unit_at(loc + (name,), body, comps) is None:
+                        missing.append(".".join(map(str, loc + (name,))))
+                walk(prop, loc + (name,), body, seen)
+            if "items" in b:
+                walk(b["items"], loc + (0,), body, seen)
+
+    for ops in doc["paths"].values():
+        for op in ops.values():
+            body = op.get("requestBody", {}).get("content", {}).get("application/json", {})
+            if "schema" in body:
+                walk(body["schema"], (), body["schema"], set())
+    assert len(found) > 30 and not missing, missing
 
 
 def test_docs_are_served_without_the_internet(client):
