@@ -3,6 +3,8 @@ VENV := .venv
 BIN := $(VENV)/bin
 HOST ?= 127.0.0.1
 PORT ?= 8000
+# pytest-xdist processes; each test file runs whole in one (its module fixtures are built once)
+TEST_WORKERS ?= 2
 
 .PHONY: serve test bench lint clean
 
@@ -26,7 +28,7 @@ serve: $(VENV)/.installed
 	$(BIN)/slosh-planner serve --host $(HOST) --port $(PORT)
 
 test: $(VENV)/.installed-test
-	$(BIN)/python -m pytest
+	$(BIN)/python -m pytest -n $(TEST_WORKERS) --dist loadfile
 
 lint: $(VENV)/.installed-test
 	$(BIN)/ruff check . && $(BIN)/ruff format --check .

@@ -57,7 +57,9 @@ def stop(proc: subprocess.Popen) -> None:
 
 @pytest.mark.slow
 def test_real_server_plans_answers_health_and_rejects_when_full():
-    proc, url = start_server(sys.executable, ROOT, {"SLOSH_WORKERS": "1", "SLOSH_QUEUE": "0"})
+    # no warm-up: neither request here needs its NLPs (the viewer's test starts a server with it)
+    env = {"SLOSH_WORKERS": "1", "SLOSH_QUEUE": "0", "SLOSH_WARMUP": "0"}
+    proc, url = start_server(sys.executable, ROOT, env)
     try:
         results = {}
 
