@@ -87,8 +87,13 @@ def _warm_shapes() -> list[tuple[str, nlp.Shape]]:
 
 
 def _warm_up(rt: Runtime) -> None:
-    """Build the default shapes here and in every guess worker (they build theirs meanwhile)."""
+    """Build what a default request of every method needs (methods "nlp" and "dp" solve here:
+    without it their first request on a fresh server was a 504 at the default deadline), then
+    the default shapes, here and in every guess worker (they build theirs meanwhile). In this
+    order the default shapes are the last of them to be evicted."""
     rt.workers.start(wait=False)
+    for _, n_obstacles in WARMUP_SHAPES:
+        pipeline.warm_up(robots.get("pa10"), n_obstacles, rt)
     for robot_name, shape in rt.warm:
         nlp.get(robots.get(robot_name), shape, rt)
     rt.workers.start()

@@ -76,12 +76,13 @@ def main() -> None:
             f"{label:34s} {grown:8.0f} {estimate:11.0f} {estimate / grown:6.2f} "
             f"{time.perf_counter() - t0:8.1f}"
         )
-    print(f"{'DP model':34s} {'RSS +MB':>8s}")
-    for steps, band in ((200, 0), (200, 2), (800, 0)):
+    print(f"{'DP model (one per structure)':34s} {'RSS +MB':>8s} {'build [s]':>9s}")
+    for band in (0, 2):
         before, t0 = rss_mb(), time.perf_counter()
-        retime._model(robot, 6, steps, band, None)
-        label = f"pa10 {steps} steps, {band} band pendulums"
-        print(f"{label:34s} {rss_mb() - before:8.0f}")
+        model = retime._model(robot, 6, 800, band, None)  # the cached step, mapped over 800
+        label = f"pa10 6 segments, {band} band pendulums"
+        print(f"{label:34s} {rss_mb() - before:8.0f} {time.perf_counter() - t0:9.2f}")
+        del model
     print(
         f"cache bounds: {defaults.SHAPE_TIMING_CACHE_SIZE} re-timing NLPs and "
         f"{defaults.SHAPE_TIMING_CACHE_BYTES / 1e6:.0f} MB (estimated), "

@@ -38,7 +38,7 @@ sys.path.insert(0, str(ROOT))
 from planner import defaults, heap  # noqa: E402
 
 CLIENTS = 3
-DP_MB = defaults.DP_MODEL_CACHE_SIZE * 11.0  # bench/nlp_memory.py: up to 11 MB a DP model
+DP_MB = defaults.DP_MODEL_CACHE_SIZE * defaults.DP_MODEL_BYTES / 1e6  # bench/nlp_memory.py
 LIBRARY_MB = defaults.LIBRARY_SIZE * 0.1  # a kept plan's solution and re-timing: about 50 kB
 MAX_REQUESTS = 20000
 

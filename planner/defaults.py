@@ -97,6 +97,10 @@ SWAY_ACCEPT_FRACTION = 0.6  # corrections stop once the simulated residual is be
 SWAY_CORRECTIONS = 3  # re-solves with the model's end state corrected by the simulator's
 SWAY_RETRY_SLOWDOWN = 1.3  # "nlp" solves again from the plain motion this much slower if it fails
 SWAY_START_BUDGET = 10.0  # [s] at most, of the first start of "nlp"'s first solve (then the next)
+# ... and at most this fraction of the time left: the first start is the one that converges,
+# as a rule (the reference case's in 96 iterations, 3.7-3.9 s; with half of a 10 s deadline's
+# time left it was stopped short, and the plan was a 504)
+SWAY_FIRST_SHARE = 2 / 3
 SWAY_SIM_DT = 0.005  # [s] grid of the simulation that gives those corrections
 
 # re-timing of the unshaped motion when its shaping exceeds a limit (pipeline.retime_for_shaping)
@@ -116,9 +120,10 @@ SHAPE_TIMING_CACHE_SIZE = 4  # re-timing NLPs kept per process, least recently u
 # bench/nlp_memory.py: 150-330 MB each with its warm variant (the reference case's 200 MB)
 SHAPE_TIMING_CACHE_BYTES = 8.0e8  # ... and at most this many bytes of them (memory_estimate)
 SHAPE_TIMING_BYTES_PER_INSTRUCTION = 110.0  # bench/nlp_memory.py: resident bytes an instruction
-DP_MODEL_CACHE_SIZE = 16  # compiled DP dynamics kept per process (planner.retime), LRU evicted
-# (bench/nlp_memory.py: up to 11 MB each, 200-800 steps: the count bounds them to under 200 MB)
-DP_MODEL_BYTES = 11.0e6  # ... so they may hold DP_MODEL_CACHE_SIZE x this [B]
+DP_MODEL_CACHE_SIZE = 16  # compiled DP steps kept per process (planner.retime), LRU evicted: one
+# per structure (robot, segments, band pendulums), mapped over each horizon's steps when used
+# (bench/nlp_memory.py: +0-1 MB resident each, 6 segments, 0 or 2 band pendulums)
+DP_MODEL_BYTES = 2.0e6  # ... so they may hold DP_MODEL_CACHE_SIZE x this [B]
 PROCESS_WORKING_BYTES = 3.0e8  # [B] what a process may hold beyond its caches' byte budgets (the
 # interpreter and its libraries, a solve's working memory, heap not given back): past that, at the
 # end of a plan (server) or a solve (worker), its caches evict their least recently used builds

@@ -119,26 +119,47 @@ def spline_casadi(s, spl, n_segments: int, n_joints: int):
 
 
 @dataclass(frozen=True)
+class _Step:
+    """CasADi functions of one discretised step of a structure; every number is an input.
+
+    par = [dt, L, 2 zeta omega, g, (L, 2 zeta omega) of each band pendulum, spline parameters].
+    The costly part to build (the symbolic FK of the pivot path at the four RK stages, its
+    derivatives and their common subexpressions): built once per structure, for every horizon."""
+
+    linear: ca.Function  # (x, u, par) -> A (nx, nx), B (nx, 1)
+    closed: ca.Function  # (x, ubar, xbar, K, kff, alpha, par) -> x_next, u
+
+
+@dataclass(frozen=True)
 class _Model:
-    """CasADi functions of the discretised dynamics for N steps; every number is an input.
+    """The step of :class:`_Step` over the N steps of one horizon."""
 
-    par = [dt, L, 2 zeta omega, g, spline parameters]."""
-
-    linear: ca.Function  # (X (7, N), U (1, N), par) -> A (7, 7N), B (7, N)
-    rollout: ca.Function  # (x0, ubar, xbar, K, kff, alpha, par) -> X (7, N), U (1, N)
+    linear: ca.Function  # (X (nx, N), U (1, N), par) -> A (nx, nx N), B (nx, N)
+    rollout: ca.Function  # (x0, ubar, xbar, K, kff, alpha, par) -> X (nx, N), U (1, N)
 
 
 def _model(robot: Robot, n_segments: int, n_steps: int, n_band: int, rt: Runtime | None) -> _Model:
-    """The compiled model of this structure from ``rt``'s cache (default: this process's)."""
+    """The step of this structure from ``rt``'s cache (default: this process's), mapped over
+    ``n_steps`` (a map costs about 15 ms; the step's build 0.5-0.6 s, measured on the PA10)."""
+    step = prepare(robot, n_segments, n_band, rt)
+    # the linearisation in DP_THREADS threads (the reference case's dp plan over a +-10 % band:
+    # its suppression 56.7 -> 43.7 s in-process on 2 cores); the roll-out is sequential
+    linear = step.linear.map(n_steps, "thread", defaults.DP_THREADS)
+    return _Model(linear, step.closed.mapaccum("dp_rollout", n_steps))
+
+
+def prepare(robot: Robot, n_segments: int, n_band: int = 0, rt: Runtime | None = None) -> _Step:
+    """The step of this structure, built on first use into ``rt``'s cache (default: this
+    process's); a server's warm-up calls it so that its first "dp" request finds it."""
     rt = rt or runtime.default()
-    key = cache.key(robot, n_segments, n_steps, n_band)
-    return rt.models.get(key, lambda: _build_model(robot, n_segments, n_steps, n_band))[0]
+    key = cache.key(robot, n_segments, n_band)
+    return rt.models.get(key, lambda: _build_step(robot, n_segments, n_band))[0]
 
 
-def _build_model(robot: Robot, n_segments: int, n_steps: int, n_band: int) -> _Model:
-    """The step, its linearisation and the closed-loop roll-out; with ``n_band`` more
-    pendulums (detuned to a frequency band's ends, states 7 + 4 b .. 10 + 4 b) driven by the
-    same pivot acceleration."""
+def _build_step(robot: Robot, n_segments: int, n_band: int) -> _Step:
+    """The step, its linearisation and its closed-loop form; with ``n_band`` more pendulums
+    (detuned to a frequency band's ends, states 7 + 4 b .. 10 + 4 b) driven by the same pivot
+    acceleration."""
     nj = robot.n_joints
     x = ca.SX.sym("x", N_STATE + 4 * n_band)
     u = ca.SX.sym("u")
@@ -182,10 +203,7 @@ def _build_model(robot: Robot, n_segments: int, n_steps: int, n_band: int) -> _M
     closed = ca.Function(
         "dp_closed", [x, ubar, xbar, gain, kff, alpha, par], [step(x, u_cl, par), u_cl], cse
     )
-    # the linearisation in DP_THREADS threads (the reference case's dp plan over a +-10 % band:
-    # its suppression 56.7 -> 43.7 s in-process on 2 cores); the roll-out is sequential
-    linear = lin.map(n_steps, "thread", defaults.DP_THREADS)
-    return _Model(linear, closed.mapaccum("dp_rollout", n_steps))
+    return _Step(lin, closed)
 
 
 @dataclass(frozen=True)

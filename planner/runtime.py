@@ -27,7 +27,7 @@ class Runtime:
     (planner.shapetime); models: the DP's compiled dynamics (planner.retime); library: solved
     plans that near repeats warm-start from (planner.library). Each cache is bounded in count
     and the NLPs in estimated bytes too: the trajectory NLPs by ``nlp_budget`` (in each worker
-    too), the re-timing NLPs by ``timing_budget`` (the DP models take up to 11 MB each).
+    too), the re-timing NLPs by ``timing_budget`` (the DP steps take about 1 MB each).
     ``processes``
     workers solve a plan's guesses side by side; each builds ``warm`` ((robot name, nlp.Shape)
     pairs) when it starts, after adding the robot descriptions of ``robots_dir`` to its

@@ -40,6 +40,7 @@ from planner.pipeline.method_shape import (
     shapers_for,
     timed_for_shaping,
 )
+from planner.pipeline.methods import warm_up
 from planner.runtime import Runtime
 from planner.spec import PlanResult, PlanSpec
 
@@ -118,4 +119,5 @@ __all__ = [
     "timed_for_shaping",
     "uniform_need",
     "validate_limits",
+    "warm_up",
 ]

@@ -21,6 +21,13 @@ from planner.errors import (
 from planner.notes import Note
 from planner.pipeline.checks import Candidate, Context, Outcome, dense_check, sway_of
 from planner.pipeline.method_nlp import band_allowance
+from planner.runtime import Runtime
+from robots.base import Robot
+
+
+def warm(robot: Robot, n_obstacles: int, rt: Runtime) -> None:
+    """Build the DP step a default "dp" request re-times with (the obstacles do not enter it)."""
+    retime.prepare(robot, robot.default_segments, 0, rt)
 
 
 def retime_and_verify(ctx: Context, cand: Candidate) -> Outcome:

@@ -112,6 +112,23 @@ def sway_warm_start(
     return sol.trajectory if sol.stats.success else start
 
 
+def sway_shapes(robot_name: str, n_obstacles: int, banded: bool = False) -> tuple:
+    """The two NLPs method "nlp" solves for a scene of ``n_obstacles``: the plain one on
+    ``SWAY_SEGMENTS`` segments (its warm start) and the one with the pendulum inside (with the
+    band's two pendulums when ``banded``)."""
+    n = defaults.SWAY_SEGMENTS
+    return (
+        nlp.Shape(robot_name, n, n_obstacles),
+        nlp.Shape(robot_name, n, n_obstacles, sway=True, sway_band=2 if banded else 0),
+    )
+
+
+def warm(robot: Robot, n_obstacles: int, rt: Runtime) -> None:
+    """Build the NLPs a default "nlp" request of ``n_obstacles`` solves (in this process)."""
+    for shape in sway_shapes(robot.name, n_obstacles):
+        nlp.get(robot, shape, rt)
+
+
 def band_allowance(robot: Robot, original: verify.Samples, dt: float, pend: Pendulum, tol):
     """The residual [rad] a motion robust over a band may leave at the band's ends: ROBUST_RESIDUAL
     of the unsuppressed motion's simulated residual, at least the tolerance ``tol`` [rad]."""
@@ -134,8 +151,7 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
     warm = sway_warm_start(robot, prob, cand.solution.trajectory, n, deadline, ctx.rt)
     notes = [*cand.notes, Note("method", f"nlp: pendulum inside the NLP, {n} segments")]
     asked = spec.suppression.omega_range
-    shape = nlp.Shape(robot.name, n, len(near), sway=True, sway_band=0 if asked is None else 2)
-    built, hit = nlp.get(robot, shape, ctx.rt)
+    built, hit = nlp.get(robot, sway_shapes(robot.name, len(near), asked is not None)[1], ctx.rt)
     tol = math.radians(spec.suppression.residual_tolerance_deg)
     model = sway_model(spec, pend)
     original = verify.Samples.of_spline(cand.solution.trajectory.on_grid(spec.sample_period), dt)
@@ -168,9 +184,8 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
             # seed cup over a +-10 % band from the plain motion) and converge from the next
             left = deadline - time.perf_counter()
             last = i == len(starts) - 1
-            share = time.perf_counter() + (
-                left if last else min(left / 2, defaults.SWAY_START_BUDGET)
-            )
+            first = defaults.SWAY_FIRST_SHARE * left
+            share = time.perf_counter() + (left if last else min(first, defaults.SWAY_START_BUDGET))
             sol_k = built.solve(
                 replace(prob, sway=model),
                 start,

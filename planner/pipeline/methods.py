@@ -22,7 +22,9 @@ from planner.pipeline.checks import (
     sway_of,
     vertical_acceleration,
 )
+from planner.runtime import Runtime
 from planner.spec import METHODS
+from robots.base import Robot
 
 # the plan's context and one NLP candidate -> its verified outcome; raises VerificationFailed,
 # SolverFailed or DeadlineExceeded
@@ -39,15 +41,26 @@ class Method:
     suppress: Suppress
     candidates: int = 1
     own_timing: bool = False
+    # (robot, n_obstacles, runtime): builds what a default request needs beyond the
+    # trajectory NLPs of the default shape (a server's warm-up calls it)
+    warm: Callable[[Robot, int, Runtime], None] | None = None
 
 
 # "shape" runs on several candidates: post-shaping may favour a slower local optimum
 REGISTRY: dict[str, Method] = {
     "none": Method("none", method_shape.suppress_and_verify),
     "shape": Method("shape", method_shape.suppress_and_verify, defaults.SHAPED_CANDIDATES),
-    "nlp": Method("nlp", method_nlp.sway_and_verify, own_timing=True),
-    "dp": Method("dp", method_dp.retime_and_verify),
+    "nlp": Method("nlp", method_nlp.sway_and_verify, own_timing=True, warm=method_nlp.warm),
+    "dp": Method("dp", method_dp.retime_and_verify, warm=method_dp.warm),
 }
+
+
+def warm_up(robot: Robot, n_obstacles: int, rt: Runtime) -> None:
+    """Build in ``rt``'s caches of this process what a default request of every method needs
+    for a scene of ``n_obstacles``, beyond the trajectory NLPs of the default shape."""
+    for method in REGISTRY.values():
+        if method.warm is not None:
+            method.warm(robot, n_obstacles, rt)
 
 
 def own_timing(name: str) -> bool:

@@ -393,3 +393,28 @@ def test_a_plan_past_its_deadline_starts_nothing():
     with pytest.raises(errors.DeadlineExceeded, match="no time was left of the") as e:
         pipeline.plan(spec, deadline=time.perf_counter() - 0.01)
     assert e.value.code == "deadline_exceeded"
+
+
+@pytest.mark.slow
+def test_after_the_warm_up_default_nlp_and_dp_requests_build_nothing():
+    """What a server's warm-up builds (``pipeline.warm_up``, after the default shape's NLPs) is
+    all that a default "nlp" and a default "dp" request of that scene need: their first
+    requests on a fresh server were 504s at the default deadline, building."""
+    from planner import defaults, nlp
+    from planner.runtime import Runtime
+
+    robot = robots.get("pa10")
+    rt = Runtime(1, library_size=0)
+    try:
+        shape = nlp.Shape("pa10", defaults.SEGMENTS, 1)
+        for s in (shape, nlp.coarse(shape)):  # as the warm-up builds them here too
+            nlp.get(robot, s, rt)
+        pipeline.warm_up(robot, 1, rt)
+        built = (rt.nlps.builds, rt.models.builds)
+        assert built[1] == 1
+        for method in ("nlp", "dp"):
+            res = pipeline.plan(seed_reference_spec(suppression=Suppression(method)), rt)
+            assert res.method == method
+            assert (rt.nlps.builds, rt.models.builds) == built, method
+    finally:
+        rt.close()
