@@ -70,7 +70,7 @@ def test_fit_within_the_bound_evicts_nothing():
 def test_the_default_bound_is_the_caches_budgets_and_the_working_allowance():
     rt = Runtime(processes=1, nlp_budget=400e6, timing_budget=300e6, working=100e6)
     try:
-        assert rt.memory_bound == pytest.approx(400e6 + 300e6 + 16 * 11e6 + 100e6)
+        assert rt.memory_bound == pytest.approx(400e6 + 300e6 + 16 * 2e6 + 100e6)
         assert rt.workers.memory_bound == pytest.approx(400e6 + 100e6)
     finally:
         rt.close()

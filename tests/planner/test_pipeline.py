@@ -412,8 +412,10 @@ def test_after_the_warm_up_default_nlp_and_dp_requests_build_nothing():
         pipeline.warm_up(robot, 1, rt)
         built = (rt.nlps.builds, rt.models.builds)
         assert built[1] == 1
+        cup = Container(0.075, 0.17)  # the dp plan's first horizon passes (the pendulum's: 3)
         for method in ("nlp", "dp"):
-            res = pipeline.plan(seed_reference_spec(suppression=Suppression(method)), rt)
+            spec = seed_reference_spec(suppression=Suppression(method), liquid=cup)
+            res = pipeline.plan(spec, rt)
             assert res.method == method
             assert (rt.nlps.builds, rt.models.builds) == built, method
     finally:
