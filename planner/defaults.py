@@ -81,6 +81,7 @@ DP_DT = 0.016  # [s] step of the dynamic program (seed 002 sampled its robot at 
 DP_STEP_MULTIPLE = 25  # the number of steps is a multiple of this (few cached builds)
 DP_TERMINAL_WEIGHT = 1e4  # p of seed 002 eq. 29, per terminal error in units of its tolerance
 DP_MAX_ITER = 60  # linearise / recurse / roll out, at most
+DP_LINE_SEARCH = 14  # roll-outs of a line search, at most (its step halved each time)
 DP_THREADS = min(2, os.cpu_count() or 1)  # threads of the DP's linearisation over its steps
 # (CasADi map): the server's guess processes are idle while a plan's suppression runs
 DP_RTOL = 1e-5  # the recursion has converged when the cost falls by less than this fraction
