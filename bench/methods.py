@@ -94,8 +94,9 @@ def warm_solves() -> None:
     compared, as a ratio in the same run, with that plain solve on 6 segments from its guess
     (target for the warm-started solve: 2 s on a 2-core machine)."""
     n = defaults.SWAY_SEGMENTS
-    base = spec(Pendulum(0.2), Suppression("nlp"))
     robot = robots.get("pa10")
+    # the robot's segment count, as the pipeline's first step resolves it for a plan
+    base = replace(spec(Pendulum(0.2), Suppression("nlp")), segments=robot.default_segments)
     lim = pipeline.limits_of(robot, base)
     q0, qf = pipeline.endpoints(robot, base, lim)
     prob = nlp.Problem(q0, qf, base.obstacles, lim)
