@@ -69,7 +69,11 @@ def main() -> None:
                 try:
                     r = pipeline.plan(spec)
                 except errors.PlannerError as e:
-                    print(f"| {lname} | {method} | {shaper} | {banded} | {e.code} |")
+                    band = "+-10 %" if banded else "default"
+                    took = time.perf_counter() - t0
+                    cells = f"{lname} | {method} | {shaper} | {band}"
+                    print(f"| {cells} | {e.code} after {took:.1f} s |")
+                    print(f"  ({e.message[:600]})")
                     continue
                 took = time.perf_counter() - t0
                 res = residuals(r, pend)
