@@ -107,16 +107,17 @@ def sway_warm_start(
     else:
         t = np.linspace(0.0, traj.duration, n + 1)
         start = spline.from_samples(t, *traj.evaluate(t)[:3])
-    plain, hit = nlp.get(robot, nlp.Shape(robot.name, n, len(prob.obstacles)), rt)
+    plain, hit = nlp.get(robot, sway_shapes(robot.name, len(prob.obstacles), n=n)[0], rt)
     sol = plain.solve(prob, start, cache_hit=hit, deadline=deadline)
     return sol.trajectory if sol.stats.success else start
 
 
-def sway_shapes(robot_name: str, n_obstacles: int, banded: bool = False) -> tuple:
-    """The two NLPs method "nlp" solves for a scene of ``n_obstacles``: the plain one on
-    ``SWAY_SEGMENTS`` segments (its warm start) and the one with the pendulum inside (with the
-    band's two pendulums when ``banded``)."""
-    n = defaults.SWAY_SEGMENTS
+def sway_shapes(
+    robot_name: str, n_obstacles: int, banded: bool = False, n: int = defaults.SWAY_SEGMENTS
+) -> tuple:
+    """The two NLPs method "nlp" solves for a scene of ``n_obstacles``: the plain one on ``n``
+    segments (its warm start) and the one with the pendulum inside (with the band's two
+    pendulums when ``banded``); the warm-up builds them with the defaults."""
     return (
         nlp.Shape(robot_name, n, n_obstacles),
         nlp.Shape(robot_name, n, n_obstacles, sway=True, sway_band=2 if banded else 0),
@@ -151,7 +152,8 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
     warm = sway_warm_start(robot, prob, cand.solution.trajectory, n, deadline, ctx.rt)
     notes = [*cand.notes, Note("method", f"nlp: pendulum inside the NLP, {n} segments")]
     asked = spec.suppression.omega_range
-    built, hit = nlp.get(robot, sway_shapes(robot.name, len(near), asked is not None)[1], ctx.rt)
+    sway_shape = sway_shapes(robot.name, len(near), asked is not None, n)[1]
+    built, hit = nlp.get(robot, sway_shape, ctx.rt)
     tol = math.radians(spec.suppression.residual_tolerance_deg)
     model = sway_model(spec, pend)
     original = verify.Samples.of_spline(cand.solution.trajectory.on_grid(spec.sample_period), dt)
