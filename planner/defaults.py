@@ -97,7 +97,10 @@ SWAY_MODEL_FRACTION = 0.5  # the NLP's model must end within this fraction of th
 SWAY_ACCEPT_FRACTION = 0.6  # corrections stop once the simulated residual is below this fraction
 SWAY_CORRECTIONS = 3  # re-solves with the model's end state corrected by the simulator's
 SWAY_RETRY_SLOWDOWN = 1.3  # "nlp" solves again from the plain motion this much slower if it fails
-SWAY_START_BUDGET = 10.0  # [s] at most, of the first start of "nlp"'s first solve (then the next)
+SWAY_START_ITERATIONS = 200  # IPOPT iterations, at most, of the first start of "nlp"'s first
+# solve (then the next start gets the time left): a count, not seconds, so that the plan does not
+# depend on the machine's load (the first starts that converge take 72-152 iterations, the
+# robust seed cup's 123-152 at 55-65 ms each; a 10 s budget stopped it on a loaded machine)
 # ... and at most this fraction of the time left: the first start is the one that converges,
 # as a rule (the reference case's in 96 iterations, 3.7-3.9 s; with half of a 10 s deadline's
 # time left it was stopped short, and the plan was a 504)

@@ -159,16 +159,24 @@ IPOPT_STATUS = {
 
 class DeadlineCallback(ca.Callback):
     """IPOPT's iteration callback: asks it to stop at its next iteration once ``deadline``
-    (time.perf_counter) has passed or ``cancel`` (planner.cancel.Cancel) is set, so a
-    request's deadline, or its end, also bounds the solve under way. Set by BuiltNLP.solve
-    under the NLP's lock."""
+    (time.perf_counter) has passed, ``cancel`` (planner.cancel.Cancel) is set or ``iterations``
+    iterations are done, so a request's deadline, or its end, also bounds the solve under way,
+    and a solve can be given a budget that does not depend on the machine's load. Set by
+    BuiltNLP.solve under the NLP's lock."""
 
     def __init__(self, n_x: int, n_g: int, n_p: int):
         ca.Callback.__init__(self)
         self._sizes = {"x": n_x, "lam_x": n_x, "g": n_g, "lam_g": n_g, "lam_p": n_p, "f": 1}
         self.deadline = math.inf
         self.cancel: Cancel | None = None
+        self.iterations = math.inf
+        self.calls = 0
         self.construct("deadline", {})
+
+    def arm(self, deadline: float, cancel: Cancel | None, iterations: float) -> None:
+        """Bound the next solve (and its exact-Hessian finish): its end time, its cancel flag,
+        its iterations in all."""
+        self.deadline, self.cancel, self.iterations, self.calls = deadline, cancel, iterations, 0
 
     def get_n_in(self):
         return ca.nlpsol_n_out()
@@ -186,7 +194,8 @@ class DeadlineCallback(ca.Callback):
         return ca.Sparsity.dense(self._sizes[ca.nlpsol_out(i)], 1)
 
     def eval(self, arg):
-        late = time.perf_counter() > self.deadline
+        self.calls += 1
+        late = time.perf_counter() > self.deadline or self.calls > self.iterations
         return [1 if late or (self.cancel is not None and self.cancel.is_set()) else 0]
 
 
@@ -635,37 +644,70 @@ class BuiltNLP:
         """Every variant IPOPT runs on this NLP, built here so that a cache hit never calls
         nlpsol; they share the derivative functions (each alone costs 0.2-0.7 s to build)."""
         self._solvers: dict[tuple[bool, bool], ca.Function] = {}
-        hessians = {True: self._hessian(curvature=True)}
-        if not self.shape.clearance_curvature:
-            hessians[False] = self._hessian(curvature=False)
-        shared: dict[str, ca.Function] = {}
-        for exact, hess in hessians.items():
+        shared = self._first_derivatives()
+        for exact, hess in self._hessians().items():
             for warm in (False, True):
-                built = self._build_solver(warm, exact, {"hess_lag": hess, **shared})
-                shared = shared or {k: built.get_function(f"nlp_{k}") for k in ("jac_g", "grad_f")}
+                self._build_solver(warm, exact, {"hess_lag": hess, **shared})
         self.solver = self._solvers[False, self.shape.clearance_curvature]
 
-    def _hessian(self, curvature: bool) -> ca.Function:
-        """The Lagrangian Hessian (upper triangle, as IPOPT takes it), exact or, without
-        ``curvature``, without the clearance rows' second derivatives. Those are 97 % of the
-        exact Hessian's instructions (the FK curvature of two configurations through the segment
-        distance, for every capsule and obstacle); measured on the reference case, the full NLP
-        started from the coarse solution reaches the same optimum without them in 23-25
-        iterations instead of 26-33, at half the time an iteration. IPOPT still checks the exact
-        KKT conditions: only its steps change."""
+    def _blocks_rows(self):
+        """(block, slice of g) of every block with rows, in the order of g."""
+        start = 0
+        for b in self.blocks:
+            rows = slice(start, start + len(b.rows))
+            start = rows.stop
+            if rows.start < rows.stop:
+                yield b, rows
+
+    def _first_derivatives(self) -> dict[str, ca.Function]:
+        """The constraints' Jacobian and the objective's gradient, as nlpsol's ``jac_g`` and
+        ``grad_f`` take them. The Jacobian is stacked block by block: measured on method "nlp"
+        with the band (10 segments, one post), 0.55 s against 2.6 s for CasADi's Jacobian of all
+        rows at once, and 6 % fewer instructions."""
+        x, p, f, g = (self._problem[k] for k in ("x", "p", "f", "g"))
+        jac = ca.vertcat(*[ca.jacobian(g[rows], x) for _, rows in self._blocks_rows()])
+        return {
+            "jac_g": ca.Function("nlp_jac_g", [x, p], [g, jac], ["x", "p"], ["g", "jac_g_x"]),
+            "grad_f": ca.Function(
+                "nlp_grad_f", [x, p], [f, ca.gradient(f, x)], ["x", "p"], ["f", "grad_f_x"]
+            ),
+        }
+
+    def _hessians(self) -> dict[bool, ca.Function]:
+        """The Lagrangian Hessian (upper triangle, as IPOPT takes it), exact (key True) and,
+        unless the shape keeps the clearance curvature, without the clearance rows' second
+        derivatives (key False). Those are 97 % of the exact Hessian's instructions (the FK
+        curvature of two configurations through the segment distance, for every capsule and
+        obstacle); measured on the reference case, the full NLP started from the coarse solution
+        reaches the same optimum without them in 23-25 iterations instead of 26-33, at half the
+        time an iteration. IPOPT still checks the exact KKT conditions: only its steps change.
+
+        The Hessian is summed block by block: CasADi differentiates each block's rows apart
+        faster than all of them at once (measured, method "nlp" with the band, 10 segments, one
+        post: 5.5 s for the blocks' pieces against 8.3 s for the whole Lagrangian, and the
+        variant without the clearance curvature is then a sum of pieces already made)."""
         x, p, f, g = (self._problem[k] for k in ("x", "p", "f", "g"))
         lam_f, lam_g = ca.SX.sym("lam_f"), ca.SX.sym("lam_g", self.n_g)
-        keep = np.concatenate(
-            [np.full(len(b.rows), curvature or b.name != "clearance") for b in self.blocks]
-        )
-        lagrangian = lam_f * f + ca.dot(lam_g * ca.DM(keep.astype(float)), g)
-        return ca.Function(
-            "nlp_hess_l",
-            [x, p, lam_f, lam_g],
-            [ca.triu(ca.hessian(lagrangian, x)[0])],
-            ["x", "p", "lam_f", "lam_g"],
-            ["triu_hess_gamma_x_x"],
-        )
+        rest, clearance = ca.hessian(lam_f * f, x)[0], ca.SX(self.n_x, self.n_x)
+        for b, rows in self._blocks_rows():
+            part = ca.hessian(ca.dot(lam_g[rows], g[rows]), x)[0]
+            if b.name == "clearance":
+                clearance += part
+            else:
+                rest += part
+        variants = {True: rest + clearance}
+        if not self.shape.clearance_curvature:
+            variants[False] = rest
+        return {
+            exact: ca.Function(
+                "nlp_hess_l",
+                [x, p, lam_f, lam_g],
+                [ca.triu(h)],
+                ["x", "p", "lam_f", "lam_g"],
+                ["triu_hess_gamma_x_x"],
+            )
+            for exact, h in variants.items()
+        }
 
     def _sway_rows(self, pivot, blocks, par):
         """Method "nlp": the linearised pendulum of the container on the sample grid.
@@ -953,13 +995,15 @@ class BuiltNLP:
         deadline: float = math.inf,
         exact: bool = False,
         cancel: Cancel | None = None,
+        iterations: float = math.inf,
     ) -> Solution:
         """Solve from ``guess`` (a trajectory with this shape's segments), or from the primal and
         dual solution ``warm`` of a previous solve of this NLP (``guess`` is then ignored), with
         the exact Hessian if ``exact``. A solve with the approximate Hessian that runs out of
         iterations is finished by the exact one from where it stopped (near some optima the
         approximate one converges only linearly). IPOPT stops at its first iteration after
-        ``deadline`` (time.perf_counter) or once ``cancel`` is set, status TIME_LIMIT."""
+        ``deadline`` (time.perf_counter), once ``cancel`` is set or after ``iterations``
+        iterations in all, status TIME_LIMIT."""
         lbx, ubx, lbg, ubg = self.bounds(prob)
         par = self.parameters(prob)
         with self._lock:
@@ -968,7 +1012,7 @@ class BuiltNLP:
             else:
                 start = {"x0": warm.x, "lam_x0": warm.lam_x, "lam_g0": warm.lam_g}
             exact = exact or self.shape.clearance_curvature
-            self._stop.deadline, self._stop.cancel = deadline, cancel
+            self._stop.arm(deadline, cancel, iterations)
             t0 = time.perf_counter()
             solver = self._solvers[warm is not None, exact]
             res = solver(p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **start)

@@ -186,15 +186,15 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
             # seed cup over a +-10 % band from the plain motion) and converge from the next
             left = deadline - time.perf_counter()
             last = i == len(starts) - 1
-            first = defaults.SWAY_FIRST_SHARE * left
-            share = time.perf_counter() + (left if last else min(first, defaults.SWAY_START_BUDGET))
+            share = left if last else defaults.SWAY_FIRST_SHARE * left
             sol_k = built.solve(
                 replace(prob, sway=model),
                 start,
                 cache_hit=hit,
                 warm=sol,
-                deadline=share,
+                deadline=time.perf_counter() + share,
                 cancel=ctx.cancel,
+                iterations=math.inf if last else defaults.SWAY_START_ITERATIONS,
             )
             hit = True
             if sol_k.stats.success:

@@ -175,10 +175,10 @@ def test_staged_solve_is_at_least_as_fast_as_the_direct_one(monkeypatch):
 
 
 def test_the_full_nlp_hessian_leaves_out_only_the_clearance_curvature():
-    """BuiltNLP._hessian against CasADi's exact Hessian of the same Lagrangian at a packed guess
-    and random multipliers: equal once the clearance multipliers are zeroed, and blind to the
-    clearance multipliers alone (which do curve the exact one); the coarse NLP keeps the exact
-    Hessian."""
+    """BuiltNLP._hessians against CasADi's exact Hessian of the whole Lagrangian at a packed
+    guess and random multipliers: the exact variant (summed block by block) equal to it; the
+    other equal once the clearance multipliers are zeroed, and blind to the clearance
+    multipliers alone (which do curve the exact one); the coarse NLP keeps the exact Hessian."""
     spec = seed_reference_spec()
     q0, qf, lim = _endpoints(spec)
     prob = nlp.Problem(q0, qf, spec.obstacles, lim)
@@ -198,7 +198,8 @@ def test_the_full_nlp_hessian_leaves_out_only_the_clearance_curvature():
         h = np.asarray(ca.DM(fn(xv, pv, lf, lg)))
         return np.triu(h) + np.triu(h, 1).T
 
-    approx = built._hessian(curvature=False)
+    summed, approx = (built._hessians()[k] for k in (True, False))  # summed block by block
+    np.testing.assert_allclose(full(summed, 0.7, lam), full(exact, 0.7, lam), atol=1e-9)
     np.testing.assert_allclose(
         full(approx, 1.0, lam), full(exact, 1.0, np.where(clear, 0.0, lam)), atol=1e-9
     )
@@ -312,6 +313,24 @@ def test_a_solve_stops_at_its_deadline():
     finally:
         stop.close()
     assert stopped.stats.status is nlp.SolveStatus.TIME_LIMIT and stopped.stats.iterations <= 1
+
+
+def test_a_solve_stops_after_its_iteration_budget():
+    """An iteration budget stops a solve whatever the machine's load (method "nlp"'s first
+    start): status TIME_LIMIT after that many iterations, where the whole solve takes more; the
+    budget does not carry over to the next solve of the same NLP."""
+    spec = seed_reference_spec()
+    q0, qf, lim = _endpoints(spec)
+    prob = nlp.Problem(q0, qf, spec.obstacles, lim)
+    built, _ = nlp.get(ROBOT, nlp.coarse(nlp.Shape("pa10", 6, 1)))
+    _, g = guess.candidates(ROBOT, q0, qf, 6, lim.velocity, lim.jerk, spec.obstacles)[0]
+    full = built.solve(prob, g)
+    assert full.stats.success and full.stats.iterations > 8
+    short = built.solve(prob, g, iterations=5)
+    assert short.stats.status is nlp.SolveStatus.TIME_LIMIT and not short.stats.success
+    assert short.stats.iterations == 5
+    again = built.solve(prob, g)
+    assert again.stats.success and again.stats.iterations == full.stats.iterations
 
 
 @pytest.mark.slow
