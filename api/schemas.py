@@ -173,9 +173,11 @@ class SuppressionIn(_Strict):
     omega_range: Pair | None = Field(
         None,
         description="[low, high] sloshing frequencies [rad/s] the plan must be calm over: shaper "
-        '"auto" chooses from it and metrics.residual_sway_band_deg reports its two ends; default '
-        "null: the band the motion's vertical acceleration sweeps, 5 % wider on each side (or "
-        "the frequencies of liquid.container.fill_height_range)",
+        '"auto" chooses from it, method "auto" ranks by its worst residual and '
+        'metrics.residual_sway_band_deg reports its two ends; methods "nlp" and "dp" are made '
+        "robust over it only when it is given; default null: the band the motion's vertical "
+        "acceleration sweeps, 5 % wider on each side (or the frequencies of "
+        "liquid.container.fill_height_range)",
     )
     tilt: bool = Field(
         False,
