@@ -420,3 +420,38 @@ def test_after_the_warm_up_default_nlp_and_dp_requests_build_nothing():
             assert (rt.nlps.builds, rt.models.builds) == built, method
     finally:
         rt.close()
+
+
+@pytest.mark.slow
+def test_the_last_resort_solves_the_guesses_afresh_with_the_tighter_limits(monkeypatch):
+    """The last resort's second step (random scene 32 of bench/scenes.py, whose shaped path left
+    E1's range at every slow-down): where no slow-down helps, the structured guesses are solved
+    again with the failed re-solve's tighter limits, and the first of them that shapes and
+    verifies is returned, saying so. Here the reference case, every slow-down refused, and a
+    joint's upper bound moved inside the range the NLP motion uses: the returned motion keeps
+    to that tighter bound (its NLP motion; shaping moves it by a little), which the request's
+    motion does not."""
+    from planner import runtime
+    from planner.notes import Note
+    from planner.pipeline import inputs, method_shape
+
+    spec = seed_reference_spec(suppression=Suppression("shape"))
+    ctx = inputs.prepare(spec, math.inf, runtime.default()).context
+    cand = pipeline.solve_nlp(ctx.robot, ctx.q0, ctx.qf, spec, ctx.lim, math.inf)[0]
+    q = cand.solution.trajectory.evaluate(np.linspace(0, cand.solution.trajectory.duration, 400))[0]
+    # the joint whose motion goes furthest beyond its two end values (the premise: > 0.1 rad)
+    over = q.max(axis=0) - np.maximum(ctx.q0, ctx.qf)
+    j = int(np.argmax(over))
+    assert over[j] > 0.1
+    bound = max(ctx.q0[j], ctx.qf[j]) + 0.5 * over[j]
+    upper = ctx.lim.position_upper.copy()
+    upper[j] = bound
+    tighter = dataclasses.replace(ctx.lim, position_upper=upper)
+    monkeypatch.setattr(method_shape, "_slowed_outcome", lambda *a: None)  # no slow-down helps
+    original = cand.solution.trajectory
+    why = [Note("slowed", "repair 1: the re-solve with a tighter bound failed")]
+    found = method_shape._last_resort(ctx, cand, None, tighter, original, None, None, 1.0, why)
+    assert found is not None
+    assert found.notes[0].kind == "resolved" and "solved afresh" in found.notes[0].text
+    assert found.report.ok and found.candidate is not cand
+    assert found.unshaped.q[:, j].max() <= bound + 1e-6 < q[:, j].max()
