@@ -2,7 +2,8 @@
 with ``plan``, of the whole HTTP plan instead (see :func:`end_to_end`).
 
     python bench/latency.py [N]          the NLP alone, N cached solves (default 30)
-    python bench/latency.py plan [N]     the HTTP plan, N near repeats a case (default 20)
+    python bench/latency.py plan [N] [METHOD]   the HTTP plan, N near repeats a case (default
+                                                20), method shape with ZVD or METHOD
 
 Prints: cold time (NLP builds + first solve), median and 95th percentile of cached solves from
 the same initial guess as the planner solves (staged: the coarse NLP, then the full one; target:
@@ -300,12 +301,14 @@ def _server(library: int):
     raise RuntimeError("the server did not become ready")
 
 
-def _cases() -> dict:
-    """The reference case (method shape, ZVD) with the seed 000 container and with the 0.2 m
-    pendulum of seed 000 sec. 3.1."""
+def _cases(method: str = "shape") -> dict:
+    """The reference case (method shape, ZVD, or ``method`` with its defaults) with the seed 000
+    container and with the 0.2 m pendulum of seed 000 sec. 3.1."""
     import json
 
     ref = json.loads((EXAMPLES / "reference.json").read_text())
+    if method != "shape":
+        ref = {**ref, "suppression": {"method": method}}
     pend = {**ref, "liquid": {"pendulum": {"length": 0.2}}}
     return {"seed 000 container": ref, "pendulum L = 0.2 m": pend}
 
@@ -333,8 +336,9 @@ def _posts(url: str, req: dict, n: int, rng) -> list[dict]:
     return out
 
 
-def end_to_end(n: int) -> None:
-    """The HTTP plan of the reference case on a real server after its warm-up: the case once,
+def end_to_end(n: int, method: str = "shape") -> None:
+    """The HTTP plan of the reference case (with ``method``) on a real server after its
+    warm-up: the case once,
     then ``n`` near repeats, each goal moved by up to 5 mm (seeded), on a server that keeps no
     solved plans (SLOSH_LIBRARY=0, the baseline: every plan from its guesses) and on one with
     the default library (a repeat warm-starts from the nearest solved plan). Prints the wall
@@ -344,17 +348,18 @@ def end_to_end(n: int) -> None:
     for library in (0, defaults.LIBRARY_SIZE):
         proc, url = _server(library)
         try:
-            for name, req in _cases().items():
+            for name, req in _cases(method).items():
                 rows[name, library] = _posts(url, req, n, np.random.default_rng(7))
         finally:
             proc.terminate()
             proc.wait(30)
+    print(f"method {method}")
     print(
         "| case | library | repeats 200 | warm | wall median [s] | wall p95 [s] | / no library "
         "| ik | nlp | suppression | simulation | motion median [s] | residual median [deg] |"
     )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
-    for name in _cases():
+    for name in _cases(method):
         base = None
         for library in (0, defaults.LIBRARY_SIZE):
             rep = rows[name, library][1:]
@@ -379,7 +384,8 @@ def end_to_end(n: int) -> None:
 
 if __name__ == "__main__":
     if len(sys.argv) > 1 and sys.argv[1] == "plan":
-        end_to_end(int(sys.argv[2]) if len(sys.argv) > 2 else 20)
+        n = int(sys.argv[2]) if len(sys.argv) > 2 else 20
+        end_to_end(n, sys.argv[3] if len(sys.argv) > 3 else "shape")
     else:
         N_CACHED = int(sys.argv[1]) if len(sys.argv) > 1 else N_CACHED
         main()

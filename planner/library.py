@@ -44,11 +44,22 @@ class Retiming:
 
 
 @dataclass(frozen=True)
+class SwayStart:
+    """What method "nlp" solved, for a warm start of the same: its pendulum NLP's last solution
+    (primal-dual, SWAY_SEGMENTS segments) and the simulator's corrections of the model's end
+    states it was solved with: offset (4,) [m, m/s], band_offset one (4,) per band pendulum."""
+
+    solution: nlp.Solution
+    offset: np.ndarray
+    band_offset: tuple = ()
+
+
+@dataclass(frozen=True)
 class Entry:
     """A verified plan: start and goal q0, qf (n_joints,) [rad]; the NLP solution its final
     motion came from, the candidate's name, the limits its NLP was solved with and its notes;
     the NLP's shape; what method "shape" did (None for other methods or a motion that passed
-    as it was)."""
+    as it was); what method "nlp" solved (None for other methods)."""
 
     q0: np.ndarray
     qf: np.ndarray
@@ -59,6 +70,7 @@ class Entry:
     notes: tuple[Note, ...] = ()
     retiming: Retiming | None = None
     motion_time: float = 0.0  # [s] of the plan's final motion
+    sway: SwayStart | None = None
 
     def distance(self, q0: np.ndarray, qf: np.ndarray) -> float:
         """The largest joint difference [rad] of start and goal to this entry's."""

@@ -87,9 +87,10 @@ def plan(
         raise
     marks = (t_begin, t_ik, t_nlp, time.perf_counter())
     out = result.assemble(p, outcome, wave, notes, marks)
-    if any(outcome.candidate.solution is c.solution for c in cands):  # not a slowed one
+    kept = outcome.plain or outcome.candidate  # "nlp": the plain candidate it started from
+    if any(kept.solution is c.solution for c in cands):  # not a slowed one
         time_s = out.metrics.motion_time
-        candidates.remember(*head, outcome.candidate, outcome.retiming, time_s, ctx.rt)
+        candidates.remember(*head, kept, outcome.retiming, time_s, ctx.rt, outcome.sway_start)
     return out
 
 

@@ -77,7 +77,7 @@ def warm_started(
     if len(prob.obstacles) != entry.shape.n_obstacles:
         return []
     built, hit = nlp.get(robot, entry.shape, rt)
-    moved = _moved(entry.solution.trajectory, q0 - entry.q0, qf - entry.qf)
+    moved = moved_knots(entry.solution.trajectory, q0 - entry.q0, qf - entry.qf)
     start = replace(entry.solution, x=built.pack(moved, prob))
     sol = built.solve(prob, moved, hit, warm=start, deadline=deadline, cancel=cancel)
     given_up(cancel)
@@ -92,7 +92,9 @@ def warm_started(
         f"({sol.stats.iterations} IPOPT iterations)"
     )
     notes = (Note("warm_start", text), *notes)
-    return [Candidate(sol, entry.name + WARM, used, notes, retiming=entry.retiming)]
+    return [
+        Candidate(sol, entry.name + WARM, used, notes, retiming=entry.retiming, sway=entry.sway)
+    ]
 
 
 def remember(
@@ -105,9 +107,11 @@ def remember(
     retiming,
     motion_time: float,
     rt: Runtime,
+    sway: library.SwayStart | None = None,
 ) -> None:
     """Keep the candidate a verified plan came from in ``rt``'s library (planner.library), with
-    what method "shape" did to it and its final motion time [s], for its near repeats."""
+    what method "shape" did to it (``retiming``) or method "nlp" solved from it (``sway``) and
+    its final motion time [s], for its near repeats."""
     n_obstacles = len(reachable(robot, spec, lim.clearance_margin))
     shape = nlp.Shape(robot.name, cand.solution.trajectory.n_segments, n_obstacles)
     entry = library.Entry(
@@ -119,11 +123,12 @@ def remember(
         shape,
         retiming=retiming,
         motion_time=motion_time,
+        sway=sway,
     )
     rt.library.add(library.key(robot, spec), entry, warm=cand.name.endswith(WARM))
 
 
-def _moved(traj, d0: np.ndarray, df: np.ndarray):
+def moved_knots(traj, d0: np.ndarray, df: np.ndarray):
     """``traj`` with its knots moved by d0 at the start, df at the goal and the linear blend of
     the two (in time) between: a start for the NLP of a nearby start and goal."""
     s = (traj.knot_times / traj.duration)[:, None]

@@ -41,6 +41,8 @@ class Candidate:
     method: str = ""  # the suppression method that made the final motion ("auto" chooses)
     # what method "shape" did on the nearby plan this candidate was warm-started from
     retiming: library.Retiming | None = None
+    # what method "nlp" solved on that plan (its pendulum NLP starts from it)
+    sway: library.SwayStart | None = None
 
 
 @dataclass(frozen=True)
@@ -80,7 +82,8 @@ class Outcome:
     the dense grid; unshaped: the NLP motion the method started from; report: the final
     motion's dense check; notes: what the method did; sway: the final motion's simulated sway
     (None until simulated); retiming: how method "shape" re-timed the NLP motion (None: it
-    did not), kept for the near repeats of this plan (planner.library)."""
+    did not), kept for the near repeats of this plan (planner.library); plain and sway_start:
+    method "nlp"'s plain NLP candidate and what its pendulum NLP solved, kept for the same."""
 
     candidate: Candidate
     final: verify.Samples
@@ -89,6 +92,8 @@ class Outcome:
     notes: tuple[Note, ...]
     sway: SwayHistory | None = None
     retiming: library.Retiming | None = None
+    plain: Candidate | None = None
+    sway_start: library.SwayStart | None = None
 
 
 def dense_check(robot: Robot, s: verify.Samples, spec: PlanSpec, lim: nlp.Limits, axes=None):

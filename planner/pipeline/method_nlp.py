@@ -12,6 +12,7 @@ import numpy as np
 from planner import (
     band,
     defaults,
+    library,
     nlp,
     slosh,
     spill,
@@ -24,7 +25,7 @@ from planner.errors import (
 )
 from planner.notes import Note
 from planner.pendulum import Pendulum, simulate
-from planner.pipeline.candidates import problem
+from planner.pipeline.candidates import moved_knots, problem
 from planner.pipeline.checks import (
     Candidate,
     Context,
@@ -149,7 +150,6 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
     n = defaults.SWAY_SEGMENTS
     prob = problem(robot, q0, qf, spec, cand.limits)
     near = prob.obstacles
-    warm = sway_warm_start(robot, prob, cand.solution.trajectory, n, deadline, ctx.rt)
     notes = [*cand.notes, Note("method", f"nlp: pendulum inside the NLP, {n} segments")]
     asked = spec.suppression.omega_range
     sway_shape = sway_shapes(robot.name, len(near), asked is not None, n)[1]
@@ -172,15 +172,37 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
         )
         notes.append(Note("robust_band", text))
     sol, passed, tried = None, None, []
+    nearby = _nearby_start(built, cand.sway, q0, qf, replace(prob, sway=model), n)
+    if nearby is not None:  # a near repeat: first from the kept plan's solution and corrections
+        model = replace(model, offset=cand.sway.offset, band_offset=cand.sway.band_offset)
+        sol_k = built.solve(
+            replace(prob, sway=model), None, hit, warm=nearby, deadline=deadline, cancel=ctx.cancel
+        )
+        hit = True
+        if sol_k.stats.success:
+            sol = sol_k
+            tried.append("started from a nearby plan's pendulum NLP solution and corrections")
+        else:
+            model = replace(model, offset=np.zeros(4), band_offset=())
+            tried.append(
+                f"from a nearby plan's pendulum NLP solution: {sol_k.stats.return_status}; "
+                "solved from the plain motion instead"
+            )
+    warm = None
     for attempt in range(defaults.SWAY_CORRECTIONS + 1):
         if time.perf_counter() > deadline:
             tried.append("deadline reached")
             break
+        if sol is None and warm is None:
+            warm = sway_warm_start(robot, prob, cand.solution.trajectory, n, deadline, ctx.rt)
         # the first solve from the plain motion, else from it slowed down (IPOPT can stall
         # from one and not the other); corrections from the previous primal-dual solution
         starts = (warm, warm.time_scaled(defaults.SWAY_RETRY_SLOWDOWN)) if sol is None else (warm,)
         if sol is None and asked is not None:  # robust: IPOPT stalls from the plain motion on
             starts = starts[::-1]  # the seed cup and converges from the slowed one
+        if sol is not None and attempt == 0:  # the nearby plan's solve stands as the first
+            sol_k = sol
+            starts = ()
         for i, start in enumerate(starts):
             # each start gets its share of the time left: IPOPT can stall from one start (the
             # seed cup over a +-10 % band from the plain motion) and converge from the next
@@ -224,7 +246,8 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
             )
         band_ok = all(r <= allowed for r in band_res)
         if not report.failures and residual <= tol and (band_ok or passed is None):
-            passed = (Candidate(sol, cand.name, cand.limits), final, original, report, sway)
+            kept = library.SwayStart(sol, model.offset, model.band_offset)  # as solved
+            passed = (Candidate(sol, cand.name, cand.limits), final, original, report, sway, kept)
             if residual <= defaults.SWAY_ACCEPT_FRACTION * tol and band_ok:
                 break
         offset = _sway_end_state(robot, sol.trajectory, pend) - built.sway_states(sol.x, model)[-1]
@@ -243,6 +266,19 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
         if tried[-1] == "deadline reached" or time.perf_counter() > deadline:
             raise DeadlineExceeded(f"{why}) within the {spec.deadline:.1f} s deadline")
         raise VerificationFailed(why + ")")
-    best, final, original, report, sway = passed
+    best, final, original, report, sway, kept = passed
     solves = [Note("nlp_solve", t) for t in tried]
-    return Outcome(best, final, original, report, (*notes, *solves), sway)
+    return Outcome(
+        best, final, original, report, (*notes, *solves), sway, plain=cand, sway_start=kept
+    )
+
+
+def _nearby_start(built, kept, q0, qf, prob: nlp.Problem, n: int) -> nlp.Solution | None:
+    """The primal-dual start of the pendulum NLP from a nearby plan's (``kept``, a
+    library.SwayStart, or None): its knots moved by the change of start and goal, its
+    multipliers as they were (as candidates.warm_started does for the plain NLP)."""
+    if kept is None or kept.solution.trajectory.n_segments != n:
+        return None
+    traj = kept.solution.trajectory
+    moved = moved_knots(traj, q0 - traj.positions[0], qf - traj.positions[-1])
+    return replace(kept.solution, x=built.pack(moved, prob))

@@ -3,6 +3,7 @@ plan is; the library is bounded and keyed by everything but start, goal and dead
 
 import dataclasses
 import math
+import re
 
 import numpy as np
 import pytest
@@ -127,6 +128,37 @@ def test_a_near_repeat_warm_starts_and_is_as_good_as_a_cold_plan():
     q0 = robot.ik(far.start)
     assert rt.library.near(key(robot, far), q0, robot.ik(far.goal, reference=q0)) is None
     assert rt.library.near(key(robot, near), cold.q[0], cold.q[-1]) is not None
+
+
+@pytest.mark.slow
+def test_a_near_repeat_of_method_nlp_starts_its_pendulum_nlp_from_the_kept_one():
+    """Method "nlp" keeps what its pendulum NLP solved (its solution and the simulator's
+    corrections) with the plan: a repeat with the goal moved 4 mm solves that NLP from it in a
+    few iterations, where the plan solved it from the plain motion in 80-100, and is as calm,
+    within 1 % of the motion time (measured in-process, 2026-12-20: 0.4-0.7 s a repeat instead
+    of 4.7-5.6 s, the seed cup and the 0.2 m pendulum)."""
+    spec = seed_reference_spec(
+        liquid=Container(radius=0.075, fill_height=0.17),
+        suppression=Suppression("nlp"),
+        deadline=120.0,
+    )
+
+    def iterations(result):
+        texts = [n.text for n in result.notes if n.kind == "nlp_solve"]
+        return texts, [int(m[1]) for t in texts if (m := re.search(r"\((\d+) iterations", t))]
+
+    first = pipeline.plan(spec)
+    near_spec = _moved_goal(spec, 0.004)
+    near = pipeline.plan(near_spec)
+    texts, its = iterations(near)
+    assert texts[0].startswith("started from a nearby plan's pendulum NLP")
+    assert its and sum(its) < 0.3 * iterations(first)[1][0]
+    m = near.metrics
+    assert m.residual_sway_deg <= spec.suppression.residual_tolerance_deg
+    assert m.motion_time <= 1.01 * first.metrics.motion_time
+    assert m.max_velocity_ratio <= 1.0 + 1e-6 and m.max_jerk_ratio <= 1.0 + 1e-6
+    assert m.min_clearance >= spec.clearance_margin - 1e-6
+    assert np.linalg.norm(near.container_positions[-1] - near_spec.goal.position) < 1e-5
 
 
 @pytest.mark.slow
