@@ -279,6 +279,8 @@ def _nearby_start(built, kept, q0, qf, prob: nlp.Problem, n: int) -> nlp.Solutio
     multipliers as they were (as candidates.warm_started does for the plain NLP)."""
     if kept is None or kept.solution.trajectory.n_segments != n:
         return None
+    if kept.solution.x.size != built.n_x or kept.solution.lam_g.size != built.n_g:
+        return None  # another NLP's (the library's key should rule this out)
     traj = kept.solution.trajectory
     moved = moved_knots(traj, q0 - traj.positions[0], qf - traj.positions[-1])
     return replace(kept.solution, x=built.pack(moved, prob))
