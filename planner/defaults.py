@@ -105,6 +105,7 @@ SWAY_START_ITERATIONS = 200  # IPOPT iterations, at most, of the first start of 
 # as a rule (the reference case's in 96 iterations, 3.7-3.9 s; with half of a 10 s deadline's
 # time left it was stopped short, and the plan was a 504)
 SWAY_FIRST_SHARE = 2 / 3
+SWAY_FALLBACK_CANDIDATES = 2  # "nlp" runs on up to this many more candidates while none verified
 SWAY_SIM_DT = 0.005  # [s] grid of the simulation that gives those corrections
 
 # re-timing of the unshaped motion when its shaping exceeds a limit (pipeline.retime_for_shaping)

@@ -41,6 +41,8 @@ class Method:
     suppress: Suppress
     candidates: int = 1
     own_timing: bool = False
+    # on how many more candidates it runs, one after the other, while none has verified
+    fallbacks: int = 0
     # (robot, n_obstacles, runtime): builds what a default request needs beyond the
     # trajectory NLPs of the default shape (a server's warm-up calls it)
     warm: Callable[[Robot, int, Runtime], None] | None = None
@@ -50,7 +52,16 @@ class Method:
 REGISTRY: dict[str, Method] = {
     "none": Method("none", method_shape.suppress_and_verify),
     "shape": Method("shape", method_shape.suppress_and_verify, defaults.SHAPED_CANDIDATES),
-    "nlp": Method("nlp", method_nlp.sway_and_verify, own_timing=True, warm=method_nlp.warm),
+    # "nlp" from the next candidate when its pendulum NLP fails from one: measured on 20 near
+    # repeats of the 0.2 m pendulum case solved from their guesses (bench/latency.py plan 20
+    # nlp), 2 failed from the first candidate, their pendulum NLPs stalled
+    "nlp": Method(
+        "nlp",
+        method_nlp.sway_and_verify,
+        own_timing=True,
+        warm=method_nlp.warm,
+        fallbacks=defaults.SWAY_FALLBACK_CANDIDATES,
+    ),
     "dp": Method("dp", method_dp.retime_and_verify, warm=method_dp.warm),
 }
 
@@ -80,9 +91,9 @@ def run_method(ctx: Context, candidates: list[Candidate]) -> Outcome:
         return run_auto(ctx, candidates)
     method = REGISTRY[spec.suppression.method]
     outcome, errors, resorts = None, [], []
-    for cand in candidates[: method.candidates]:
+    for i, cand in enumerate(candidates[: method.candidates + method.fallbacks]):
         given_up(ctx.cancel)
-        if outcome is not None and time.perf_counter() > deadline:
+        if outcome is not None and (time.perf_counter() > deadline or i >= method.candidates):
             break
         try:
             result = method.suppress(ctx, cand)

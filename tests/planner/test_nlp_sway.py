@@ -154,3 +154,31 @@ def test_out_of_time_is_a_deadline_error_not_an_unverified_plan(method):
     1.5-2 s more and "dp" 6-12 s (measured)."""
     with pytest.raises(DeadlineExceeded):
         pipeline.plan(seed_reference_spec(suppression=Suppression(method), deadline=1.5))
+
+
+@pytest.mark.slow
+def test_a_pendulum_nlp_that_fails_from_one_candidate_runs_from_the_next(monkeypatch):
+    """Of 20 near repeats of the 0.2 m pendulum case solved from their guesses, 2 failed where
+    the pendulum NLP stalled from the first NLP candidate; they plan from the next (measured:
+    3.14 and 3.46 s motions). Forced here: the first candidate's pendulum NLP fails, the plan
+    runs it from the second and returns that verified, calm motion."""
+    import dataclasses
+
+    from planner.errors import VerificationFailed
+    from planner.pipeline import methods
+
+    seen = []
+    real = methods.REGISTRY["nlp"]
+
+    def first_fails(ctx, cand):
+        seen.append(cand.name)
+        if len(seen) == 1:
+            raise VerificationFailed("forced: the pendulum NLP stalled")
+        return real.suppress(ctx, cand)
+
+    monkeypatch.setitem(methods.REGISTRY, "nlp", dataclasses.replace(real, suppress=first_fails))
+    spec = seed_reference_spec(suppression=Suppression("nlp"), liquid=Container(0.075, 0.17))
+    result = pipeline.plan(spec)
+    assert len(seen) == 2 and seen[0] != seen[1]
+    assert result.method == "nlp"
+    assert result.metrics.residual_sway_deg <= spec.suppression.residual_tolerance_deg
