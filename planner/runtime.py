@@ -130,6 +130,21 @@ class Runtime:
                 timer.cancel()
             cancel.close()
 
+    def run(self, fn: Callable, task, here: bool, parent: Cancel | None = None):
+        """``fn(task, cancel, rt=rt)`` once: in this process with this runtime when ``here`` or
+        with one process, else in a worker (``rt`` None there; ``fn`` and ``task`` must
+        pickle). A solve that should run where its build is: the workers build the NLPs of the
+        guesses they solve, this process only those it solves itself (measured on the UR5
+        example: a near repeat solved here rebuilt its NLP, 7.0 s of a 7.6 s plan).
+        ``cancel`` is set when ``parent`` is."""
+        cancel = Cancel(parent)
+        try:
+            if here or self.workers.processes < 2:
+                return fn(task, cancel, rt=self)
+            return self.workers.map_as_completed(fn, [task], (cancel,), lambda _: None)[0]
+        finally:
+            cancel.close()
+
     def fit(self) -> float | None:
         """Give the heap's free pages back, then evict least recently used builds (from the cache
         holding the most bytes first) until this process's resident set is within

@@ -13,6 +13,7 @@ import numpy as np
 import robots
 import robots.registry
 from planner import (
+    cache,
     defaults,
     guess,
     library,
@@ -72,18 +73,20 @@ def warm_started(
     """The NLP solved once from a nearby plan's solution (planner.library) instead of from the
     structured guesses: its knots moved by the change of start and goal (blended linearly in
     time), its multipliers as they were. Returns the candidate if it passes the dense check
-    (with its re-solves, as every candidate), else [] (the plan then solves from its guesses)."""
+    (with its re-solves, as every candidate), else [] (the plan then solves from its guesses).
+    It is solved where the NLP is built (Runtime.run): here if this process holds it, else in
+    a worker, where the guesses of the nearby plan were solved."""
     prob = replace(problem(robot, q0, qf, spec, lim), limits=entry.limits)
     if len(prob.obstacles) != entry.shape.n_obstacles:
         return []
-    built, hit = nlp.get(robot, entry.shape, rt)
+    here = not _registered(robot) or cache.key(robot, entry.shape) in rt.nlps
     moved = moved_knots(entry.solution.trajectory, q0 - entry.q0, qf - entry.qf)
-    start = replace(entry.solution, x=built.pack(moved, prob))
-    sol = built.solve(prob, moved, hit, warm=start, deadline=deadline, cancel=cancel)
+    task = (robot if here else robot.name, entry.shape, prob, moved, entry.solution)
+    sol, checked = rt.run(_warm_task, (*task, spec, lim, deadline), here, cancel)
     given_up(cancel)
-    if not sol.stats.success:
+    if checked is None:
         return []
-    sol, used, rep, notes = _verified(robot, entry.shape, prob, sol, spec, lim, deadline, rt)
+    sol, used, rep, notes = checked
     if not rep.ok:
         return []
     text = (
@@ -358,6 +361,20 @@ def _full_task(task, cancel=None, rt: Runtime | None = None) -> tuple:
     robot = _robot(who)
     sol = nlp.full_stage(robot, shape, prob, g, pre, deadline, rt, cancel)
     if not sol.stats.success:
+        return sol, None
+    return sol, _verified(robot, shape, prob, sol, spec, lim, deadline, rt)
+
+
+def _warm_task(task, cancel=None, rt: Runtime | None = None) -> tuple:
+    """warm_started's solve (in a worker: its own runtime): the NLP from a kept solution
+    ``kept`` with its knots ``moved``, then, if it succeeded, the dense check (with its
+    re-solves); returns (solution, checked or None) as _full_task."""
+    who, shape, prob, moved, kept, spec, lim, deadline = task
+    robot = _robot(who)
+    built, hit = nlp.get(robot, shape, rt)
+    start = replace(kept, x=built.pack(moved, prob))
+    sol = built.solve(prob, moved, hit, warm=start, deadline=deadline, cancel=cancel)
+    if not sol.stats.success or (cancel is not None and cancel.is_set()):
         return sol, None
     return sol, _verified(robot, shape, prob, sol, spec, lim, deadline, rt)
 

@@ -8,12 +8,15 @@ import pickle
 import signal
 import time
 
+import numpy as np
 import pytest
 
 import robots
 from planner import errors, nlp, pipeline
 from planner.cancel import Cancel
 from planner.geometry import capsule_clearance
+from planner.library import Entry
+from planner.pipeline import candidates
 from planner.runtime import Runtime
 from planner.workers import Workers
 from tests.factories import seed_reference_spec
@@ -76,6 +79,9 @@ def test_a_runtime_runs_tasks_here_with_itself_and_in_workers_with_theirs(two_pr
     out = race([1, 2])
     assert os.getpid() not in {pid for pid, _ in out}
     assert {r for _, r in out} == {None}
+    assert rt.run(_runtime_of, 1, here=True) == (os.getpid(), id(rt))
+    pid, theirs = rt.run(_runtime_of, 1, here=False)  # one task, still in a worker
+    assert pid != os.getpid() and theirs is None
 
 
 @pytest.mark.parametrize(
@@ -126,6 +132,16 @@ def test_guesses_solved_side_by_side_give_the_plan_of_one_process(two_process_ru
         assert a.solution.trajectory.duration == pytest.approx(
             b.solution.trajectory.duration, abs=1e-9
         )
+    # a near repeat of the first is solved where its NLP was built: in a worker, not here
+    rt, best = two_process_runtime, side_by_side[0]
+    near = candidates.reachable(robot, spec, lim.clearance_margin)
+    shape = nlp.Shape(robot.name, best.solution.trajectory.n_segments, len(near))
+    entry = Entry(q0, qf, best.solution, best.name, best.limits, shape)
+    moved = qf + np.radians(0.1)
+    warm = candidates.warm_started(robot, q0, moved, spec, lim, entry, inf, rt)
+    assert warm and warm[0].solution.stats.cache_hit
+    assert np.allclose(warm[0].solution.trajectory.positions[-1], moved)
+    assert len(rt.nlps) == 0  # nothing was built in this process
 
 
 def test_a_robot_the_registry_does_not_hold_is_solved_here(two_process_runtime, monkeypatch):
