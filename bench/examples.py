@@ -1,12 +1,18 @@
-"""The examples of examples/ posted to one in-process server, twice each: the first answer
-builds what its shape needs (the server built the PA10 defaults at start), the second is cached.
-Prints wall times and the ratio of each cached time to the PA10 reference case's.
+"""The examples of examples/ posted to one in-process server, three times each: the example
+itself (it builds what its shape needs; the server built the PA10 defaults at start), its goal
+moved NEAR_M (a near repeat, warm-started from the first: planner.library) and its goal moved
+OTHER_M (another scene of the same shape: solved from the guesses with the builds cached).
+Before each request the server's background builds are waited for (the warm variant of the
+re-timing NLP that a plan starts for its near repeats: a repeat sent at once would race it),
+and the longest wait is printed. Prints wall times and the ratio of each to the PA10
+reference case's of the same kind.
 
     python bench/examples.py
 """
 
 from __future__ import annotations
 
+import copy
 import json
 import pathlib
 import time
@@ -15,6 +21,15 @@ from fastapi.testclient import TestClient
 
 EXAMPLES = pathlib.Path(__file__).resolve().parents[1] / "examples"
 CASES = ("reference", "ur5_transfer", "panda_transfer")
+NEAR_M = (0.003, 0.0, 0.0)  # [m] the near repeat's goal offset (within the library's radius)
+OTHER_M = (0.0, -0.08, 0.0)  # [m] another scene's goal offset (outside it on every robot)
+KINDS = ("first", "near repeat", "other scene")
+
+
+def _moved(req: dict, offset) -> dict:
+    out = copy.deepcopy(req)
+    out["goal"]["position"] = [p + d for p, d in zip(out["goal"]["position"], offset, strict=True)]
+    return out
 
 
 def main() -> None:
@@ -24,29 +39,36 @@ def main() -> None:
     with TestClient(app, raise_server_exceptions=False) as c:
         while c.get("/healthz").status_code != 200:
             time.sleep(0.2)
+        rt, waited = app.state.planner.runtime, 0.0
         for name in CASES:
             req = {**json.loads((EXAMPLES / f"{name}.json").read_text()), "deadline": 60}
-            times, body = [], None
-            for _ in range(2):
+            times, statuses, metrics = [], [], []
+            for body in (req, _moved(req, NEAR_M), _moved(req, OTHER_M)):
                 t0 = time.perf_counter()
-                r = c.post("/v1/plans", json=req)
+                rt.wait_for_background()
+                waited = max(waited, time.perf_counter() - t0)
+                t0 = time.perf_counter()
+                r = c.post("/v1/plans", json=body)
                 times.append(time.perf_counter() - t0)
-                body = r.json()
-            m = body.get("metrics") or {}
-            rows.append((name, r.status_code, *times, m))
-    base = rows[0][3]
+                statuses.append(str(r.status_code))
+                metrics.append(r.json().get("metrics") or {})
+            rows.append((name, statuses, times, metrics))
+    base = rows[0][2]
     print(
-        "| example | status | first [s] | cached [s] | cached / reference | motion [s] | "
-        "residual [deg] | unshaped residual [deg] |"
+        "| example | status | first [s] (/ reference) | near repeat [s] (/ reference) | "
+        "other scene [s] (/ reference) | motion first / other [s] | residual first / other "
+        "[deg] |"
     )
-    print("|---|---|---|---|---|---|---|---|")
-    for name, status, first, cached, m in rows:
+    print("|---|---|---|---|---|---|---|")
+    for name, statuses, times, metrics in rows:
+        motion = " / ".join(f"{m.get('motion_time', float('nan')):.3f}" for m in metrics[::2])
+        sway = " / ".join(f"{m.get('residual_sway_deg', float('nan')):.3f}" for m in metrics[::2])
         print(
-            f"| {name} | {status} | {first:.2f} | {cached:.2f} | {cached / base:.2f} | "
-            f"{m.get('motion_time', float('nan')):.3f} | "
-            f"{m.get('residual_sway_deg', float('nan')):.3f} | "
-            f"{m.get('residual_sway_unshaped_deg', float('nan')):.2f} |"
+            f"| {name} | {' '.join(statuses)} | {times[0]:.2f} ({times[0] / base[0]:.2f}) | "
+            f"{times[1]:.2f} ({times[1] / base[1]:.2f}) | {times[2]:.2f} "
+            f"({times[2] / base[2]:.2f}) | {motion} | {sway} |"
         )
+    print(f"longest wait for the background builds before a request: {waited:.1f} s")
 
 
 if __name__ == "__main__":

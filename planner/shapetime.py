@@ -17,9 +17,11 @@ decision variable) satisfies FK(q_m) = (x_m, psi_m, upright): the IK of the seed
 rows (so a start or goal given in joints a little off upright makes it infeasible; measured:
 an inequality within the tilt bound instead lets IPOPT end at 5.32 s on the reference case).
 The executed motion is the uniform cubic B-spline with control points q_m (three rest points
-at either end): its velocity is a convex combination of (q_{m+1} - q_m) / h
-and its jerk is (q_{m+3} - 3 q_{m+2} + 3 q_{m+1} - q_m) / h^3, piecewise constant, so rows on
-those differences hold the limits on the whole continuous motion, not at samples only.
+at either end): its velocity is a convex combination of (q_{m+1} - q_m) / h, its
+acceleration one of (q_{m+2} - 2 q_{m+1} + q_m) / h^2 (a linear B-spline), and its jerk is
+(q_{m+3} - 3 q_{m+2} + 3 q_{m+1} - q_m) / h^3, piecewise constant, so rows on those
+differences hold the limits on the whole continuous motion, not at samples only (the
+acceleration rows only for a robot with acceleration limits).
 
 One solve: the input may take up to ``stretch`` x the NLP's duration, the uniform slow-down that
 holds every limit (so the guess, that slow-down, is feasible), and the objective, the integral
@@ -122,10 +124,14 @@ class _Built:
     """The NLP for one (robot, segments, steps, tap steps of either shaper); every number is a
     parameter.
 
-    par = [spline parameters, c, r (the tap weights), q_start, q_goal, velocity, jerk, S, h,
-    psi_0, psi travel]."""
+    par = [spline parameters, c, r (the tap weights), q_start, q_goal, velocity, jerk,
+    acceleration (inf: none), S, h, psi_0, psi travel]; ``accel``: whether the acceleration
+    rows are built (without them a Panda's re-timed motion reached 6.5-9.7 x its acceleration
+    limits on examples/panda_transfer.json)."""
 
-    def __init__(self, robot: Robot, n_segments: int, n_steps: int, trans_steps, rot_steps):
+    def __init__(
+        self, robot: Robot, n_segments: int, n_steps: int, trans_steps, rot_steps, accel: bool
+    ):
         nj = robot.n_joints
         n_taps = max(trans_steps[-1], rot_steps[-1]) + 1
         self.n_steps, self.n_taps, self.nj = n_steps, n_taps, nj
@@ -161,8 +167,8 @@ class _Built:
             ],
         )
 
-        names = ("spl", "c", "r", "q0", "qf", "v", "j", "S", "h", "psi0", "travel")
-        sizes = (n_spl, len(trans_steps), len(rot_steps), nj, nj, nj, nj, 1, 1, 1, 1)
+        names = ("spl", "c", "r", "q0", "qf", "v", "j", "a", "S", "h", "psi0", "travel")
+        sizes = (n_spl, len(trans_steps), len(rot_steps), nj, nj, nj, nj, nj, 1, 1, 1, 1)
         self.n_par = sum(sizes)
         par = ca.MX.sym("par", self.n_par)
         p, at = {}, 0  # the parameter vector's parts by name
@@ -197,18 +203,22 @@ class _Built:
         n_ctrl = self.n_shaped + 2 * REST
         vel = ca.diag(1 / (p["v"] * p["h"])) @ (ctrl @ _sparse(_difference(n_ctrl, 1)))
         jerk = ca.diag(1 / (p["j"] * p["h"] ** 3)) @ (ctrl @ _sparse(_difference(n_ctrl, 3)))
+        acc = ca.diag(1 / (p["a"] * p["h"] ** 2)) @ (ctrl @ _sparse(_difference(n_ctrl, 2)))
+        acc = acc if accel else ca.MX(nj, 0)
         s_full = ca.vertcat(0, s_in, p["S"])
         objective = ca.sum1(p["S"] - s_in) * p["h"] / p["S"]
         self.blocks = (
             ("pose", rows_pose.numel()),
             ("velocity", vel.numel()),
             ("jerk", jerk.numel()),
+            ("acceleration", acc.numel()),
             ("monotone", n_steps),
         )
         g = ca.vertcat(
             ca.vec(rows_pose),
             ca.vec(vel),
             ca.vec(jerk),
+            ca.vec(acc),
             s_full[1:] - s_full[:-1],
         )
         x = ca.vertcat(s_in, ca.vec(q_m))
@@ -266,8 +276,9 @@ class _Built:
             return None
 
         def labeller(name):
-            per = {"pose": 6, "velocity": self.nj, "jerk": self.nj}.get(name, 1)
-            what = "step" if name in ("velocity", "jerk") else "sample"
+            per = {"pose": 6, "velocity": self.nj, "acceleration": self.nj, "jerk": self.nj}
+            what = "step" if name in per and name != "pose" else "sample"
+            per = per.get(name, 1)
             return lambda row: f"{what} {row // per}"
 
         return worst_row(viol, [(name, size, labeller(name)) for name, size in self.blocks])
@@ -281,33 +292,34 @@ class _Built:
             [np.full(self.n_steps - 1, big_s), np.tile(lim.position_upper, self.n_shaped)]
         )
         sizes = dict(self.blocks)
-        lbg = np.concatenate(
-            [
-                np.zeros(sizes["pose"]),
-                -np.ones(sizes["velocity"] + sizes["jerk"]),
-                np.zeros(self.n_steps),
-            ]
-        )
+        limited = sizes["velocity"] + sizes["jerk"] + sizes["acceleration"]
+        lbg = np.concatenate([np.zeros(sizes["pose"]), -np.ones(limited), np.zeros(self.n_steps)])
         ubg = np.concatenate(
-            [
-                np.zeros(sizes["pose"]),
-                np.ones(sizes["velocity"] + sizes["jerk"]),
-                np.full(self.n_steps, np.inf),
-            ]
+            [np.zeros(sizes["pose"]), np.ones(limited), np.full(self.n_steps, np.inf)]
         )
         return lbx, ubx, lbg, ubg
 
 
+def _key(robot: Robot, n_segments: int, n_steps: int, trans_steps, rot_steps, accel) -> tuple:
+    """The cache key of the NLP of this structure (with the acceleration rows or not)."""
+    return cache.key(robot, n_segments, n_steps, trans_steps, rot_steps, accel)
+
+
 def built(
-    robot: Robot, n_segments: int, n_steps: int, trans_steps, rot_steps, rt: Runtime | None = None
+    robot: Robot,
+    n_segments: int,
+    n_steps: int,
+    trans_steps,
+    rot_steps,
+    accel: bool = False,
+    rt: Runtime | None = None,
 ) -> _Built:
-    """The NLP of this structure, built on first use in ``rt``'s cache (default: this process's
-    runtime; SHAPE_TIMING_CACHE_SIZE of them, the least recently used evicted)."""
+    """The NLP of this structure (``accel``: with acceleration rows), built on first use in
+    ``rt``'s cache (default: this process's runtime; SHAPE_TIMING_CACHE_SIZE of them, the
+    least recently used evicted)."""
     rt = rt or runtime.default()
-    key = cache.key(robot, n_segments, n_steps, trans_steps, rot_steps)
-    return rt.timings.get(key, lambda: _Built(robot, n_segments, n_steps, trans_steps, rot_steps))[
-        0
-    ]
+    args = (robot, n_segments, n_steps, trans_steps, rot_steps, accel)
+    return rt.timings.get(_key(*args), lambda: _Built(*args))[0]
 
 
 def structure(traj: SplineTrajectory, trans, rot, half_period: float, stretch: float):
@@ -318,35 +330,38 @@ def structure(traj: SplineTrajectory, trans, rot, half_period: float, stretch: f
     return n_end, mult * math.ceil(n_end / mult), h, taps(trans, h), taps(rot, h)
 
 
-def _key_args(robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch) -> tuple:
+def _key_args(
+    robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch, lim: Limits
+) -> tuple:
     _, n_steps, _, (c_steps, _), (r_steps, _) = structure(traj, trans, rot, half_period, stretch)
-    return robot, traj.n_segments, n_steps, c_steps, r_steps
+    accel = bool(np.isfinite(lim.accel).any())
+    return robot, traj.n_segments, n_steps, c_steps, r_steps, accel
 
 
 def is_built(
-    robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch, rt: Runtime
+    robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch, lim, rt: Runtime
 ) -> bool:
     """Whether :func:`fastest` with these arguments would find its NLP built already."""
-    return cache.key(*_key_args(robot, traj, trans, rot, half_period, stretch)) in rt.timings
+    return _key(*_key_args(robot, traj, trans, rot, half_period, stretch, lim)) in rt.timings
 
 
 def warm_ready(
-    robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch, rt: Runtime
+    robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch, lim, rt: Runtime
 ) -> bool:
     """Whether :func:`fastest` with these arguments would find its NLP and that NLP's warm
     variant built already (a nearby plan's re-timing waits for neither)."""
-    key = cache.key(*_key_args(robot, traj, trans, rot, half_period, stretch))
-    if key not in rt.timings:
+    args = _key_args(robot, traj, trans, rot, half_period, stretch, lim)
+    if _key(*args) not in rt.timings:
         return False
-    return built(*_key_args(robot, traj, trans, rot, half_period, stretch), rt=rt).warm_ready
+    return built(*args, rt=rt).warm_ready
 
 
 def build_in_background(
-    robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch, rt: Runtime
+    robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch, lim, rt: Runtime
 ) -> None:
     """Start building the NLP that :func:`fastest` with these arguments needs, for a later
     request (a request without the time for a build goes on without it)."""
-    args = _key_args(robot, traj, trans, rot, half_period, stretch)
+    args = _key_args(robot, traj, trans, rot, half_period, stretch, lim)
     rt.in_background(lambda: built(*args, rt=rt))
 
 
@@ -365,7 +380,8 @@ class _Problem:
         (c_steps, c_weights), (r_steps, r_weights) = c, r
         self.trans, self.rot = trans, rot
         self.q0, self.qf = traj.positions[0], traj.positions[-1]
-        self.nlp = built(robot, traj.n_segments, n_steps, c_steps, r_steps, rt)
+        accel = bool(np.isfinite(lim.accel).any())
+        self.nlp = built(robot, traj.n_segments, n_steps, c_steps, r_steps, accel, rt)
         yaw = _path_numeric(robot, traj, np.linspace(0.0, traj.duration, 200))[:, 3]
         self.par = np.concatenate(
             [
@@ -376,6 +392,7 @@ class _Problem:
                 self.qf,
                 lim.velocity,
                 lim.jerk,
+                lim.accel,
                 [traj.duration, self.h, yaw[0], yaw[-1] - yaw[0]],
             ]
         )

@@ -433,10 +433,22 @@ class URDFArm(CapsuleArm):
         jac = np.concatenate([lin, tilt, ang[..., None]], axis=2).transpose(0, 2, 1)
         return e, jac
 
-    def _newton(self, q, pos, yaw, reference, iterations=IK_ITERATIONS, groups=None, axes=None):
+    def _newton(
+        self,
+        q,
+        pos,
+        yaw,
+        reference,
+        iterations=IK_ITERATIONS,
+        groups=None,
+        axes=None,
+        null_pull=True,
+    ):
         """Damped Gauss-Newton on a batch, within the joint limits (a joint at a limit that the
         step would push out is taken out of that step, so the others make up for it); a
-        redundant arm's null space pulls towards ``reference`` ((n,) or (m, n)). ``groups``
+        redundant arm's null space pulls towards ``reference`` ((n,) or (m, n)); without
+        ``null_pull`` every step is the least-squares one, so a redundant arm converges to about the
+        configuration nearest its start (a smooth function of it: see ik_path). ``groups``
         (m,) int: the rows of a group (the seeds of one pose) stop together once any of them
         has converged, so a batch of poses takes the steps that each would take alone. Returns
         q (m, n) and the final residual norms (m,)."""
@@ -469,7 +481,7 @@ class URDFArm(CapsuleArm):
                 if not np.any(blocked):
                     break
                 jac = jac * ~blocked[:, None, :]
-            if self.n_joints > 6 and it < iterations - 10:  # then pure Gauss-Newton
+            if null_pull and self.n_joints > 6 and it < iterations - 10:  # then pure Gauss-Newton
                 null = np.eye(self.n_joints) - jt @ np.linalg.solve(jjt, jac)
                 pull = 0.2 * (err > 1e-7)  # near the pose: converge (the pull has worked)
                 step += pull[:, None] * (null @ (ref[act] - qa)[..., None])[..., 0]
@@ -581,9 +593,12 @@ class URDFArm(CapsuleArm):
         first (one batched Gauss-Newton, about 4 x faster on a shaped path): kept when every pose
         converges within IK_SEED_REACH of its seed and no step between samples passes
         IK_SEED_STEP x the seed's largest (so the path stays on the seed's branch), else the
-        sequence above. A redundant arm ignores the seed: solved pose by pose, its null space
-        would not move smoothly (the Panda example's shaped path then broke its jerk limits
-        36 x)."""
+        sequence above. From a seed every step is the least-squares one (no pull of the null
+        space), so a redundant arm ends at about the configuration nearest its seed, a smooth
+        function of the seed: the Panda's shaped path follows its shaped joint path. (With the
+        pull towards the seed stopped at convergence, the null space moved from pose to pose
+        by whatever each pose's last steps left, and the Panda example's shaped path broke its
+        acceleration limits 1.41 x, its jerk limits up to 36 x.)"""
         pos = np.atleast_2d(np.asarray(positions, dtype=float))
         yaw = np.atleast_1d(np.asarray(yaws, dtype=float))
         u = None if axes is None else np.atleast_2d(np.asarray(axes, dtype=float))
@@ -626,15 +641,15 @@ class URDFArm(CapsuleArm):
 
     @property
     def ik_seeded(self) -> bool:
-        """Whether ik_path starts from its seed: a non-redundant arm does, a redundant one not."""
-        return self.n_joints <= 6
+        """Whether ik_path starts from its seed (every URDF arm does)."""
+        return True
 
     def _from_seed(self, pos, yaw, axes, seed: np.ndarray) -> np.ndarray | None:
         """ik_path's batched Gauss-Newton of every pose from its seed, or None (see there)."""
         if seed.shape != (pos.shape[0], self.n_joints) or not np.all(np.isfinite(seed)):
             return None
         seed = np.clip(seed, self.position_lower, self.position_upper)
-        q, err = self._newton(seed, pos, yaw, seed, axes=axes)
+        q, err = self._newton(seed, pos, yaw, seed, axes=axes, null_pull=False)
         if np.any(err > 1e-8) or np.abs(q - seed).max() > IK_SEED_REACH:
             return None
         if len(q) > 1:

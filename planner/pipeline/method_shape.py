@@ -374,13 +374,13 @@ def repair_shaped(
         return final, report, sway, f"{how}; {warm_why}", kept
     half = 0.5 * pend.period
     budget = defaults.SHAPE_TIMING_SOLVE_BUDGET
-    ready = shapetime.is_built(robot, traj, trans, rot, half, need, rt)
+    ready = shapetime.is_built(robot, traj, trans, rot, half, need, lim, rt)
     if not ready:
         budget += defaults.SHAPE_TIMING_BUILD_BUDGET
     left = deadline - time.perf_counter()
     if left < budget:  # a build cannot be stopped once under way
         if not ready:
-            shapetime.build_in_background(robot, traj, trans, rot, half, need, rt)
+            shapetime.build_in_background(robot, traj, trans, rot, half, need, lim, rt)
         if not found:
             return None
         final, report, sway, how, _ = found[0]
@@ -450,7 +450,7 @@ def _warm_repair(
         why = "the re-timing NLP was not run: on the nearby plan the fixed point won"
         return (*found[:3], f"{found[3]}; {why}", found[4]), None
     half = 0.5 * pend.period
-    ready = shapetime.warm_ready(robot, traj, trans, rot, half, need, rt)
+    ready = shapetime.warm_ready(robot, traj, trans, rot, half, need, lim, rt)
     if not ready or deadline - time.perf_counter() < defaults.SHAPE_TIMING_SOLVE_BUDGET:
         return None, None
     limit = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * sway_of(robot, shaped.q, dt, pend).residual

@@ -1,5 +1,6 @@
 """planner.shapetime: the re-timing NLP of the shaper's input, cross-checked independently."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -13,8 +14,9 @@ from tests.factories import seed_reference_spec
 
 
 def test_the_difference_rows_bound_the_whole_bspline():
-    """The NLP bounds (q_{m+1} - q_m) / h and the third differences / h^3 of the control points;
-    on the executed cubic B-spline those are a bound on |q'| everywhere and q''' exactly."""
+    """The NLP bounds (q_{m+1} - q_m) / h, the second differences / h^2 and the third / h^3 of
+    the control points; on the executed cubic B-spline those are bounds on |q'| and |q''|
+    everywhere, and q''' exactly."""
     rng = np.random.default_rng(3)
     h = 0.02
     ctrl = np.cumsum(rng.normal(size=(40, 6)) * 0.01, axis=0)
@@ -25,6 +27,9 @@ def test_the_difference_rows_bound_the_whole_bspline():
     np.testing.assert_allclose(q[0], ctrl[0], atol=1e-12)
     np.testing.assert_allclose(q[-1], ctrl[-1], atol=1e-12)
     assert np.all(np.abs(qd) <= np.abs(np.diff(ctrl, axis=0) / h).max(axis=0) + 1e-12)
+    second = np.abs(np.diff(ctrl, 2, axis=0) / h**2).max(axis=0)
+    assert np.all(np.abs(qdd) <= second + 1e-9)
+    assert np.all(np.abs(qdd).max(axis=0) >= 0.5 * second)  # a bound near what is reached
     third = np.diff(ctrl, 3, axis=0) / h**3  # one value per knot interval
     interval = np.minimum((t[:-1] / h).astype(int), third.shape[0] - 1)
     np.testing.assert_allclose(qddd[:-1], third[interval], rtol=1e-9, atol=1e-6)
@@ -87,6 +92,25 @@ def test_its_motion_holds_the_limits_within_one_period_and_cancels_the_sway(refe
     unshaped = verify.Samples.of_spline(traj, dt)
     residual = pipeline.sway_of(robot, final.q, dt, pend).residual
     assert residual <= 0.01 * pipeline.sway_of(robot, unshaped.q, dt, pend).residual
+
+
+@pytest.mark.slow
+def test_acceleration_limits_hold_on_the_whole_re_timed_motion(reference_timing):
+    """With acceleration limits at 60 % of what the unlimited re-timing reaches on each joint,
+    the NLP has acceleration rows (a build of its own) and its motion holds them on the 1 ms
+    grid, ending later; without limits (the PA10 has none) it has no such rows."""
+    spec, robot, pend, lim, traj, trans, rot, timing, dt = reference_timing
+    t = dt * np.arange(int(round(timing.duration / dt)) + 1)
+    free = np.abs(timing.evaluate(t)[2]).max(axis=0)
+    capped = dataclasses.replace(lim, acceleration=0.6 * free)
+    slower = shapetime.fastest(robot, traj, trans, rot, capped, pend.period / 2, 1.4)
+    assert slower.status is SolveStatus.SOLVED
+    t = dt * np.arange(int(round(slower.duration / dt)) + 1)
+    assert np.all(np.abs(slower.evaluate(t)[2]) <= 0.6 * free + 1e-6)
+    assert slower.duration > timing.duration
+    for limits, rows in ((lim, 0), (capped, robot.n_joints)):
+        nlp = shapetime._Problem(robot, traj, trans, rot, limits, pend.period / 2, 1.4).nlp
+        assert dict(nlp.blocks)["acceleration"] == rows * (nlp.n_shaped + 2 * shapetime.REST - 2)
 
 
 @pytest.mark.slow

@@ -7,6 +7,7 @@ import casadi as ca
 import numpy as np
 import pinocchio as pin
 import pytest
+import scipy.optimize
 
 import robots
 from robots import capsules, registry
@@ -173,21 +174,51 @@ def _arc(arm):
 @pytest.mark.parametrize("name", ARMS)
 def test_ik_path_from_a_seed_gives_the_path_of_the_sequence(name):
     """A seed near the answer (the sequence's path, each joint off by up to 0.05 rad, smoothly)
-    gives that path again in one batched solve, equal to 1e-8 rad (the 7-joint Panda ignores
-    seeds: its redundancy resolved pose by pose would not be smooth); a seed on no branch of
-    the path (2 rad off) is ignored, and the sequence's path comes back."""
+    gives that path again in one batched solve, equal to 1e-8 rad; a 7-joint arm's seeded path
+    is the configuration nearest the seed at each pose instead (its redundancy: checked against
+    scipy's SLSQP on that problem) and as smooth as the sequence's (third differences). A seed
+    on no branch of the path (2 rad off) is ignored, and the sequence's path comes back."""
     arm = robots.get(name)
     pos, yaw = _arc(arm)
     q = arm.ik_path(pos, yaw, reference=arm.reference)
     wobble = 0.05 * np.sin(np.linspace(0.0, 3.0, len(q)))[:, None] * np.ones(arm.n_joints)
-    seeded = arm.ik_path(pos, yaw, reference=arm.reference, seed=q + wobble)
+    seed = q + wobble
+    seeded = arm.ik_path(pos, yaw, reference=arm.reference, seed=seed)
     back = arm.fk(seeded)
     assert np.abs(back.container_position - pos).max() < 1e-8
     assert np.hypot(*back.container_rotation[:, :2, 2].T).max() < 1e-8
     assert np.abs(np.diff(seeded, axis=0)).max() < 0.01
-    np.testing.assert_allclose(seeded, q, atol=1e-8)
+    if arm.n_joints == 6:
+        np.testing.assert_allclose(seeded, q, atol=1e-8)
+    else:
+        third = np.abs(np.diff(seeded, 3, axis=0)).max()
+        assert third <= 1.01 * np.abs(np.diff(q, 3, axis=0)).max() + 1e-12
+        for i in (500, 1000, 1500):
+            nearest = _nearest_configuration(arm, pos[i], yaw[i], seed[i])
+            gap = np.linalg.norm(seeded[i] - seed[i]) - np.linalg.norm(nearest - seed[i])
+            assert -1e-9 < gap < 1e-4 * np.linalg.norm(nearest - seed[i])
     far = arm.ik_path(pos, yaw, reference=arm.reference, seed=q + 2.0)
     np.testing.assert_allclose(far, q, atol=1e-12)
+
+
+def _nearest_configuration(arm, pos, yaw, seed):
+    """The upright configuration at (pos, yaw) nearest ``seed`` (Euclidean, in joint space), by
+    scipy's SLSQP from the seed: an independent solution of what a seeded ik_path does."""
+
+    def error(x):
+        kin = arm.fk(x[None])
+        turn = np.angle(np.exp(1j * (kin.yaw[0] - yaw)))
+        return np.r_[kin.container_position[0] - pos, kin.container_rotation[0, :2, 2], turn]
+
+    best = scipy.optimize.minimize(
+        lambda x: np.sum((x - seed) ** 2),
+        seed,
+        constraints={"type": "eq", "fun": error},
+        method="SLSQP",
+        options={"ftol": 1e-14, "maxiter": 500},
+    )
+    assert best.success and np.abs(error(best.x)).max() < 1e-10
+    return best.x
 
 
 def test_unreachable_pose_says_how_far():
