@@ -33,7 +33,7 @@ log = logging.getLogger("slosh_planner")
 
 MAX_BODY = 1 << 20  # [bytes]
 DOCS_ASSETS = pathlib.Path(fastapi_offline.__file__).parent / "static"  # Swagger UI, ReDoc
-WARMUP_SHAPES = ((defaults.SEGMENTS, 0), (defaults.SEGMENTS, 1))
+WARMUP_OBSTACLES = (0, 1)  # the warm-up builds for scenes of as many obstacles
 ANSWER_POLL = 0.25  # [s] how often a waiting plan request checks that its client is still there
 ANSWER_MARGIN = 0.1  # [s] before its deadline a plan request answers 504 if its plan is not done
 
@@ -46,7 +46,8 @@ class Settings:
     SLOSH_TIMING_CACHE_MB (that of the server's shaped re-timing NLPs [MB]),
     SLOSH_WORKING_MB (what each process may hold beyond those budgets [MB]: past it, builds are
     evicted and a guess worker replaced), SLOSH_LIBRARY (the solved plans kept for near repeats
-    to warm-start from; 0: none)."""
+    to warm-start from; 0: none), SLOSH_WARMUP_ROBOTS (the robots the warm-up builds for,
+    comma-separated; default pa10)."""
 
     def __init__(self) -> None:
         self.deadline = float(os.environ.get("SLOSH_DEADLINE", defaults.DEADLINE))
@@ -67,6 +68,8 @@ class Settings:
             os.environ.get("SLOSH_WORKING_MB", defaults.PROCESS_WORKING_BYTES / 1e6)
         )
         self.library = int(os.environ.get("SLOSH_LIBRARY", defaults.LIBRARY_SIZE))
+        names = os.environ.get("SLOSH_WARMUP_ROBOTS", "pa10").split(",")
+        self.warmup_robots = tuple(n.strip() for n in names if n.strip())
 
 
 class _State:
@@ -78,11 +81,21 @@ class _State:
         self.ready = asyncio.Event()
 
 
-def _warm_shapes() -> list[tuple[str, nlp.Shape]]:
+def _warm_shapes(names: tuple[str, ...]) -> list[tuple[str, nlp.Shape]]:
+    """The default shapes (and their coarse stages) of the robots ``names``, with 0 or 1
+    obstacles; an unknown name fails the start, naming the robots known."""
     out = []
-    for n, n_obs in WARMUP_SHAPES:
-        shape = nlp.Shape("pa10", n, n_obs)
-        out += [("pa10", shape), ("pa10", nlp.coarse(shape))]
+    for name in names:
+        try:
+            robot = robots.get(name)
+        except KeyError:
+            known = ", ".join(robots.registry.names())
+            raise RuntimeError(
+                f"SLOSH_WARMUP_ROBOTS: unknown robot {name!r}; known: {known}"
+            ) from None
+        for n_obs in WARMUP_OBSTACLES:
+            shape = nlp.Shape(name, robot.default_segments, n_obs)
+            out += [(name, shape), (name, nlp.coarse(shape))]
     return out
 
 
@@ -92,8 +105,9 @@ def _warm_up(rt: Runtime) -> None:
     the default shapes, here and in every guess worker (they build theirs meanwhile). In this
     order the default shapes are the last of them to be evicted."""
     rt.workers.start(wait=False)
-    for _, n_obstacles in WARMUP_SHAPES:
-        pipeline.warm_up(robots.get("pa10"), n_obstacles, rt)
+    for name in dict.fromkeys(name for name, _ in rt.warm):
+        for n_obstacles in WARMUP_OBSTACLES:
+            pipeline.warm_up(robots.get(name), n_obstacles, rt)
     for robot_name, shape in rt.warm:
         nlp.get(robots.get(robot_name), shape, rt)
     rt.workers.start()
@@ -105,7 +119,7 @@ async def lifespan(app: FastAPI):
     if settings.robots_dir:
         added = robots.registry.load_directory(settings.robots_dir)
         log.info("robots from %s: %s", settings.robots_dir, ", ".join(added) or "none")
-    warm = _warm_shapes() if settings.warmup else ()
+    warm = _warm_shapes(settings.warmup_robots) if settings.warmup else ()
     rt = Runtime(
         settings.guess_processes,
         warm=warm,

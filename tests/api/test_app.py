@@ -4,10 +4,29 @@ import pathlib
 
 import pytest
 
+from api import app as app_module
 from api import schemas
 from tests.factories import TEST_DEADLINE, seed_reference_request
 
 EXAMPLES = pathlib.Path(__file__).parents[2] / "examples"
+
+
+def test_the_warm_up_builds_for_the_robots_it_is_given(monkeypatch):
+    """SLOSH_WARMUP_ROBOTS names the robots whose default shapes (and coarse stages, with 0 or 1
+    obstacles) the warm-up builds, each on its own default segments; an unknown name stops the
+    start, naming the robots known."""
+    monkeypatch.setenv("SLOSH_WARMUP_ROBOTS", "pa10, ur5")
+    names = app_module.Settings().warmup_robots
+    assert names == ("pa10", "ur5")
+    shapes = app_module._warm_shapes(names)
+    ur5 = [s for name, s in shapes if name == "ur5"]
+    assert [s.n_obstacles for s in ur5] == [0, 0, 1, 1]
+    assert ur5[1] == app_module.nlp.coarse(ur5[0]) and ur5[3] == app_module.nlp.coarse(ur5[2])
+    assert {s.n_segments for s in ur5} == {app_module.robots.get("ur5").default_segments}
+    monkeypatch.delenv("SLOSH_WARMUP_ROBOTS")
+    assert app_module.Settings().warmup_robots == ("pa10",)
+    with pytest.raises(RuntimeError, match="unknown robot 'kuka'; known: pa10, panda, ur5"):
+        app_module._warm_shapes(("kuka",))
 
 
 def test_healthz_and_robots(client):
