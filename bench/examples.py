@@ -8,12 +8,14 @@ and the longest wait is printed. Prints wall times and the ratio of each to the 
 reference case's of the same kind.
 
     python bench/examples.py
+    SLOSH_WARMUP_ROBOTS=pa10,ur5,panda python bench/examples.py   # the server warmed for all
 """
 
 from __future__ import annotations
 
 import copy
 import json
+import os
 import pathlib
 import time
 
@@ -37,8 +39,10 @@ def main() -> None:
 
     rows = []
     with TestClient(app, raise_server_exceptions=False) as c:
+        t0 = time.perf_counter()
         while c.get("/healthz").status_code != 200:
             time.sleep(0.2)
+        ready = time.perf_counter() - t0
         rt, waited = app.state.planner.runtime, 0.0
         for name in CASES:
             req = {**json.loads((EXAMPLES / f"{name}.json").read_text()), "deadline": 60}
@@ -68,6 +72,8 @@ def main() -> None:
             f"{times[1]:.2f} ({times[1] / base[1]:.2f}) | {times[2]:.2f} "
             f"({times[2] / base[2]:.2f}) | {motion} | {sway} |"
         )
+    warmed = os.environ.get("SLOSH_WARMUP_ROBOTS", "pa10")
+    print(f"warm-up for {warmed}: /healthz 200 after {ready:.1f} s")
     print(f"longest wait for the background builds before a request: {waited:.1f} s")
 
 
