@@ -112,6 +112,7 @@ SWAY_SIM_DT = 0.005  # [s] grid of the simulation that gives those corrections
 SHAPED_LIMIT_STEP = 0.05  # [rad] a shaped path out of a joint's range: the NLP path re-solved
 # with that joint's bound this far inside its own extreme (planner.pipeline.method_shape)
 SHAPE_RETIME_ITERATIONS = 25  # fixed-point iterations, at most
+SHAPE_RETIME_STALL = 6  # ... ended once this many in a row found no faster verified motion
 SHAPE_RETIME_GAIN = 0.5  # fraction of the log headroom (or excess) of its shaped window that an
 # unshaped sample takes in one iteration, once a verified motion is found
 SHAPE_RETIME_MIN = 0.8  # the unshaped motion runs at most 1 / this faster than the NLP's

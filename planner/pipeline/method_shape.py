@@ -208,7 +208,11 @@ def retime_for_shaping(
     stretch to them and verified on the dense grid. A faster motion shakes the liquid more, and
     a shaper that leaves a residual by design (EI: V of the unshaped one) leaves more: the
     fastest verified motion whose simulated residual is at most SHAPE_RETIME_RESIDUAL_GROWTH
-    times that of the first verified one (slowed only) is kept.
+    times that of the first verified one (slowed only) is kept. The iteration stops once
+    SHAPE_RETIME_STALL iterations in a row gave no faster verified motion, or, before any,
+    once the unshaped motion is stretched past MAX_UNIFORM_STRETCH on average (measured: a
+    candidate whose shaped path ran E2 at 105 x its velocity limit took 4 iterations up to a
+    15.6 s motion before its path left the workspace).
 
     ``start``: a stretch to begin from (m,) (a nearby plan's, planner.library, resampled onto
     this motion's clock), else none (sigma = 1); ``iterations``: at most this many.
@@ -250,6 +254,8 @@ def retime_for_shaping(
                     break
         except VerificationFailed:  # the shaped path left the workspace
             break
+        if found and it - found[-1][3] >= defaults.SHAPE_RETIME_STALL:
+            break  # no faster verified motion for that many iterations: it has settled
         t = dt * np.arange(ratio.size)
         arrived = sum(a * (t >= ti - 1e-12) for a, ti in impulses)
         excess = np.maximum(ratio * margin - 1.0, 0.0) / arrived
@@ -269,6 +275,8 @@ def retime_for_shaping(
         )
         sigma = np.maximum(sigma * np.exp(step), defaults.SHAPE_RETIME_MIN)
         sigma = box_smooth(np.pad(sigma, width, mode="edge"), width)[width:-width]
+        if not found and float(np.mean(sigma)) > defaults.MAX_UNIFORM_STRETCH:
+            break  # longer than the slowest uniform slow-down tried: diverging (a broken path)
     if not found:
         return None
     first = sway_of(robot, found[0][0].q, dt, pend)
