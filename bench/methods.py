@@ -146,8 +146,8 @@ def shaped_retimings() -> None:
     )
     print("|---|---|---|---|---|---|")
     for case, liquid in CASES.items():
-        base = spec(liquid, Suppression("shape"))
         robot, pend = robots.get("pa10"), pipeline.pendulum_of(liquid)
+        base = replace(spec(liquid, Suppression("shape")), segments=robot.default_segments)
         lim = pipeline.limits_of(robot, base)
         q0, qf = pipeline.endpoints(robot, base, lim)
         traj = pipeline.solve_nlp(robot, q0, qf, base, lim, math.inf)[0].solution.trajectory
