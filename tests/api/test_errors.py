@@ -78,11 +78,14 @@ def test_a_motion_law_that_would_spill_names_the_rim(client):
 def _planner_errors(cls=None) -> list[type]:
     """Every error class of planner.errors that is raised: the leaves of the hierarchy (its
     inner classes, UnreachablePose and InCollision, only group them); a new one is tested
-    without a new line."""
+    without a new line. Subclasses defined elsewhere are the planner's own control flow
+    (method_shape.LastResort, a VerificationFailed that carries a slower motion and never
+    reaches a client) and are left out: whether one is seen here depended on what the test
+    process had imported when this file was collected."""
     from planner import errors
 
     cls = cls or errors.PlannerError
-    subs = cls.__subclasses__()
+    subs = [s for s in cls.__subclasses__() if s.__module__ == errors.__name__]
     return [x for sub in subs for x in _planner_errors(sub)] if subs else [cls]
 
 
