@@ -376,12 +376,12 @@ class _Problem:
 
     def __init__(self, robot, traj, trans, rot, lim, half_period, stretch, rt=None):
         self.robot, self.traj, self.lim = robot, traj, lim
-        self.n_end, n_steps, self.h, c, r = structure(traj, trans, rot, half_period, stretch)
-        (c_steps, c_weights), (r_steps, r_weights) = c, r
+        self.n_end, _, self.h, (_, c_weights), (_, r_weights) = structure(
+            traj, trans, rot, half_period, stretch
+        )
         self.trans, self.rot = trans, rot
         self.q0, self.qf = traj.positions[0], traj.positions[-1]
-        accel = bool(np.isfinite(lim.accel).any())
-        self.nlp = built(robot, traj.n_segments, n_steps, c_steps, r_steps, accel, rt)
+        self.nlp = built(*_key_args(robot, traj, trans, rot, half_period, stretch, lim), rt=rt)
         yaw = _path_numeric(robot, traj, np.linspace(0.0, traj.duration, 200))[:, 3]
         self.par = np.concatenate(
             [

@@ -360,9 +360,7 @@ def _full_task(task, cancel=None, rt: Runtime | None = None) -> tuple:
     who, shape, prob, g, pre, spec, lim, deadline = task
     robot = _robot(who)
     sol = nlp.full_stage(robot, shape, prob, g, pre, deadline, rt, cancel)
-    if not sol.stats.success:
-        return sol, None
-    return sol, _verified(robot, shape, prob, sol, spec, lim, deadline, rt)
+    return _checked(robot, shape, prob, sol, spec, lim, deadline, rt)
 
 
 def _warm_task(task, cancel=None, rt: Runtime | None = None) -> tuple:
@@ -374,7 +372,15 @@ def _warm_task(task, cancel=None, rt: Runtime | None = None) -> tuple:
     built, hit = nlp.get(robot, shape, rt)
     start = replace(kept, x=built.pack(moved, prob))
     sol = built.solve(prob, moved, hit, warm=start, deadline=deadline, cancel=cancel)
-    if not sol.stats.success or (cancel is not None and cancel.is_set()):
+    if cancel is not None and cancel.is_set():  # given up: not worth its dense check
+        return sol, None
+    return _checked(robot, shape, prob, sol, spec, lim, deadline, rt)
+
+
+def _checked(robot, shape, prob, sol, spec, lim, deadline, rt) -> tuple:
+    """(solution, _verified's result), or (solution, None) when the solve failed: the end of
+    every worker task that solves one NLP."""
+    if not sol.stats.success:
         return sol, None
     return sol, _verified(robot, shape, prob, sol, spec, lim, deadline, rt)
 
