@@ -101,9 +101,11 @@ class Workers:
         ``seen(result)`` in this process as each result arrives (first come, first seen). A
         broken pool is replaced and the tasks run again as :meth:`map_ordered` runs them."""
         pool = self._get_pool()
-        futures = {pool.submit(_then, fn, self._after, t, *args): i for i, t in enumerate(tasks)}
         out: list = [None] * len(tasks)
-        try:
+        try:  # a pool broken while idle (a worker died between calls) refuses the submit
+            futures = {
+                pool.submit(_then, fn, self._after, t, *args): i for i, t in enumerate(tasks)
+            }
             for fut in cf.as_completed(futures):
                 out[futures[fut]] = self._unwrap(fut.result())
                 seen(out[futures[fut]])

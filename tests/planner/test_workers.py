@@ -51,6 +51,15 @@ def test_a_broken_pool_is_replaced_and_the_tasks_run_again(two_workers):
     out = two_workers.map_ordered(_pid_and_square, [2, 3])
     assert [sq for _, sq in out] == [4, 9]
     assert not {pid for pid, _ in out} & (killed | {os.getpid()})  # in the new pool's workers
+    # a pool that broke while idle: map_as_completed replaces it too (it answered 500 on a
+    # live server whose worker had died between requests)
+    killed = set(two_workers.pids())
+    for pid in killed:
+        os.kill(pid, signal.SIGKILL)
+    time.sleep(0.5)  # the pool's manager thread marks it broken
+    out = two_workers.map_as_completed(_pid_and_square, [4, 5], (), lambda _r: None)
+    assert [sq for _, sq in out] == [16, 25]
+    assert not {pid for pid, _ in out} & (killed | {os.getpid()})
 
 
 def test_a_task_that_kills_its_worker_twice_fails_cleanly(two_workers):
