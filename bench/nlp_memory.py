@@ -1,5 +1,7 @@
-"""Memory and build time of one cached NLP per shape (the basis of NLP_CACHE_SIZE), then of the
-shaped re-timing NLPs (SHAPE_TIMING_CACHE_BYTES) and the DP models (DP_MODEL_CACHE_SIZE).
+"""Build time per segment of the PA10's NLP on 4-10 segments (planner.nlp.affordable's
+estimate), then memory and build time of one cached NLP per shape (the basis of
+NLP_CACHE_SIZE), of the shaped re-timing NLPs (SHAPE_TIMING_CACHE_BYTES) and the DP models
+(DP_MODEL_CACHE_SIZE).
 
 Prints the resident-set growth of this process when each shape is built (and its peak during
 the build, above the memory before it: what a build in flight holds), next to the NLP's own
@@ -30,7 +32,27 @@ def peak_mb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024 / 1e6
 
 
+def build_rates() -> None:
+    """The build time of the PA10's NLP against its segments: planner.nlp.affordable estimates
+    a build from the slowest seconds per segment seen in its family."""
+    robot = robots.get("pa10")
+    print(f"{'obstacles':>9s} {'samples':>7s} " + " ".join(f"{n:>4d} seg" for n in (4, 6, 8, 10)))
+    for n_obstacles in (1, 2):
+        for coarse in (True, False):
+            cells = []
+            for n in (4, 6, 8, 10):
+                shape = nlp.Shape("pa10", n, n_obstacles)
+                shape = nlp.coarse(shape) if coarse else shape
+                t0 = time.perf_counter()
+                nlp.BuiltNLP(robot, shape)
+                cells.append(f"{(time.perf_counter() - t0) / n:8.3f}")
+            print(f"{n_obstacles:9d} {shape.samples_per_segment:7d} " + " ".join(cells))
+    print("(build seconds per segment)")
+    print()
+
+
 def main() -> None:
+    build_rates()
     cases = [
         ("pa10", nlp.Shape("pa10", 6, 0)),
         ("pa10", nlp.Shape("pa10", 6, 1)),

@@ -1117,7 +1117,10 @@ def coarse_stage(
     cancel: Cancel | None = None,
 ) -> Solution:
     """The first stage of :func:`solve_staged`: the coarse NLP of ``shape`` from ``guess``."""
-    rough, hit = get(robot, coarse(shape), rt)
+    rough_shape = coarse(shape)
+    if not affordable(robot, rough_shape, deadline, rt):
+        return _unbuilt(guess)
+    rough, hit = get(robot, rough_shape, rt)
     return rough.solve(prob, guess, cache_hit=hit, deadline=deadline, cancel=cancel)
 
 
@@ -1136,6 +1139,8 @@ def full_stage(
     solve stopped by the deadline is returned as it is (the full NLP would stop too)."""
     if pre.stats.status is SolveStatus.TIME_LIMIT:
         return pre
+    if not affordable(robot, shape, deadline, rt):
+        return _unbuilt(pre.trajectory if pre.stats.success else guess)
     full, hit = get(robot, shape, rt)
     start = pre.trajectory if pre.stats.success else guess
     # the approximate Hessian polishes a coarse solution well, but from a raw guess it may
@@ -1170,4 +1175,44 @@ def get(robot: Robot, shape: Shape, rt: Runtime | None = None) -> tuple[BuiltNLP
     process's runtime); returns (nlp, cache_hit). See planner.cache for the bound, the per-key
     lock and the key."""
     rt = rt or runtime.default()
-    return rt.nlps.get(cache.key(robot, shape), lambda: BuiltNLP(robot, shape))
+
+    def build() -> BuiltNLP:
+        built = BuiltNLP(robot, shape)
+        family = _family(robot, shape)
+        rate = built.build_time / shape.n_segments
+        rt.build_rates[family] = max(rt.build_rates.get(family, 0.0), rate)
+        return built
+
+    return rt.nlps.get(cache.key(robot, shape), build)
+
+
+NOT_BUILT = "Not_Built_Before_Deadline"  # a stage's return status when affordable() said no
+
+
+def affordable(robot: Robot, shape: Shape, deadline: float, rt: Runtime | None = None) -> bool:
+    """Whether the NLP of ``shape`` is built in ``rt``'s cache, or its build should end before
+    ``deadline`` (time.perf_counter): a build cannot be stopped once begun. Its time is
+    estimated from the builds of its family (the same shape on other segments) in this
+    process: the slowest seconds per segment seen times its segments (bench/nlp_memory.py on
+    2026-12-21, PA10 on 4-10 segments: 0.37-0.50 s a segment with one obstacle, 0.87-1.14 s
+    with two; linear within those bands). A family never built is affordable. Measured on
+    bench/scenes.py's scene 31: two workers began the 8-segment NLP at 23.5 s of a 30 s
+    deadline and built it for 7.3 and 8.5 s, so the plan answered at 32-38 s."""
+    rt = rt or runtime.default()
+    if math.isinf(deadline) or cache.key(robot, shape) in rt.nlps:
+        return True
+    rate = rt.build_rates.get(_family(robot, shape))
+    return rate is None or time.perf_counter() + rate * shape.n_segments <= deadline
+
+
+def _family(robot: Robot, shape: Shape) -> tuple:
+    """The key of the shapes that differ from ``shape`` in their segments only."""
+    return cache.key(robot, replace(shape, n_segments=0))
+
+
+def _unbuilt(guess: SplineTrajectory) -> Solution:
+    """A stage whose NLP would not be built before the deadline: not solved, status TIME_LIMIT
+    (so the stages after it and the plan stop as at a deadline)."""
+    stats = SolveStats(SolveStatus.TIME_LIMIT, NOT_BUILT, 0, 0.0, False, math.nan, math.inf, None)
+    none = np.empty(0)
+    return Solution(guess, stats, none, none, none)

@@ -76,6 +76,8 @@ class Runtime:
             + working
         )
         self.memory_evictions = 0  # builds evicted by fit (not by the caches' own bounds)
+        # the slowest build [s per segment] of each trajectory NLP family (planner.nlp.affordable)
+        self.build_rates: dict = {}
         worker_bound = nlp_budget + working  # a worker keeps trajectory NLPs only
         self.workers = Workers(
             processes,

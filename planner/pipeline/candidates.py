@@ -202,10 +202,17 @@ def solve_nlp(
         return sorted(found, key=lambda b: b.solution.trajectory.duration)
     if found_path is not None and found_path.exhausted:
         raise _blocked(spec, lim, near, found_path)
-    if last is None or time.perf_counter() > deadline:
+    unbuilt = last is not None and last.stats.return_status == nlp.NOT_BUILT
+    if last is None or unbuilt or time.perf_counter() > deadline:
+        why = (
+            f" (its last try, on {last.trajectory.n_segments} cubic segments, needed an NLP "
+            "whose build would have ended past it)"
+            if unbuilt
+            else ""
+        )
         raise DeadlineExceeded(
-            f"no verified trajectory within the {spec.deadline:.1f} s deadline; send a longer "
-            f"deadline (at most {defaults.MAX_DEADLINE:.0f} s)"
+            f"no verified trajectory within the {spec.deadline:.1f} s deadline{why}; send a "
+            f"longer deadline (at most {defaults.MAX_DEADLINE:.0f} s)"
         )
     worst = last.stats.worst
     where = (

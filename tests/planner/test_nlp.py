@@ -333,6 +333,39 @@ def test_a_solve_stops_after_its_iteration_budget():
     assert again.stats.success and again.stats.iterations == full.stats.iterations
 
 
+def test_a_build_that_would_end_past_the_deadline_is_not_begun():
+    """A build cannot be stopped, so a stage whose NLP is not built and whose build (estimated
+    from its family's slowest seconds per segment in this process) would end past the deadline
+    is not begun: status TIME_LIMIT, nothing built; with time enough, or with the NLP built,
+    the stage solves. The plan then stops as at its deadline, saying why."""
+    from planner.runtime import Runtime
+
+    spec = seed_reference_spec()
+    q0, qf, lim = _endpoints(spec)
+    prob = nlp.Problem(q0, qf, (), lim)
+    _, g4 = guess.candidates(ROBOT, q0, qf, 4, lim.velocity, lim.jerk, ())[0]
+    _, g5 = guess.candidates(ROBOT, q0, qf, 5, lim.velocity, lim.jerk, ())[0]
+    rt = Runtime(processes=1, library_size=0)
+    small, five = nlp.coarse(nlp.Shape("pa10", 4, 0)), nlp.coarse(nlp.Shape("pa10", 5, 0))
+    assert nlp.affordable(ROBOT, five, time.perf_counter(), rt)  # its family never built
+    built, _ = nlp.get(ROBOT, small, rt)
+    rate = built.build_time / 4
+    assert rate > 0.0
+    soon = time.perf_counter() + 0.5 * rate * 5
+    assert not nlp.affordable(ROBOT, five, soon, rt)
+    assert nlp.affordable(ROBOT, five, math.inf, rt)
+    assert nlp.affordable(ROBOT, small, time.perf_counter(), rt)  # built: nothing to wait for
+    out = nlp.coarse_stage(ROBOT, nlp.Shape("pa10", 5, 0), prob, g5, soon, rt)
+    assert out.stats.status is nlp.SolveStatus.TIME_LIMIT and out.stats.return_status == (
+        nlp.NOT_BUILT
+    )
+    assert rt.nlps.builds == 1 and not out.stats.success
+    full = nlp.full_stage(ROBOT, nlp.Shape("pa10", 5, 0), prob, g5, out, soon, rt)
+    assert full is out  # the stage after a stopped one stops too
+    ok = nlp.coarse_stage(ROBOT, nlp.Shape("pa10", 4, 0), prob, g4, soon + 60.0, rt)
+    assert ok.stats.success and rt.nlps.builds == 1
+
+
 @pytest.mark.slow
 def test_two_posts_solve_faster_through_their_bearings():
     """Scene 4 of bench/scenes.py: the mid-way detours alone found 5.722 s; a waypoint at each
