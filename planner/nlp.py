@@ -1194,8 +1194,9 @@ def affordable(robot: Robot, shape: Shape, deadline: float, rt: Runtime | None =
     ``deadline`` (time.perf_counter): a build cannot be stopped once begun. Its time is
     estimated from the builds of its family (the same shape on other segments) in this
     process: the slowest seconds per segment seen times its segments (bench/nlp_memory.py on
-    2026-12-21, PA10 on 4-10 segments: 0.37-0.50 s a segment with one obstacle, 0.87-1.14 s
-    with two; linear within those bands). A family never built is affordable. Measured on
+    2026-12-21, the PA10's full NLP on 4-10 segments: 0.33-0.49 s a segment with one obstacle,
+    0.51-0.71 s with two; a rate known within 1.5 x, where the load changes it more). A
+    family never built is affordable. Measured on
     bench/scenes.py's scene 31: two workers began the 8-segment NLP at 23.5 s of a 30 s
     deadline and built it for 7.3 and 8.5 s, so the plan answered at 32-38 s."""
     rt = rt or runtime.default()
