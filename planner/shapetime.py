@@ -345,17 +345,6 @@ def is_built(
     return _key(*_key_args(robot, traj, trans, rot, half_period, stretch, lim)) in rt.timings
 
 
-def warm_ready(
-    robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch, lim, rt: Runtime
-) -> bool:
-    """Whether :func:`fastest` with these arguments would find its NLP and that NLP's warm
-    variant built already (a nearby plan's re-timing waits for neither)."""
-    args = _key_args(robot, traj, trans, rot, half_period, stretch, lim)
-    if _key(*args) not in rt.timings:
-        return False
-    return built(*args, rt=rt).warm_ready
-
-
 def build_in_background(
     robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch, lim, rt: Runtime
 ) -> None:

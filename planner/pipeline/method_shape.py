@@ -439,9 +439,10 @@ def _warm_repair(
 ):
     """The re-timing that won on a nearby plan, from where it ended there: the fixed point of
     retime_for_shaping from that plan's stretch (at most SHAPE_RETIME_WARM_ITERATIONS), or the
-    re-timing NLP from that plan's primal-dual solution (when it and its warm variant are
-    built and the deadline leaves SHAPE_TIMING_SOLVE_BUDGET), and when that fails, the same
-    NLP from its own guess (the nearby plan says it beats the fixed point). Returns
+    re-timing NLP from that plan's primal-dual solution (when it is built and the deadline
+    leaves SHAPE_TIMING_SOLVE_BUDGET; its warm variant built now if need be), and when that
+    fails, the same NLP from its own guess (the nearby plan says it beats the fixed point).
+    Returns
     (repair_shaped's result or None, why the re-timing NLP failed, or None when it was not
     run)."""
     trans, rot, window = shapers
@@ -458,7 +459,10 @@ def _warm_repair(
         why = "the re-timing NLP was not run: on the nearby plan the fixed point won"
         return (*found[:3], f"{found[3]}; {why}", found[4]), None
     half = 0.5 * pend.period
-    ready = shapetime.warm_ready(robot, traj, trans, rot, half, need, lim, rt)
+    # its warm variant, if a plan just before left it building in the background, is built
+    # or waited for here: 0.9 s (bench/nlp_memory.py), where the cold solve from its guess
+    # took 4-5 s on bench/latency.py's first pendulum repeat
+    ready = shapetime.is_built(robot, traj, trans, rot, half, need, lim, rt)
     if not ready or deadline - time.perf_counter() < defaults.SHAPE_TIMING_SOLVE_BUDGET:
         return None, None
     limit = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * sway_of(robot, shaped.q, dt, pend).residual

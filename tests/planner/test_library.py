@@ -198,3 +198,21 @@ def test_a_refused_warm_re_timing_is_solved_again_from_its_guess(monkeypatch):
     assert "re-timed the NLP path" in repair  # the NLP's motion, not the fixed point's
     assert near.metrics.motion_time <= 1.01 * first.metrics.motion_time
     assert near.metrics.max_velocity_ratio <= 1.0 + 1e-6
+
+
+def test_a_near_repeat_builds_the_warm_re_timing_it_needs():
+    """A near repeat sent while the re-timing NLP's warm variant is not built yet (a plan just
+    before leaves it building in the background) builds it, 0.9 s, and warm-starts the
+    re-timing from the nearby plan's solution; it went cold from its guess before (4-5 s on
+    bench/latency.py's first pendulum repeat)."""
+    spec = seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd"), deadline=120.0)
+    pipeline.plan(spec)
+    rt = runtime.default()
+    rt.wait_for_background()
+    timings = list(rt.timings._values.values())  # noqa: SLF001
+    for built in timings:
+        built._warm = None  # noqa: SLF001  as if its background build had not begun
+    near = pipeline.plan(_moved_goal(spec, 0.004))
+    repair = " ".join(n.text for n in near.notes if n.kind == "shaping_retimed")
+    assert "re-timed the NLP path" in repair and "from a nearby plan's" in repair
+    assert any(built.warm_ready for built in timings)
