@@ -35,12 +35,14 @@ class Retiming:
     kind: "fixed_point" (planner.pipeline.method_shape.retime_for_shaping) or "timing_nlp"
     (planner.shapetime); duration: the NLP motion's duration [s] it was found for; stretch:
     (m,) the fixed point's dt'/dt on the NLP clock's grid [-]; solution: the re-timing NLP's
-    primal-dual solution (x, lam_g, lam_x)."""
+    primal-dual solution (x, lam_g, lam_x); motion_time: the fixed point's shaped motion [s]
+    (a near repeat's fixed point stops once as fast)."""
 
     kind: str
     duration: float
     stretch: np.ndarray | None = None
     solution: tuple | None = None
+    motion_time: float = 0.0
 
 
 @dataclass(frozen=True)

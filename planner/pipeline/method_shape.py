@@ -190,6 +190,7 @@ def retime_for_shaping(
     cancel=None,
     start: np.ndarray | None = None,
     iterations: int = defaults.SHAPE_RETIME_ITERATIONS,
+    enough: float = 0.0,
 ):
     """Repair of a shaped motion that exceeds a velocity or jerk limit: re-time the unshaped NLP
     motion by a smooth stretch sigma(u) = dt'/dt, then shape again (the shaping still cancels the
@@ -215,7 +216,9 @@ def retime_for_shaping(
     15.6 s motion before its path left the workspace).
 
     ``start``: a stretch to begin from (m,) (a nearby plan's, planner.library, resampled onto
-    this motion's clock), else none (sigma = 1); ``iterations``: at most this many.
+    this motion's clock), else none (sigma = 1); ``iterations``: at most this many;
+    ``enough``: a motion time [s] (a nearby plan's) at which the first verified motion ends
+    the iteration.
     Returns (final, report, unshaped, iterations, sway, stretch) of that motion (stretch: its
     sigma (n,) on the NLP clock's dt grid), or None (also when the shaped path loses
     clearance: that repair is a re-solve).
@@ -250,6 +253,8 @@ def retime_for_shaping(
                 report = dense_check(robot, trial[0], spec, lim)
                 if report.ok and (not found or trial[0].times[-1] < found[-1][0].times[-1]):
                     found.append((trial[0], report, trial[1], it, used))
+                    if trial[0].times[-1] <= enough:
+                        break  # as fast as the nearby plan's: what more iterations would find
                 elif geometric(report):
                     break
         except VerificationFailed:  # the shaped path left the workspace
@@ -420,7 +425,8 @@ def _fixed_point_found(traj, retimed, warm: str = "") -> tuple:
         f"{'' if iterations == 1 else 's'}{warm}; slowed where the shaped motion was too fast, "
         "sped up where it had headroom)"
     )
-    return final, report, sway, how, library.Retiming("fixed_point", traj.duration, stretch)
+    kept = library.Retiming("fixed_point", traj.duration, stretch, motion_time=final.times[-1])
+    return final, report, sway, how, kept
 
 
 def _timing_found(traj, timed, warm: str = "") -> tuple:
@@ -449,8 +455,10 @@ def _warm_repair(
     motion = (robot, traj, spec, lim, pend, dt, trans, rot)  # what both re-timings take first
     if warm.kind == "fixed_point":
         start, most = warm.stretch, defaults.SHAPE_RETIME_WARM_ITERATIONS
+        # the nearby plan's motion time, scaled to this NLP motion, and one step more
+        enough = warm.motion_time * traj.duration / warm.duration + dt
         retimed = retime_for_shaping(
-            *motion, window, deadline, cancel, start=start, iterations=most
+            *motion, window, deadline, cancel, start=start, iterations=most, enough=enough
         )
         given_up(cancel)
         if retimed is None:

@@ -115,7 +115,7 @@ def test_obstacles_out_of_reach_do_not_enter_the_nlp():
 
 
 @pytest.mark.slow
-def test_retiming_for_shaping_holds_the_limits_and_still_cancels_the_sway():
+def test_retiming_for_shaping_holds_the_limits_and_still_cancels_the_sway(monkeypatch):
     """The reference case with ZVD: shaped as solved, S1 exceeds its limit (x1.37); the re-timed
     and shaped motion holds every limit on the dense grid, is the shaping of the unshaped motion
     it returns, and still cancels the sway (the shaper acts on any motion)."""
@@ -149,6 +149,21 @@ def test_retiming_for_shaping_holds_the_limits_and_still_cancels_the_sway():
     assert final.times[-1] - original.times[-1] <= 1.15 * period
     assert sway.residual == pipeline.sway_of(robot, final.q, dt, pend).residual
     assert sway.residual <= 0.01 * pipeline.sway_of(robot, original.q, dt, pend).residual
+    # a near repeat starts from the stretch found and stops at its first verified motion once
+    # that is as fast as the one found (the fixed point would only iterate on without a gain)
+    from planner.pipeline import method_shape
+
+    shaped = []
+    monkeypatch.setattr(
+        method_shape, "post_shape", lambda *a, **k: shaped.append(1) or pipeline.post_shape(*a, **k)
+    )
+    args = (robot, traj, spec, lim, pend, dt, trans, rot, window, math.inf)
+    on = pipeline.retime_for_shaping(*args, start=found[5], iterations=6)
+    runs, shaped[:] = len(shaped), []
+    stop = pipeline.retime_for_shaping(*args, start=found[5], iterations=6, enough=final.times[-1])
+    assert on is not None and stop is not None
+    assert stop[3] == 1 and len(shaped) <= 2 < runs  # one iteration (and its finishing stretch)
+    assert stop[0].times[-1] <= final.times[-1] and stop[1].ok
 
 
 @pytest.mark.slow
