@@ -137,6 +137,9 @@ PROCESS_WORKING_BYTES = 3.0e8  # [B] what a process may hold beyond its caches' 
 # this the server rose 189 MB and each worker 313-321 MB past its caches' budget in 30 minutes)
 SHAPE_TIMING_MAX_ITER = 150  # IPOPT iterations of one of its solves
 SHAPE_TIMING_MUMPS_ORDER = 6  # QAMD: it solves 2.3 x faster than with MUMPS's default ordering
+SHAPE_TIMING_WARM_TOL = 1e-4  # IPOPT's tol of its warm-started solves (a near repeat): 6-17
+# instead of 12-24 iterations on 12 seeded pendulum repeats of bench/latency.py's plan case, the
+# same motion times on its 19.5 ms grid (a cold tol of 1e-4 lengthened 2 of 5 first plans 20 ms)
 SHAPE_TIMING_SOLVE_BUDGET = 2.0  # [s] it is tried only with this much of the deadline left
 SHAPE_TIMING_BUILD_BUDGET = 5.0  # [s] ... and this much more when it is not built yet
 MAX_UNIFORM_STRETCH = 2.0  # a shaped motion that needs a larger uniform slow-down is refused

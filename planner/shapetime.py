@@ -239,11 +239,17 @@ class _Built:
     def build_warm(self) -> ca.Function:
         """IPOPT on this NLP from a previous primal-dual solution, for a nearby plan's re-timing
         (planner.library), with mu_init 1e-6: 13 instead of 17 (1e-5) iterations from a plan
-        with its goal 4 mm off on the reference case. Built once; it shares the cold solver's
-        derivative functions."""
+        with its goal 4 mm off on the reference case, and IPOPT's tol SHAPE_TIMING_WARM_TOL
+        (the motion is judged on its grid and verified afterwards). Built once; it shares the
+        cold solver's derivative functions."""
         with self._warm_lock:
             if self._warm is None:
-                opts = {**self._opts, "ipopt.warm_start_init_point": "yes", "ipopt.mu_init": 1e-6}
+                opts = {
+                    **self._opts,
+                    "ipopt.warm_start_init_point": "yes",
+                    "ipopt.mu_init": 1e-6,
+                    "ipopt.tol": defaults.SHAPE_TIMING_WARM_TOL,
+                }
                 for what in ("", "mult_", "slack_"):
                     opts[f"ipopt.warm_start_{what}bound_push"] = defaults.WARM_BOUND_PUSH
                 for name, fn in (("hess_lag", "hess_l"), ("jac_g", "jac_g"), ("grad_f", "grad_f")):

@@ -206,7 +206,7 @@ def test_a_near_repeat_builds_the_warm_re_timing_it_needs():
     re-timing from the nearby plan's solution; it went cold from its guess before (4-5 s on
     bench/latency.py's first pendulum repeat)."""
     spec = seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd"), deadline=120.0)
-    pipeline.plan(spec)
+    first = pipeline.plan(spec)
     rt = runtime.default()
     rt.wait_for_background()
     timings = list(rt.timings._values.values())  # noqa: SLF001
@@ -216,3 +216,6 @@ def test_a_near_repeat_builds_the_warm_re_timing_it_needs():
     repair = " ".join(n.text for n in near.notes if n.kind == "shaping_retimed")
     assert "re-timed the NLP path" in repair and "from a nearby plan's" in repair
     assert any(built.warm_ready for built in timings)
+    # its looser tolerance (SHAPE_TIMING_WARM_TOL) costs no motion time on the 19.5 ms grid
+    assert near.metrics.motion_time <= first.metrics.motion_time + 1e-9
+    assert near.metrics.residual_sway_deg <= 1.25 * first.metrics.residual_sway_deg
