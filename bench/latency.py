@@ -342,8 +342,9 @@ def end_to_end(n: int, method: str = "shape") -> None:
     then ``n`` near repeats, each goal moved by up to 5 mm (seeded), on a server that keeps no
     solved plans (SLOSH_LIBRARY=0, the baseline: every plan from its guesses) and on one with
     the default library (a repeat warm-starts from the nearest solved plan). Prints the wall
-    time (median, 95th percentile) and the response's stage timings (medians) of the
-    repeats, their motion times and residuals, and the ratio to the baseline."""
+    time (median, 95th percentile, the two slowest repeats) and the response's stage timings
+    (medians) of the repeats, their motion times and residuals, and the ratio to the
+    baseline."""
     rows = {}
     for library in (0, defaults.LIBRARY_SIZE):
         proc, url = _server(library)
@@ -356,9 +357,10 @@ def end_to_end(n: int, method: str = "shape") -> None:
     print(f"method {method}")
     print(
         "| case | library | repeats 200 | warm | wall median [s] | wall p95 [s] | / no library "
-        "| ik | nlp | suppression | simulation | motion median [s] | residual median [deg] |"
+        "| ik | nlp | suppression | simulation | motion median [s] | residual median [deg] "
+        "| slowest repeats [s] (#) |"
     )
-    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
+    print("|---|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     for name in _cases(method):
         base = None
         for library in (0, defaults.LIBRARY_SIZE):
@@ -374,11 +376,14 @@ def end_to_end(n: int, method: str = "shape") -> None:
 
             motion = statistics.median(r["metrics"]["motion_time"] for r in ok)
             resid = statistics.median(r["metrics"]["residual_sway_deg"] for r in ok)
+            # the repeats behind the 95th percentile, numbered from 1 as the seeded goals are
+            slow = sorted(range(len(rep)), key=lambda i: -rep[i]["wall"])[:2]
+            slowest = ", ".join(f"{rep[i]['wall']:.2f} ({i + 1})" for i in slow)
             print(
                 f"| {name} | {library} | {len(ok)} of {len(rep)} | {sum(r['warm'] for r in ok)} "
                 f"| {med:.3f} | {p95:.3f} | {med / base:.3f} | {stage('ik'):.3f} "
                 f"| {stage('nlp'):.3f} | {stage('suppression'):.3f} | {stage('simulation'):.3f} "
-                f"| {motion:.3f} | {resid:.4f} |"
+                f"| {motion:.3f} | {resid:.4f} | {slowest} |"
             )
 
 

@@ -136,16 +136,17 @@ def outcome_of(err: PlannerError) -> str:
     return "blocked" if isinstance(err, PathBlocked) else "missed"
 
 
-def attempt(s: PlanSpec, i: int, rt) -> tuple[str, float, float, float | None]:
-    """(outcome, plan time [s], NLP step [s], motion time [s] or None) of one plan."""
+def attempt(s: PlanSpec, i: int, rt) -> tuple[str, float, dict, float | None]:
+    """(outcome, plan time [s], the plan's stage timings [s] (empty when it failed), motion
+    time [s] or None) of one plan."""
     t0 = time.perf_counter()
     try:
         res = pipeline.plan(s, rt)
         took, motion = time.perf_counter() - t0, res.metrics.motion_time
-        return "verified", took, res.timings.get("nlp", float("nan")), motion
+        return "verified", took, dict(res.timings), motion
     except PlannerError as e:
         print(f"<!-- scene {i}: {e.message} -->", flush=True)
-        return f"{outcome_of(e)}: {e.code}", time.perf_counter() - t0, float("nan"), None
+        return f"{outcome_of(e)}: {e.code}", time.perf_counter() - t0, {}, None
 
 
 def warmed(specs) -> runtime.Runtime:
@@ -172,18 +173,23 @@ def run_random() -> None:
     best = json.loads(BEST.read_text()) if BEST.exists() else {}
     specs = [scene(i) for i in range(1, N_SCENES + 1)]
     rt = warmed(specs)
-    print("| scene | obstacles, liquid | outcome | plan [s] | NLP step [s] | motion [s] | / best |")
-    print("|---|---|---|---|---|---|---|")
+    print(
+        "| scene | obstacles, liquid | outcome | plan [s] | NLP step [s] | suppression [s] "
+        "| motion [s] | / best |"
+    )
+    print("|---|---|---|---|---|---|---|---|")
     rows = []
     for i, s in enumerate(specs, start=1):
-        what, took, nlp_s, motion = attempt(s, i, rt)
+        what, took, timings, motion = attempt(s, i, rt)
+        nlp_s, sup_s = (timings.get(k, float("nan")) for k in ("nlp", "suppression"))
         key = str(SEED_BASE + i)
         if motion is not None:
             best[key] = min(best.get(key, math.inf), motion)
         ratio = f"{motion / best[key]:.3f}" if motion is not None else "-"
         shown = f"{motion:.3f}" if motion is not None else "-"
         print(
-            f"| {i} | {describe(s)} | {what} | {took:.1f} | {nlp_s:.1f} | {shown} | {ratio} |",
+            f"| {i} | {describe(s)} | {what} | {took:.1f} | {nlp_s:.1f} | {sup_s:.1f} | {shown} "
+            f"| {ratio} |",
             flush=True,
         )
         rows.append((what, took, motion))
