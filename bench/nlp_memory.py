@@ -7,8 +7,9 @@ Prints the resident-set growth of this process when each shape is built (and its
 the build, above the memory before it: what a build in flight holds), next to the NLP's own
 estimate (``memory_estimate``, which the caches' byte bounds count): the NLP cache holds at
 most NLP_CACHE_SIZE of them and NLP_CACHE_BYTES, in the server and in each guess worker; the
-re-timing NLPs (with their warm variant, built here too; its own build time in the last
-column) and the DP models are the server's.
+re-timing NLPs (with their warm variant, built here too; its own build time in the "warm s"
+column) and the DP models are the server's. "quick s": the re-timing NLP built with its
+functions not expanded, which a request solves while the expanded one is being built.
 
     python bench/nlp_memory.py
 """
@@ -83,7 +84,10 @@ def main() -> None:
         "(estimated) per process"
     )
     print()
-    head = f"{'RSS +MB':>8s} {'estimate MB':>11s} {'ratio':>6s} {'build s':>8s} {'warm s':>8s}"
+    head = (
+        f"{'RSS +MB':>8s} {'estimate MB':>11s} {'ratio':>6s} {'build s':>8s} {'warm s':>8s} "
+        f"{'quick s':>8s}"
+    )
     print(f"{'re-timing NLP':34s} {head}")
     robot = robots.get("pa10")
     for omega, steps in ((7.0, 175), (15.5, 150), (7.0, 300)):  # 0.2 m pendulum, seed cup
@@ -94,11 +98,14 @@ def main() -> None:
         built = shapetime.built(robot, 6, steps, c_steps, r_steps)
         t1 = time.perf_counter()
         built.build_warm()
+        t2 = time.perf_counter()
         grown, estimate = rss_mb() - before, built.memory_estimate / 1e6
+        # the quick build (functions not expanded) that a first request solves meanwhile
+        shapetime.built(robot, 6, steps, c_steps, r_steps, expand=False)
         label = f"pa10 ZVD {omega:4.1f} rad/s, {steps} steps"
         print(
             f"{label:34s} {grown:8.0f} {estimate:11.0f} {estimate / grown:6.2f} "
-            f"{time.perf_counter() - t0:8.1f} {time.perf_counter() - t1:8.1f}"
+            f"{t2 - t0:8.1f} {t2 - t1:8.1f} {time.perf_counter() - t2:8.2f}"
         )
     print(f"{'DP model (one per structure)':34s} {'RSS +MB':>8s} {'build [s]':>9s}")
     for band in (0, 2):

@@ -86,6 +86,15 @@ class BuildCache(Generic[T]):
                 self._on_evict()
             return value, False
 
+    def discard(self, key: Hashable) -> None:
+        """Drop ``key``'s value if it is held (a value that a better build replaced)."""
+        with self._lock:
+            gone = self._values.pop(key, None)
+            self._weights.pop(key, None)
+        if gone is not None and self._on_evict is not None:
+            del gone  # the last reference this cache held
+            self._on_evict()
+
     def evict_oldest(self) -> bool:
         """Evict the least recently used value (to make room in the process's memory, see
         planner.runtime.Runtime.fit); False when the cache is empty."""

@@ -36,6 +36,7 @@ import math
 import threading
 import time
 from dataclasses import dataclass, field
+from functools import partial
 
 import casadi as ca
 import numpy as np
@@ -127,10 +128,22 @@ class _Built:
     par = [spline parameters, c, r (the tap weights), q_start, q_goal, velocity, jerk,
     acceleration (inf: none), S, h, psi_0, psi travel]; ``accel``: whether the acceleration
     rows are built (without them a Panda's re-timed motion reached 6.5-9.7 x its acceleration
-    limits on examples/panda_transfer.json)."""
+    limits on examples/panda_transfer.json); ``expand``: whether IPOPT's functions are expanded
+    into scalar expressions. Expanded, the build takes about 10 x longer (2.5-5.5 s against
+    0.26-0.57 s on 150-300 steps, bench/nlp_memory.py) and an iteration 1.5-2.5 x less
+    (IPOPT's Hessian of the Lagrangian 5 x less): a first request of a structure solves the
+    quick build, and the expanded one is built in the background for the requests after it
+    (:func:`fastest`)."""
 
     def __init__(
-        self, robot: Robot, n_segments: int, n_steps: int, trans_steps, rot_steps, accel: bool
+        self,
+        robot: Robot,
+        n_segments: int,
+        n_steps: int,
+        trans_steps,
+        rot_steps,
+        accel: bool,
+        expand: bool = True,
     ):
         nj = robot.n_joints
         n_taps = max(trans_steps[-1], rot_steps[-1]) + 1
@@ -225,13 +238,14 @@ class _Built:
         self.n_x = x.numel()
         opts = ipopt_options(
             defaults.SHAPE_TIMING_MAX_ITER,
-            **{"expand": True, "ipopt.mumps_pivot_order": defaults.SHAPE_TIMING_MUMPS_ORDER},
+            **{"expand": expand, "ipopt.mumps_pivot_order": defaults.SHAPE_TIMING_MUMPS_ORDER},
         )
         self.g_fn = ca.Function("shaped_timing_rows", [x, par], [g])
         self.stop = DeadlineCallback(self.n_x, g.numel(), self.n_par)
         opts["iteration_callback"] = self.stop
         self._problem, self._opts = {"x": x, "f": objective, "g": g, "p": par}, opts
         self.solver = ca.nlpsol("shaped_timing", "ipopt", self._problem, opts)
+        self.expanded = expand
         self._warm: ca.Function | None = None
         self._warm_lock = threading.Lock()  # one build of the warm variant
         self.lock = threading.Lock()
@@ -306,9 +320,12 @@ class _Built:
         return lbx, ubx, lbg, ubg
 
 
-def _key(robot: Robot, n_segments: int, n_steps: int, trans_steps, rot_steps, accel) -> tuple:
-    """The cache key of the NLP of this structure (with the acceleration rows or not)."""
-    return cache.key(robot, n_segments, n_steps, trans_steps, rot_steps, accel)
+def _key(
+    robot: Robot, n_segments: int, n_steps: int, trans_steps, rot_steps, accel, expand=True
+) -> tuple:
+    """The cache key of the NLP of this structure (with the acceleration rows or not, its
+    functions expanded or not)."""
+    return cache.key(robot, n_segments, n_steps, trans_steps, rot_steps, accel, expand)
 
 
 def built(
@@ -319,13 +336,29 @@ def built(
     rot_steps,
     accel: bool = False,
     rt: Runtime | None = None,
+    expand: bool = True,
 ) -> _Built:
-    """The NLP of this structure (``accel``: with acceleration rows), built on first use in
-    ``rt``'s cache (default: this process's runtime; SHAPE_TIMING_CACHE_SIZE of them, the
-    least recently used evicted)."""
+    """The NLP of this structure (``accel``: with acceleration rows; ``expand``: see _Built),
+    built on first use in ``rt``'s cache (default: this process's runtime;
+    SHAPE_TIMING_CACHE_SIZE of them, the least recently used evicted)."""
     rt = rt or runtime.default()
-    args = (robot, n_segments, n_steps, trans_steps, rot_steps, accel)
+    args = (robot, n_segments, n_steps, trans_steps, rot_steps, accel, expand)
     return rt.timings.get(_key(*args), lambda: _Built(*args))[0]
+
+
+def _usable(args: tuple, rt: Runtime) -> _Built:
+    """The expanded NLP of structure ``args`` if it is built, else the quick build (built now
+    if need be: 0.26-0.57 s, bench/nlp_memory.py)."""
+    if _key(*args) in rt.timings:
+        return built(*args, rt=rt)
+    return built(*args, rt=rt, expand=False)
+
+
+def _expanded(args: tuple, rt: Runtime) -> None:
+    """Build the expanded NLP of structure ``args`` and its warm variant (for the requests
+    after one that solved the quick build); the quick build then gives up its cache place."""
+    built(*args, rt=rt).build_warm()
+    rt.timings.discard(_key(*args, False))
 
 
 def structure(traj: SplineTrajectory, trans, rot, half_period: float, stretch: float):
@@ -347,8 +380,10 @@ def _key_args(
 def is_built(
     robot: Robot, traj: SplineTrajectory, trans, rot, half_period, stretch, lim, rt: Runtime
 ) -> bool:
-    """Whether :func:`fastest` with these arguments would find its NLP built already."""
-    return _key(*_key_args(robot, traj, trans, rot, half_period, stretch, lim)) in rt.timings
+    """Whether :func:`fastest` with these arguments would find its NLP built already (the
+    expanded build or the quick one)."""
+    args = _key_args(robot, traj, trans, rot, half_period, stretch, lim)
+    return any(_key(*args, expand) in rt.timings for expand in (True, False))
 
 
 def build_in_background(
@@ -376,7 +411,8 @@ class _Problem:
         )
         self.trans, self.rot = trans, rot
         self.q0, self.qf = traj.positions[0], traj.positions[-1]
-        self.nlp = built(*_key_args(robot, traj, trans, rot, half_period, stretch, lim), rt=rt)
+        self.args = _key_args(robot, traj, trans, rot, half_period, stretch, lim)
+        self.nlp = _usable(self.args, rt or runtime.default())
         yaw = _path_numeric(robot, traj, np.linspace(0.0, traj.duration, 200))[:, 3]
         self.par = np.concatenate(
             [
@@ -479,6 +515,11 @@ def fastest(
     if warm is not None and warm[0].size != prob.nlp.n_x:
         warm = None  # another structure: a cold start
     timing = prob.timing(*prob.solve(prob.n_end, prob.uniform(prob.n_end), deadline, cancel, warm))
-    if not prob.nlp.warm_ready:  # for the near repeats of this plan, off the request's time
-        (rt or runtime.default()).in_background(prob.nlp.build_warm)
+    rt = rt or runtime.default()
+    # for the near repeats of this plan, off the request's time, begun after its solve (begun
+    # before it, the first reference plan took 2 s more in-process)
+    if not prob.nlp.expanded:
+        rt.in_background(partial(_expanded, prob.args, rt))
+    elif not prob.nlp.warm_ready:
+        rt.in_background(prob.nlp.build_warm)
     return timing

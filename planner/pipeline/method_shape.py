@@ -469,7 +469,8 @@ def _warm_repair(
     half = 0.5 * pend.period
     # its warm variant, if a plan just before left it building in the background, is built
     # or waited for here: 0.9 s (bench/nlp_memory.py), where the cold solve from its guess
-    # took 4-5 s on bench/latency.py's first pendulum repeat
+    # took 4-5 s on bench/latency.py's first pendulum repeat; while the expanded NLP is
+    # being built, the quick build's warm variant serves (planner.shapetime._usable)
     ready = shapetime.is_built(robot, traj, trans, rot, half, need, lim, rt)
     if not ready or deadline - time.perf_counter() < defaults.SHAPE_TIMING_SOLVE_BUDGET:
         return None, None

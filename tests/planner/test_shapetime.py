@@ -138,3 +138,29 @@ def test_the_runtime_weighs_its_re_timing_nlps_against_their_byte_bound(referenc
     held = list(rt.timings._values.values())
     assert held and all(v.memory_estimate > 0 for v in held)
     assert rt.timings.weight == pytest.approx(sum(v.memory_estimate for v in held))
+
+
+@pytest.mark.slow
+def test_a_first_solve_takes_the_quick_build_until_the_expanded_one_replaces_it(reference_timing):
+    """A structure's first re-timing solves its quick build (functions not expanded: built in
+    a tenth of the time, bench/nlp_memory.py) and begins the expanded one in the background;
+    once that is built the quick one leaves the cache. Both are the same NLP: the same motion
+    from the same guess."""
+    spec, robot, pend, lim, traj, trans, rot, _, dt = reference_timing
+    rt = runtime.Runtime(processes=1)
+    try:
+        args = shapetime._Problem(robot, traj, trans, rot, lim, pend.period / 2, 1.4, rt).args
+        assert shapetime._key(*args, False) in rt.timings  # made by the _Problem above
+        assert shapetime._key(*args, True) not in rt.timings
+        quick = shapetime.fastest(robot, traj, trans, rot, lim, pend.period / 2, 1.4, rt=rt)
+        rt.wait_for_background()
+        assert shapetime._key(*args, True) in rt.timings
+        assert shapetime._key(*args, False) not in rt.timings
+        expanded_nlp = shapetime.built(*args, rt=rt)
+        assert expanded_nlp.expanded and expanded_nlp.warm_ready
+        full = shapetime.fastest(robot, traj, trans, rot, lim, pend.period / 2, 1.4, rt=rt)
+    finally:
+        rt.close()
+    assert quick.status is full.status is SolveStatus.SOLVED
+    assert abs(quick.duration - full.duration) < 1e-9
+    np.testing.assert_allclose(quick.control, full.control, atol=1e-6)
