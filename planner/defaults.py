@@ -141,8 +141,9 @@ SHAPE_TIMING_WARM_TOL = 1e-4  # IPOPT's tol of its warm-started solves (a near r
 # instead of 12-24 iterations on 12 seeded pendulum repeats of bench/latency.py's plan case, the
 # same motion times on its 19.5 ms grid (a cold tol of 1e-4 lengthened 2 of 5 first plans 20 ms)
 SHAPE_TIMING_SOLVE_BUDGET = 2.0  # [s] it is tried only with this much of the deadline left
-SHAPE_TIMING_BUILD_BUDGET = 1.0  # [s] ... and this much more when it is not built yet (its
-# quick build, planner.shapetime._Built: 0.26-0.57 s on 150-300 steps, bench/nlp_memory.py)
+SHAPE_TIMING_BUILD_BUDGET = 2.0  # [s] ... and this much more when it is not built yet (its
+# quick build, planner.shapetime._Built: 0.26-0.57 s on 150-300 steps, bench/nlp_memory.py,
+# 0.88 s for 300 steps inside a plan; twice that allowed for a busy second core)
 MAX_UNIFORM_STRETCH = 2.0  # a shaped motion that needs a larger uniform slow-down is refused
 SHAPED_SLOWDOWNS = (1.1, 1.2, 1.35, 1.5, 1.7, 2.0)  # tried when a shaping re-solve fails ...
 SHAPED_SLOWDOWN_BISECTIONS = 2  # ... then the step to the first that passes halved this often
