@@ -6,7 +6,10 @@ A response matches its snapshot when it has the same fields, texts and lengths, 
 within GOLDEN_ABS of the stored one and IPOPT's iteration counts within GOLDEN_ITERATIONS: a
 new numpy, scipy or CasADi wheel moves the last digits of the guesses and the IPOPT iterates
 (measured on 2026-12-19, the same tree on a fresh install: 95 -> 97 iterations and one
-coordinate rounded to -0.350 instead of -0.349), which says nothing about the planner.
+coordinate rounded to -0.350 instead of -0.349), and another CPU moves the iterates further
+(2026-12-24, an AMD EPYC with AVX-512: free_container_ei took 95 iterations against the
+snapshot's 119, every number of the response within GOLDEN_ABS), which says nothing about the
+planner.
 """
 
 import json
@@ -54,7 +57,7 @@ def _without_build_note(body: dict) -> dict:
 
 
 GOLDEN_ABS = 2e-3  # numbers: one step of the 1e-3 rounding either way
-GOLDEN_ITERATIONS = 0.1  # IPOPT iteration counts: within 10 %
+GOLDEN_ITERATIONS = 0.25  # IPOPT iteration counts: within 25 % (20 % seen across CPUs)
 
 
 def _mismatch(got, want, path: str = "") -> str | None:
@@ -117,7 +120,7 @@ def test_the_golden_comparison_sees_a_real_difference():
         {"a": [1.0, 2.01], "solver": {"iterations": 100}, "notes": ["x"]}, want
     )
     assert "iterations" in _mismatch(
-        {"a": [1.0, 2.0], "solver": {"iterations": 80}, "notes": ["x"]}, want
+        {"a": [1.0, 2.0], "solver": {"iterations": 70}, "notes": ["x"]}, want
     )
     assert "notes" in _mismatch(
         {"a": [1.0, 2.0], "solver": {"iterations": 100}, "notes": ["y"]}, want
