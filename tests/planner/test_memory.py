@@ -9,13 +9,24 @@ import sys
 import numpy as np
 import pytest
 
-from planner import heap
+from planner import heap, runtime
 from planner.runtime import Runtime
 from planner.workers import Workers
 
 pytestmark = pytest.mark.skipif(
     heap.resident() is None, reason="the resident set is read from Linux's /proc"
 )
+
+
+@pytest.fixture(autouse=True)
+def _quiet_process():
+    """No build of an earlier test still under way in this process: a re-timing NLP's expanded
+    build (150-330 MB, begun in the background by the test files before this one in the same
+    pytest worker) moved the resident set by more than these tests' 100 MB margin in CI."""
+    if runtime._DEFAULT is not None:  # noqa: SLF001  this process's runtime, if it was made
+        runtime._DEFAULT.wait_for_background()  # noqa: SLF001
+    heap.trim()
+
 
 BIG = 200e6  # [B] a build's memory in these tests
 

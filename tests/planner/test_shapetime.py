@@ -134,6 +134,7 @@ def test_the_runtime_weighs_its_re_timing_nlps_against_their_byte_bound(referenc
     server held four of 150-330 MB each, counted by nothing): the cache weighs each one by
     its estimate, which counts the warm variant before it is built."""
     rt = runtime.default()
+    rt.wait_for_background()  # the expanded build the first solve began: none moves meanwhile
     assert rt.timings.budget == defaults.SHAPE_TIMING_CACHE_BYTES
     held = list(rt.timings._values.values())
     assert held and all(v.memory_estimate > 0 for v in held)
