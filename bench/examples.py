@@ -2,10 +2,10 @@
 itself (it builds what its shape needs; the server built the PA10 defaults at start), its goal
 moved NEAR_M (a near repeat, warm-started from the first: planner.library) and its goal moved
 OTHER_M (another scene of the same shape: solved from the guesses with the builds cached).
-Before each request the server's background builds are waited for (the warm variant of the
-re-timing NLP that a plan starts for its near repeats: a repeat sent at once would race it),
-and the longest wait is printed. Prints wall times and the ratio of each to the PA10
-reference case's of the same kind.
+Before each request the server's background builds are waited for (the expanded re-timing
+NLP and its warm variant that a plan starts for the requests after it: a repeat sent at once
+would race them), and the longest wait is printed. Prints wall times and the ratio of each to
+the PA10 reference case's of the same kind.
 
     python bench/examples.py
     SLOSH_WARMUP_ROBOTS=pa10,ur5,panda python bench/examples.py   # the server warmed for all
