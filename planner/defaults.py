@@ -126,6 +126,10 @@ SHAPE_TIMING_CACHE_SIZE = 4  # re-timing NLPs kept per process, least recently u
 # bench/nlp_memory.py: 150-330 MB each with its warm variant (the reference case's 200 MB)
 SHAPE_TIMING_CACHE_BYTES = 8.0e8  # ... and at most this many bytes of them (memory_estimate)
 SHAPE_TIMING_BYTES_PER_INSTRUCTION = 110.0  # bench/nlp_memory.py: resident bytes an instruction
+SHAPE_TIMING_QUICK_BYTES = 1.2e7  # [B] a quick re-timing build's estimate (its functions not
+SHAPE_TIMING_QUICK_BYTES_PER_STEP = 1.4e5  # expanded, so not counted by instruction): this
+# plus this a grid step; resident growth with its warm variant, a fresh process each
+# (scratch, 2026-12-24): 33, 37, 54 MB on 150, 175, 300 steps; instructions would give 0.2 MB
 DP_MODEL_CACHE_SIZE = 16  # compiled DP steps kept per process (planner.retime), LRU evicted: one
 # per structure (robot, segments, band pendulums), mapped over each horizon's steps when used
 # (bench/nlp_memory.py: +0-1 MB resident each, 6 segments, 0 or 2 band pendulums)

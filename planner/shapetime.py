@@ -280,7 +280,13 @@ class _Built:
         """The bytes this NLP holds with its warm variant [B], which is counted before it is
         built (it shares the derivative functions and has its own objective and rows):
         SHAPE_TIMING_BYTES_PER_INSTRUCTION times their instructions (bench/nlp_memory.py:
-        0.98-1.10 x the resident memory that a build of 150-330 MB adds)."""
+        0.98-1.10 x the resident memory that a build of 150-330 MB adds); a quick build's by
+        its grid steps (its instructions are the unexpanded graph's, a few thousand)."""
+        if not self.expanded:
+            return (
+                defaults.SHAPE_TIMING_QUICK_BYTES
+                + defaults.SHAPE_TIMING_QUICK_BYTES_PER_STEP * self.n_steps
+            )
         own = ("nlp_f", "nlp_g")
         count = sum(
             self.solver.get_function(name).n_instructions() * (2 if name in own else 1)

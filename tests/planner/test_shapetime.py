@@ -150,8 +150,13 @@ def test_a_first_solve_takes_the_quick_build_until_the_expanded_one_replaces_it(
     spec, robot, pend, lim, traj, trans, rot, _, dt = reference_timing
     rt = runtime.Runtime(processes=1)
     try:
-        args = shapetime._Problem(robot, traj, trans, rot, lim, pend.period / 2, 1.4, rt).args
+        problem = shapetime._Problem(robot, traj, trans, rot, lim, pend.period / 2, 1.4, rt)
+        args = problem.args
         assert shapetime._key(*args, False) in rt.timings  # made by the _Problem above
+        # counted by the cache's byte bound as what it holds (33-54 MB measured), not as the
+        # 0.2 MB its unexpanded graph's instructions would give
+        assert problem.nlp.memory_estimate >= 3e7
+        assert rt.timings.weight == pytest.approx(problem.nlp.memory_estimate)
         assert shapetime._key(*args, True) not in rt.timings
         quick = shapetime.fastest(robot, traj, trans, rot, lim, pend.period / 2, 1.4, rt=rt)
         rt.wait_for_background()
