@@ -47,6 +47,8 @@ IPOPT_MAX_ITER = 300
 APPROX_HESSIAN_MAX_ITER = 60  # then the exact Hessian finishes (BuiltNLP.solve)
 IPOPT_TOL = 1e-6
 SOLVE_FEASIBILITY_TOL = 1e-6  # largest constraint violation accepted from IPOPT
+SALVAGE_VIOLATION = 1e-3  # and from an unconverged iterate made consistent (BuiltNLP.salvaged):
+# 1 mm of the 10 mm clearance margin; the dense check judges the motion either way
 WARM_BOUND_PUSH = 1e-6  # and how far it pushes that solution off its bounds
 
 # verification on a dense grid

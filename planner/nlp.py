@@ -42,7 +42,7 @@ from planner.cancel import Cancel
 from planner.defaults import GRAVITY
 from planner.geometry import Capsule, segment_distance_casadi
 from planner.runtime import Runtime
-from planner.spline import SplineTrajectory
+from planner.spline import SplineTrajectory, made_consistent
 from robots.base import ContainerGeometry, Robot
 
 
@@ -279,6 +279,7 @@ class SolveStats:
     eval_time: float = 0.0  # [s] of solve_time in CasADi's functions (f, g, their derivatives,
     # the Hessian); the rest is IPOPT's own (linear algebra, line search)
     build_time: float = 0.0  # [s] spent building this NLP for this solve (0 on a cache hit)
+    salvaged: bool = False  # an unconverged iterate made consistent (BuiltNLP.salvaged)
 
     @property
     def success(self) -> bool:
@@ -969,6 +970,43 @@ class BuiltNLP:
         if viol.size == 0 or viol.max() <= 0.0:
             return Violation("bounds", "decision variables", bound_viol) if bound_viol > 0 else None
         return worst_row(viol, [(b.name, len(b.rows), b.labels.__getitem__) for b in self.blocks])
+
+    def salvaged(self, sol: Solution, prob: Problem) -> Solution | None:
+        """The iterate of a solve that IPOPT ended short of convergence (its iteration limit, or
+        a failure other than infeasibility) as a consistent spline (spline.made_consistent),
+        slowed uniformly where the correction passed a rate limit, when that slow-down and every
+        row of this NLP then hold to SALVAGE_VIOLATION; None otherwise. Its stats keep
+        IPOPT's status (``success`` stays false) and give the consistent spline's violation; the
+        dense check then judges the motion as any other.
+
+        Measured on bench/scenes.py random scene 36 (two posts): every guess of the 6-segment
+        NLP ran to 398-600 iterations and stopped with its worst row 0.06-0.34 mm inside the
+        10 mm clearance margin, and each of those motions passes the dense check."""
+        if sol.stats.status not in (SolveStatus.MAX_ITERATIONS, SolveStatus.FAILED):
+            return None
+        traj = made_consistent(sol.trajectory)
+        if traj.knot_continuity_error() > defaults.SOLVE_FEASIBILITY_TOL:
+            return None
+        # the correction may pass a rate limit that the iterate touched by a hair: slowed to it
+        lim = prob.limits
+        vel, acc, jerk = traj.peaks()
+        slower = max(
+            1.0,
+            float(np.max(vel / lim.velocity)),
+            float(np.max(np.sqrt(acc / lim.accel))),
+            float(np.max(np.cbrt(jerk / lim.jerk))),
+        )
+        if slower > 1.0 + defaults.SALVAGE_VIOLATION:
+            return None
+        if slower > 1.0:
+            traj = traj.time_scaled(slower * (1.0 + 1e-9))
+        x = self.pack(traj, prob)
+        worst = self.worst_violation(x, prob)
+        amount = 0.0 if worst is None else worst.amount
+        if amount > defaults.SALVAGE_VIOLATION:
+            return None
+        stats = replace(sol.stats, max_violation=amount, worst=worst, salvaged=True)
+        return replace(sol, trajectory=traj, stats=stats, x=x)
 
     def _build_solver(self, warm: bool, exact: bool, functions: dict) -> ca.Function:
         """IPOPT on this NLP started from a guess, or (``warm``) from a previous primal-dual

@@ -17,6 +17,8 @@ KINDS = frozenset(
         "initial_guess",  # the plan came from a structured guess other than the straight one
         "warm_start",  # the NLP was solved from a nearby plan solved before (planner.library)
         "nlp_tightened",  # the NLP was solved again with tighter bounds (faults between samples)
+        "nlp_salvaged",  # IPOPT stopped short of convergence; its nearly feasible last iterate
+        # was made a consistent spline and verified
         "shaper_chosen",  # shaper "auto" chose from the frequency band
         "shaping_retimed",  # a shaped motion over a limit: the NLP motion re-timed before shaping
         "slowed",  # a motion over a limit: the NLP motion slowed uniformly

@@ -113,6 +113,21 @@ class SplineTrajectory:
         n = max(int(math.ceil(self.duration / dt - 1e-9)), 1)
         return self.time_scaled(n * dt / self.duration)
 
+    def peaks(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(n_joints,) each: the largest |q'|, |q''| and jerk magnitude over the motion, exactly
+        (q'' is linear on a segment, largest at an end; q' quadratic, largest at an end or where
+        q'' = 0). The segment ends count as well as the knots (they differ on an inconsistent
+        spline)."""
+        h = self.durations[:, None]
+        v, a, j = self.velocities[:-1], self.accelerations[:-1], self.jerks
+        safe = np.where(j == 0.0, 1.0, j)
+        tau = np.where(j == 0.0, 0.0, np.clip(-a / safe, 0.0, h))
+        vertex = v + a * tau + j * tau**2 / 2
+        ends_v, ends_a = v + a * h + j * h**2 / 2, a + j * h
+        vel = np.max(np.abs(np.concatenate([self.velocities, vertex, ends_v])), axis=0)
+        acc = np.max(np.abs(np.concatenate([self.accelerations, ends_a])), axis=0)
+        return vel, acc, np.max(np.abs(j), axis=0)
+
     def knot_continuity_error(self) -> float:
         """Largest mismatch between each integrated segment end and the next knot state."""
         h = self.durations[:, None]
@@ -121,6 +136,52 @@ class SplineTrajectory:
         err_v = v + a * h + j * h**2 / 2 - self.velocities[1:]
         err_a = a + j * h - self.accelerations[1:]
         return float(max(np.abs(err_p).max(), np.abs(err_v).max(), np.abs(err_a).max()))
+
+
+def made_consistent(traj: SplineTrajectory) -> SplineTrajectory:
+    """The C2 spline nearest to ``traj`` on its durations: its interior knot states and its jerks
+    moved by the least (weighted) amount that makes every segment end exactly at the next knot,
+    the end knots kept (the start and goal at rest).
+
+    For fixed durations the knot conditions are linear, segment i: s_(i+1) = Phi(h_i) s_i +
+    Gamma(h_i) J_i with s = (q, q', q''), Phi = [[1, h, h^2/2], [0, 1, h], [0, 0, 1]], Gamma =
+    (h^3/6, h^2/2, h); so the correction is the minimum-norm solution of C d = -r (r: the
+    mismatches, C: the conditions' matrix, the same for every joint), each unknown weighted by
+    the mean duration T to its power (q, q' T, q'' T^2, J T^3: a change of each in radians of
+    position). An IPOPT iterate stopped short of feasibility (iteration limit) becomes a motion
+    the dense check can judge: its knot mismatches are the continuity rows' violation."""
+    h = np.asarray(traj.durations, dtype=float)
+    n = h.size
+    nj = traj.positions.shape[1]
+    t_unit = float(np.mean(h))
+    n_states = 3 * (n - 1)
+    cols = n_states + n
+    c = np.zeros((3 * n, cols))
+    weight = np.concatenate([np.tile([1.0, t_unit, t_unit**2], n - 1), np.full(n, t_unit**3)])
+    states = np.stack([traj.positions, traj.velocities, traj.accelerations], axis=1)  # (n+1,3,nj)
+    r = np.zeros((3 * n, nj))
+    for i, hi in enumerate(h):
+        phi = np.array([[1.0, hi, hi**2 / 2], [0.0, 1.0, hi], [0.0, 0.0, 1.0]])
+        gamma = np.array([hi**3 / 6, hi**2 / 2, hi])
+        rows = slice(3 * i, 3 * i + 3)
+        r[rows] = states[i + 1] - phi @ states[i] - np.outer(gamma, traj.jerks[i])
+        if i + 1 < n:  # s_(i+1) is unknown
+            c[rows, 3 * i : 3 * i + 3] += np.eye(3)
+        if i > 0:  # s_i is unknown
+            c[rows, 3 * (i - 1) : 3 * i] -= phi
+        c[rows, n_states + i] = -gamma
+    scaled = c / weight  # unknowns y = weight * d
+    y = np.linalg.lstsq(scaled, -r, rcond=None)[0]
+    d = y / weight[:, None]
+    out = states.copy()
+    out[1:n] += d[:n_states].reshape(n - 1, 3, nj)
+    return SplineTrajectory(
+        durations=h.copy(),
+        positions=out[:, 0],
+        velocities=out[:, 1],
+        accelerations=out[:, 2],
+        jerks=traj.jerks + d[n_states:],
+    )
 
 
 def from_samples(

@@ -386,9 +386,14 @@ def _warm_task(task, cancel=None, rt: Runtime | None = None) -> tuple:
 
 def _checked(robot, shape, prob, sol, spec, lim, deadline, rt) -> tuple:
     """(solution, _verified's result), or (solution, None) when the solve failed: the end of
-    every worker task that solves one NLP."""
+    every worker task that solves one NLP. A solve that stopped short of convergence with an
+    iterate that is nearly feasible (BuiltNLP.salvaged) goes on as that iterate made
+    consistent: the dense check decides, and the candidate's notes say so."""
     if not sol.stats.success:
-        return sol, None
+        kept = nlp.get(robot, shape, rt)[0].salvaged(sol, prob)
+        if kept is None:
+            return sol, None
+        sol = kept
     return sol, _verified(robot, shape, prob, sol, spec, lim, deadline, rt)
 
 
@@ -414,6 +419,15 @@ def _verified(robot: Robot, shape: nlp.Shape, prob: nlp.Problem, sol, spec, lim,
     tightened, at most NLP_TIGHTEN_ATTEMPTS times. Returns (solution, its NLP's limits, the
     report against the request's limits ``lim``, notes)."""
     used, notes = prob.limits, []
+    if sol.stats.salvaged:
+        worst = sol.stats.worst
+        row = f"{worst.block} at {worst.label}, {worst.amount:.1e}" if worst else "none"
+        text = (
+            f"IPOPT stopped short of convergence ({sol.stats.return_status}, "
+            f"{sol.stats.iterations} iterations); its last iterate, made a consistent spline "
+            f"(worst NLP row: {row}), was checked on the dense grid instead"
+        )
+        notes.append(Note("nlp_salvaged", text))
 
     def check(s):
         samples = verify.Samples.of_spline(s.trajectory)

@@ -1,5 +1,6 @@
 import math
 import time
+from dataclasses import replace
 
 import casadi as ca
 import numpy as np
@@ -9,6 +10,7 @@ import robots
 from planner import defaults, guess, nlp, pipeline, verify
 from planner.cancel import Cancel
 from planner.geometry import Capsule, capsule_clearance
+from planner.pipeline import candidates
 from robots.base import ContainerGeometry, ContainerPose
 from tests.factories import (
     jerk_limited_time,
@@ -131,6 +133,48 @@ def test_violated_block_is_named():
     g = guess.through_waypoints(np.vstack([q0, qf]), 3, lim.velocity, lim.jerk)
     worst = built.worst_violation(built.pack(g), prob)
     assert worst.block == "clearance" and "vs obstacle 0" in worst.label and worst.amount > 0.01
+
+
+def test_an_iterate_stopped_short_is_made_consistent_and_verified(reference):
+    """What IPOPT leaves at its iteration limit: the reference optimum with its knot positions
+    off by about 1e-5 rad. BuiltNLP.salvaged makes it a C2 spline within the limits whose rows
+    hold to SALVAGE_VIOLATION, and the candidate step checks that motion on the dense grid and
+    says so in a note; a solve stopped at its deadline, or an iterate far from feasible, is not
+    salvaged."""
+    best, lim = reference
+    spec = seed_reference_spec()
+    q0, qf, _ = _endpoints(spec)
+    prob = candidates.problem(ROBOT, q0, qf, spec, lim)
+    traj = best.solution.trajectory
+    shape = nlp.Shape("pa10", traj.n_segments, len(prob.obstacles))
+    built, _ = nlp.get(ROBOT, shape)
+    rng = np.random.default_rng(3)
+    knots = traj.positions.copy()
+    knots[1:-1] += 1e-5 * rng.normal(size=knots[1:-1].shape)
+    off = replace(traj, positions=knots)
+    assert off.knot_continuity_error() > 10 * defaults.SOLVE_FEASIBILITY_TOL
+    limit = replace(
+        best.solution.stats,
+        status=nlp.SolveStatus.MAX_ITERATIONS,
+        return_status="Maximum_Iterations_Exceeded",
+    )
+    stopped = replace(best.solution, trajectory=off, stats=limit)
+    kept = built.salvaged(stopped, prob)
+    assert kept is not None and kept.stats.salvaged and not kept.stats.success
+    assert kept.trajectory.knot_continuity_error() < 1e-9
+    assert kept.stats.max_violation <= defaults.SALVAGE_VIOLATION
+    _independent_dense_check(kept.trajectory, spec.obstacles, lim)
+    _, checked = candidates._checked(ROBOT, shape, prob, stopped, spec, lim, math.inf, None)
+    sol, _, rep, notes = checked
+    assert rep.ok and sol.trajectory.knot_continuity_error() < 1e-9
+    assert [n.kind for n in notes] == ["nlp_salvaged"]
+    timed_out = replace(stopped, stats=replace(limit, status=nlp.SolveStatus.TIME_LIMIT))
+    assert built.salvaged(timed_out, prob) is None
+    assert candidates._checked(ROBOT, shape, prob, timed_out, spec, lim, math.inf, None)[1] is None
+    # a consistent motion through the post: its clearance rows fail by centimetres
+    _, through = guess.candidates(ROBOT, q0, qf, shape.n_segments, lim.velocity, lim.jerk, ())[0]
+    assert built.worst_violation(built.pack(through), prob).amount > defaults.SALVAGE_VIOLATION
+    assert built.salvaged(replace(stopped, trajectory=through), prob) is None
 
 
 def test_solution_states_are_consistent_with_the_dense_check(reference):

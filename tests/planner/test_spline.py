@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from planner.spline import SplineTrajectory
+from planner.spline import SplineTrajectory, made_consistent
 
 
 def _spline(rng, n=5, nj=3):
@@ -76,3 +76,62 @@ def test_uniform_warp_is_the_motion_on_a_scaled_clock(c):
     assert t[-1] == pytest.approx(np.ceil(c * end / period - 1e-9) * period, abs=1e-9)
     expect = traj.evaluate(np.minimum(t / c, end))[0]
     np.testing.assert_allclose(q, expect, atol=1e-9)
+
+
+def _weighted(tr, t_unit):
+    """The interior knot states and the jerks, each in radians of position (made_consistent's
+    weights)."""
+    inner = slice(1, tr.n_segments)
+    return np.concatenate(
+        [
+            tr.positions[inner].ravel(),
+            (tr.velocities[inner] * t_unit).ravel(),
+            (tr.accelerations[inner] * t_unit**2).ravel(),
+            (tr.jerks * t_unit**3).ravel(),
+        ]
+    )
+
+
+def test_made_consistent_is_the_nearest_c2_spline_with_the_same_ends():
+    """An iterate with mismatched knots (what IPOPT leaves at its iteration limit) becomes a C2
+    spline with the same ends; being a projection onto the consistent splines, it is no further
+    from any consistent spline (here the unperturbed one) than the iterate was."""
+    rng = np.random.default_rng(5)
+    tr = _spline(rng, n=6, nj=4)
+    np.testing.assert_allclose(made_consistent(tr).positions, tr.positions, atol=1e-12)
+    inner = slice(1, tr.n_segments)
+    off = SplineTrajectory(
+        tr.durations,
+        np.vstack(
+            [
+                tr.positions[:1],
+                tr.positions[inner] + 1e-3 * rng.normal(size=(5, 4)),
+                tr.positions[-1:],
+            ]
+        ),
+        tr.velocities,
+        tr.accelerations
+        + np.vstack([np.zeros((1, 4)), 1e-2 * rng.normal(size=(5, 4)), np.zeros((1, 4))]),
+        tr.jerks + 1e-1 * rng.normal(size=tr.jerks.shape),
+    )
+    assert off.knot_continuity_error() > 1e-3
+    fixed = made_consistent(off)
+    assert fixed.knot_continuity_error() < 1e-12
+    for ends in ("positions", "velocities", "accelerations"):
+        np.testing.assert_array_equal(getattr(fixed, ends)[[0, -1]], getattr(tr, ends)[[0, -1]])
+    t_unit = float(np.mean(tr.durations))
+    ref = _weighted(tr, t_unit)
+    assert np.linalg.norm(_weighted(fixed, t_unit) - ref) <= np.linalg.norm(
+        _weighted(off, t_unit) - ref
+    )
+    np.testing.assert_allclose(made_consistent(fixed).jerks, fixed.jerks, atol=1e-9)
+
+
+def test_peaks_are_the_largest_rates_on_a_dense_grid():
+    tr = _spline(np.random.default_rng(6), n=7, nj=3)
+    vel, acc, jerk = tr.peaks()
+    grid = np.concatenate([np.linspace(0.0, tr.duration, 200001), tr.knot_times])
+    _, qd, qdd, qddd = tr.evaluate(grid)
+    np.testing.assert_allclose(vel, np.abs(qd).max(axis=0), rtol=1e-8)
+    np.testing.assert_allclose(acc, np.abs(qdd).max(axis=0), rtol=1e-8)
+    np.testing.assert_allclose(jerk, np.abs(qddd).max(axis=0), rtol=1e-12)
