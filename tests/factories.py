@@ -130,8 +130,9 @@ def two_posts_spec(scene=SCENE_4, **overrides):
 
 
 def random_scene_2_spec(**overrides):
-    """Scene 2 of ``bench/scenes.py random`` (seed 1902), one post: no guess gives a verified
-    motion on 6 segments; the structured guesses do on 8."""
+    """Scene 2 of ``bench/scenes.py random`` (seed 1902), one post: no guess's 6-segment NLP
+    converges (IPOPT stops at its iteration limit, nearly feasible); the structured guesses
+    converge on 8."""
     from planner.geometry import Capsule
     from planner.spec import PlanSpec, Suppression
     from robots.base import ContainerPose

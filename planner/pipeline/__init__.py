@@ -17,6 +17,7 @@
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 from planner import defaults, library, runtime
 from planner.cancel import Cancel
@@ -71,7 +72,10 @@ def plan(
     t_ik = time.perf_counter()
     head = (ctx.robot, ctx.q0, ctx.qf, ctx.spec, ctx.lim)
     try:
-        nearby = ctx.rt.library.near(library.key(ctx.robot, ctx.spec), ctx.q0, ctx.qf)
+        # the request's own segments (None: left to the planner, which may solve on more), so
+        # that a request that sets them never warm-starts from a plan on other segments
+        kept_as = library.key(ctx.robot, replace(ctx.spec, segments=spec.segments))
+        nearby = ctx.rt.library.near(kept_as, ctx.q0, ctx.qf)
         cands = (
             []
             if nearby is None
@@ -90,7 +94,9 @@ def plan(
     kept = outcome.plain or outcome.candidate  # "nlp": the plain candidate it started from
     if any(kept.solution is c.solution for c in cands):  # not a slowed one
         time_s = out.metrics.motion_time
-        candidates.remember(*head, kept, outcome.retiming, time_s, ctx.rt, outcome.sway_start)
+        candidates.remember(
+            *head, kept, outcome.retiming, time_s, ctx.rt, outcome.sway_start, key=kept_as
+        )
     return out
 
 

@@ -111,10 +111,12 @@ def remember(
     motion_time: float,
     rt: Runtime,
     sway: library.SwayStart | None = None,
+    key=None,
 ) -> None:
     """Keep the candidate a verified plan came from in ``rt``'s library (planner.library), with
     what method "shape" did to it (``retiming``) or method "nlp" solved from it (``sway``) and
-    its final motion time [s], for its near repeats."""
+    its final motion time [s], for its near repeats, under ``key`` (library.key of ``spec`` if
+    None)."""
     n_obstacles = len(reachable(robot, spec, lim.clearance_margin))
     shape = nlp.Shape(robot.name, cand.solution.trajectory.n_segments, n_obstacles)
     entry = library.Entry(
@@ -128,7 +130,8 @@ def remember(
         motion_time=motion_time,
         sway=sway,
     )
-    rt.library.add(library.key(robot, spec), entry, warm=cand.name.endswith(WARM))
+    key = library.key(robot, spec) if key is None else key
+    rt.library.add(key, entry, warm=cand.name.endswith(WARM))
 
 
 def moved_knots(traj, d0: np.ndarray, df: np.ndarray):

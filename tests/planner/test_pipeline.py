@@ -266,17 +266,28 @@ def test_too_few_segments_round_an_obstacle_say_so():
 
 
 @pytest.mark.slow
-def test_a_scene_six_segments_miss_plans_on_more_and_a_miss_says_it_was_one():
-    """A request that sets 6 segments gets 6 only, and its error says the path search found a
-    way (the scene is feasible, the planner missed it); left to the planner, the same scene
-    plans on more segments."""
-    from planner import defaults
+def test_a_scene_six_segments_miss_plans_on_more_and_a_miss_says_it_was_one(monkeypatch):
+    """Random scene 2, whose 6-segment NLP converges from no guess. Without the salvage of
+    nearly feasible iterates: a request that sets 6 segments gets 6 only, and its error says the
+    path search found a way (the scene is feasible, the planner missed it); left to the planner,
+    the same scene plans on more segments. With it (the default), the 6-segment request plans
+    from an iterate that IPOPT left at its iteration limit, verified on the dense grid, and on 6
+    segments: the 8-segment plan kept for near repeats is not its warm start."""
+    from planner import defaults, runtime
 
-    with pytest.raises(errors.SolverFailed, match="path search found a collision-free path"):
-        pipeline.plan(random_scene_2_spec(segments=6))
-    result = pipeline.plan(random_scene_2_spec())
-    assert len(result.knot_times) - 1 in defaults.MORE_SEGMENTS
-    assert any(n.kind == "initial_guess" for n in result.notes)
+    rt = runtime.Runtime(processes=1)  # every solve in this process, which the patch reaches
+    try:
+        monkeypatch.setattr(defaults, "SALVAGE_VIOLATION", -1.0)  # nothing is salvaged
+        with pytest.raises(errors.SolverFailed, match="path search found a collision-free path"):
+            pipeline.plan(random_scene_2_spec(segments=6), rt)
+        result = pipeline.plan(random_scene_2_spec(), rt)
+        assert len(result.knot_times) - 1 in defaults.MORE_SEGMENTS
+        assert any(n.kind == "initial_guess" for n in result.notes)
+        monkeypatch.undo()
+        six = pipeline.plan(random_scene_2_spec(segments=6), rt)
+        assert len(six.knot_times) == 7
+    finally:
+        rt.close()
 
 
 def test_a_shaped_path_out_of_a_joint_range_moves_that_bound_inside_the_path():
