@@ -487,11 +487,42 @@ class _Problem:
         return self.traj.duration * np.minimum(k / n_end, 1.0)
 
     def timing(self, status, iterations, solve_time, clock, q, worst, solution) -> ShapedTiming:
-        ctrl = np.vstack([np.repeat(self.q0[None], REST, 0), q, np.repeat(self.qf[None], REST, 0)])
-        moving = np.flatnonzero(np.abs(ctrl - self.qf).max(axis=1) > defaults.POSITION_TOL)
-        ctrl = ctrl[: moving[-1] + REST + 1]
-        ctrl[moving[-1] + 1 :] = self.qf
+        """The ShapedTiming of a solve: its control points ending at the last one that moves,
+        the ones after it set to the goal."""
+        ctrl = _trimmed(
+            np.vstack([np.repeat(self.q0[None], REST, 0), q, np.repeat(self.qf[None], REST, 0)]),
+            self.h,
+            self.lim,
+        )
         return ShapedTiming(self.h, clock, ctrl, status, iterations, solve_time, worst, solution)
+
+
+def _within_rates(ctrl: np.ndarray, h: float, lim: Limits) -> bool:
+    """Whether the cubic B-spline on control points ctrl (m, n_joints) with step h [s] holds the
+    velocity, acceleration and jerk limits (its first, second and third differences / h^k)."""
+    slack = 1.0 + 0.5 * defaults.LIMIT_TOL
+    return all(
+        np.all(np.abs(np.diff(ctrl, k, axis=0)) <= bound * h**k * slack)
+        for k, bound in ((1, lim.velocity), (2, lim.accel), (3, lim.jerk))
+    )
+
+
+def _trimmed(ctrl: np.ndarray, h: float, lim: Limits) -> np.ndarray:
+    """Control points (m, n_joints) cut REST points after the last one that is more than
+    POSITION_TOL from the goal, those set to the goal exactly. Setting them moves each by up to
+    POSITION_TOL, which changes a third difference by up to 8 POSITION_TOL / h^3: 1.3 rad/s^3 on
+    a 0.018 s grid, where the NLP's jerk rows hold a joint at its limit (measured: random scenes
+    20 and 23 of bench/scenes.py at 1.0006 x its jerk limit, refused by the dense check). So the
+    cut moves later, where the points lie nearer the goal, until the limits hold; at the latest,
+    the NLP's own control points are kept."""
+    goal = ctrl[-1]
+    moving = np.flatnonzero(np.abs(ctrl - goal).max(axis=1) > defaults.POSITION_TOL)
+    for last in range(moving[-1], ctrl.shape[0] - REST):
+        out = ctrl[: last + REST + 1].copy()
+        out[last + 1 :] = goal
+        if _within_rates(out[max(last - 3, 0) :], h, lim):
+            return out
+    return ctrl
 
 
 def fastest(

@@ -8,7 +8,7 @@ import pytest
 
 import robots
 from planner import defaults, pipeline, runtime, shapetime, shaping, verify
-from planner.nlp import SolveStatus
+from planner.nlp import Limits, SolveStatus
 from planner.spec import Suppression
 from tests.factories import seed_reference_spec
 
@@ -170,3 +170,26 @@ def test_a_first_solve_takes_the_quick_build_until_the_expanded_one_replaces_it(
     assert quick.status is full.status is SolveStatus.SOLVED
     assert abs(quick.duration - full.duration) < 1e-9
     np.testing.assert_allclose(quick.control, full.control, atol=1e-6)
+
+
+def test_the_motion_is_cut_where_setting_its_rest_to_the_goal_keeps_the_jerk_limit():
+    """The control points after the last one that moves are set to the goal exactly. Where the
+    NLP left them within POSITION_TOL of it but its jerk at the limit there, a cut at the first
+    such point would pass the limit (random scenes 20 and 23: 1.0006 x, refused by the dense
+    check); the cut moves later, to where the points lie nearer the goal, and the limits hold.
+    Here the last micro-radians of a joint coming to rest on a 0.0184 s grid."""
+    h = 0.0184
+    tail = [8, 8, 8, 7.9, 7.5, 6.6, 5.2, 3.6, 2.2, 1.2, 0.5, 0.15, 0.03, 0, 0, 0]
+    q = 1e-6 * np.array(tail, dtype=float)[:, None]
+    jerk = np.abs(np.diff(q, 3, axis=0)).max() / h**3 / 0.99999  # the NLP at its jerk limit
+    lim = Limits(np.array([-1.0]), np.array([1.0]), np.array([10.0]), np.array([jerk]))
+    assert shapetime._within_rates(q, h, lim)
+    first = int(np.flatnonzero(np.abs(q[:, 0]) > defaults.POSITION_TOL)[-1])
+    naive = q[: first + shapetime.REST + 1].copy()
+    naive[first + 1 :] = 0.0
+    assert np.abs(np.diff(naive, 3, axis=0)).max() / h**3 > 3 * jerk
+    out = shapetime._trimmed(q, h, lim)
+    assert shapetime._within_rates(out, h, lim)
+    assert out.shape[0] > naive.shape[0] and out.shape[0] <= q.shape[0]
+    assert np.all(out[-shapetime.REST :] == 0.0)
+    np.testing.assert_array_equal(out[: first + 1], q[: first + 1])
