@@ -445,7 +445,11 @@ class SolverOut(BaseModel):
     """IPOPT's outcome for the NLP that the returned motion comes from."""
 
     status: str = Field(description="IPOPT's return status")
-    success: bool = Field(description="IPOPT converged")
+    success: bool = Field(
+        description="IPOPT converged; false on a 200 when IPOPT stopped short of convergence "
+        "with a nearly feasible last iterate, which was made a consistent spline and passed every "
+        "check (see notes)"
+    )
     iterations: int = Field(description="IPOPT iterations, every stage")
     solve_time_s: float = Field(description="[s]")
     cache_hit: bool = Field(description="the NLP was built before this request")

@@ -982,7 +982,7 @@ class BuiltNLP:
         Measured on bench/scenes.py random scene 36 (two posts): every guess of the 6-segment
         NLP ran to 398-600 iterations and stopped with its worst row 0.06-0.34 mm inside the
         10 mm clearance margin, and each of those motions passes the dense check."""
-        if sol.stats.status not in (SolveStatus.MAX_ITERATIONS, SolveStatus.FAILED):
+        if not salvageable(sol):
             return None
         traj = made_consistent(sol.trajectory)
         if traj.knot_continuity_error() > defaults.SOLVE_FEASIBILITY_TOL:
@@ -1080,6 +1080,13 @@ class BuiltNLP:
         )
         lam_g, lam_x = (np.asarray(res[k]).ravel() for k in ("lam_g", "lam_x"))
         return Solution(self.unpack(x, prob), stats, x, lam_g, lam_x)
+
+
+def salvageable(sol: Solution) -> bool:
+    """Whether BuiltNLP.salvaged may keep ``sol``: IPOPT ended at its iteration limit or failed
+    otherwise than by infeasibility (not stopped by a deadline or left unbuilt: asking for the
+    NLP of an unbuilt stage would build it)."""
+    return sol.stats.status in (SolveStatus.MAX_ITERATIONS, SolveStatus.FAILED)
 
 
 def _eval_time(stats: dict) -> float:

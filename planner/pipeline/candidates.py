@@ -393,6 +393,10 @@ def _checked(robot, shape, prob, sol, spec, lim, deadline, rt) -> tuple:
     iterate that is nearly feasible (BuiltNLP.salvaged) goes on as that iterate made
     consistent: the dense check decides, and the candidate's notes say so."""
     if not sol.stats.success:
+        # only a solve that ran holds its NLP: a stage left unbuilt at the deadline must not be
+        # built here (bench/scenes.py random scene 32 answered 11.7 s late)
+        if not nlp.salvageable(sol):
+            return sol, None
         kept = nlp.get(robot, shape, rt)[0].salvaged(sol, prob)
         if kept is None:
             return sol, None

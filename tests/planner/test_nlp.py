@@ -177,6 +177,26 @@ def test_an_iterate_stopped_short_is_made_consistent_and_verified(reference):
     assert built.salvaged(replace(stopped, trajectory=through), prob) is None
 
 
+def test_a_stage_left_unbuilt_at_its_deadline_is_not_built_to_be_salvaged():
+    """A stage that affordable() left unbuilt has nothing to salvage, and asking for its NLP
+    would build it past the deadline (random scene 32 answered 11.7 s late that way)."""
+    from planner import cache, runtime
+
+    spec = seed_reference_spec()
+    q0, qf, lim = _endpoints(spec)
+    prob = candidates.problem(ROBOT, q0, qf, spec, lim)
+    shape = nlp.Shape("pa10", 9, len(prob.obstacles))
+    _, g = guess.candidates(ROBOT, q0, qf, 9, lim.velocity, lim.jerk, spec.obstacles)[0]
+    rt = runtime.Runtime(processes=1)
+    try:
+        unbuilt = nlp._unbuilt(g)
+        assert not nlp.salvageable(unbuilt)
+        out = candidates._checked(ROBOT, shape, prob, unbuilt, spec, lim, 0.0, rt)
+        assert out[1] is None and cache.key(ROBOT, shape) not in rt.nlps
+    finally:
+        rt.close()
+
+
 def test_solution_states_are_consistent_with_the_dense_check(reference):
     best, lim = reference
     rep = verify.check(
