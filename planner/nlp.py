@@ -1161,12 +1161,20 @@ def coarse_stage(
     rt: Runtime | None = None,
     cancel: Cancel | None = None,
 ) -> Solution:
-    """The first stage of :func:`solve_staged`: the coarse NLP of ``shape`` from ``guess``."""
+    """The first stage of :func:`solve_staged`: the coarse NLP of ``shape`` from ``guess``;
+    a solve that IPOPT ends short of convergence is returned salvaged when it can be
+    (BuiltNLP.salvaged), so that the full stage starts from it."""
     rough_shape = coarse(shape)
     if not affordable(robot, rough_shape, deadline, rt):
         return _unbuilt(guess)
     rough, hit = get(robot, rough_shape, rt)
-    return rough.solve(prob, guess, cache_hit=hit, deadline=deadline, cancel=cancel)
+    sol = rough.solve(prob, guess, cache_hit=hit, deadline=deadline, cancel=cancel)
+    if sol.stats.success:
+        return sol
+    # an iterate left at the iteration limit, nearly feasible, still starts the full stage well
+    # (measured on the UR5 example: the guesses "straight" and "retracted" stop there at the
+    # optimum's 0.985 s)
+    return rough.salvaged(sol, prob) or sol
 
 
 def full_stage(
@@ -1180,18 +1188,20 @@ def full_stage(
     cancel: Cancel | None = None,
 ) -> Solution:
     """The second stage of :func:`solve_staged`: the full NLP from the coarse solution ``pre``
-    (from ``guess`` if ``pre`` failed). The stats add up both stages (iterations, time); a coarse
-    solve stopped by the deadline is returned as it is (the full NLP would stop too)."""
+    (or its salvaged iterate, BuiltNLP.salvaged; from ``guess`` if ``pre`` failed). The stats
+    add up both stages (iterations, time); a coarse solve stopped by the deadline is returned
+    as it is (the full NLP would stop too)."""
     if pre.stats.status is SolveStatus.TIME_LIMIT:
         return pre
     if not affordable(robot, shape, deadline, rt):
         return _unbuilt(pre.trajectory if pre.stats.success else guess)
     full, hit = get(robot, shape, rt)
-    start = pre.trajectory if pre.stats.success else guess
+    polished = pre.stats.success or pre.stats.salvaged
+    start = pre.trajectory if polished else guess
     # the approximate Hessian polishes a coarse solution well, but from a raw guess it may
     # stall where the exact one converges (measured: 12 segments, guess inward-deep)
     sol = full.solve(
-        prob, start, cache_hit=hit, deadline=deadline, exact=not pre.stats.success, cancel=cancel
+        prob, start, cache_hit=hit, deadline=deadline, exact=not polished, cancel=cancel
     )
     stats = replace(
         sol.stats,
