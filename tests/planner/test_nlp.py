@@ -177,6 +177,35 @@ def test_an_iterate_stopped_short_is_made_consistent_and_verified(reference):
     assert built.salvaged(replace(stopped, trajectory=through), prob) is None
 
 
+def test_a_salvaged_coarse_stage_starts_the_full_stage(monkeypatch):
+    """A coarse stage that IPOPT left at its iteration limit, salvaged, starts the full stage
+    from its iterate with the approximate Hessian, as a converged one does (on the UR5 example
+    16 full iterations instead of 119 from the raw guess with the exact Hessian); a coarse
+    stage that failed outright leaves the full stage to start from the guess."""
+    spec = seed_reference_spec()
+    q0, qf, lim = _endpoints(spec)
+    prob = candidates.problem(ROBOT, q0, qf, spec, lim)
+    shape = nlp.Shape("pa10", 6, len(prob.obstacles))
+    _, g = guess.candidates(ROBOT, q0, qf, 6, lim.velocity, lim.jerk, spec.obstacles)[0]
+    pre = nlp.coarse_stage(ROBOT, shape, prob, g)
+    assert pre.stats.success
+    starts = []
+    solve = nlp.BuiltNLP.solve
+
+    def spy(self, prob, guess, *a, exact=False, **k):
+        starts.append((guess, exact))
+        return solve(self, prob, guess, *a, exact=exact, **k)
+
+    monkeypatch.setattr(nlp.BuiltNLP, "solve", spy)
+    limit = replace(pre.stats, status=nlp.SolveStatus.MAX_ITERATIONS, salvaged=True)
+    nlp.full_stage(ROBOT, shape, prob, g, replace(pre, stats=limit))
+    failed = replace(pre.stats, status=nlp.SolveStatus.FAILED)
+    nlp.full_stage(ROBOT, shape, prob, g, replace(pre, stats=failed))
+    (salvaged_start, salvaged_exact), (failed_start, failed_exact) = starts
+    assert salvaged_start is pre.trajectory and not salvaged_exact
+    assert failed_start is g and failed_exact
+
+
 def test_a_stage_left_unbuilt_at_its_deadline_is_not_built_to_be_salvaged():
     """A stage that affordable() left unbuilt has nothing to salvage, and asking for its NLP
     would build it past the deadline (random scene 32 answered 11.7 s late that way)."""
@@ -435,9 +464,14 @@ def test_two_posts_solve_faster_through_their_bearings():
     """Scene 4 of bench/scenes.py: the mid-way detours alone found 5.722 s; a waypoint at each
     post's bearing finds 4.320 s (this optimum moves with the 4th digit of the posts: 5.302 s
     rounded to 0.1 mm, so the bound is the old result), verified here on a 1 ms grid without
-    verify.check."""
+    verify.check. (Since a coarse stage left at its iteration limit starts the full stage
+    salvaged, guess inward-deep finds 4.123 s, faster still: the bearings' motion need not be
+    the fastest, only below the detours'.)"""
     spec = two_posts_spec()
-    best, lim = _solve(spec)
-    assert best.name.startswith("bearings")
-    assert best.solution.trajectory.duration < 5.7
-    _independent_dense_check(best.solution.trajectory, spec.obstacles, lim)
+    q0, qf, lim = _endpoints(spec)
+    found = pipeline.solve_nlp(ROBOT, q0, qf, spec, lim, deadline=1e18)
+    bearings = [c for c in found if c.name.startswith("bearings")]
+    assert bearings and bearings[0].solution.trajectory.duration < 5.7
+    assert found[0].solution.trajectory.duration <= bearings[0].solution.trajectory.duration
+    for c in (found[0], bearings[0]):
+        _independent_dense_check(c.solution.trajectory, spec.obstacles, lim)
