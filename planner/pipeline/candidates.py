@@ -446,13 +446,17 @@ def _verified(robot: Robot, shape: nlp.Shape, prob: nlp.Problem, sol, spec, lim,
         if tight is None:
             break
         built, hit = nlp.get(robot, shape, rt)
-        again = built.solve(replace(prob, limits=tight), sol.trajectory, hit, deadline=deadline)
+        tight_prob = replace(prob, limits=tight)
+        again = built.solve(tight_prob, sol.trajectory, hit, deadline=deadline)
         if not again.stats.success:
-            break
+            again = built.salvaged(again, tight_prob)
+            if again is None:
+                break
         text = (
             f"NLP solved again with tilt tolerance {math.degrees(tight.tilt_tolerance):.3f} deg "
             f"and clearance margin {tight.clearance_margin * 1000:.0f} mm, for what failed "
             "between its samples"
+            + (", its iterate salvaged (see nlp_salvaged)" if again.stats.salvaged else "")
         )
         notes.append(Note("nlp_tightened", text, rep.faults))
         sol, used, rep = again, tight, check(again)

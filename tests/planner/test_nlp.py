@@ -365,6 +365,37 @@ def test_a_tilt_between_the_samples_is_solved_again_tighter():
     assert best.solution.trajectory.duration < plain.trajectory.duration + 0.05
 
 
+def test_a_tightened_re_solve_stopped_short_is_salvaged(monkeypatch):
+    """The tightened re-solve of a solution that tilts too far between the samples may itself
+    stop at IPOPT's iteration limit (random scene 32: every guess's did, 0.45-0.50 mm inside the
+    clearance margin); its nearly feasible iterate is salvaged and checked like the first one.
+    Here the re-solve of the post-near-start case is made to end so, its knots 1e-6 rad off."""
+    spec = post_near_start_spec()
+    q0, qf, lim = _endpoints(spec)
+    prob = candidates.problem(ROBOT, q0, qf, spec, lim)
+    shape = nlp.Shape("pa10", 6, len(prob.obstacles))
+    _, g = guess.candidates(ROBOT, q0, qf, 6, lim.velocity, lim.jerk, spec.obstacles)[0]
+    plain = nlp.solve_staged(ROBOT, shape, prob, g)
+    solve = nlp.BuiltNLP.solve
+
+    def stopped_short(self, *a, **k):
+        sol = solve(self, *a, **k)
+        traj = sol.trajectory
+        knots = traj.positions.copy()
+        knots[1:-1] += 1e-6
+        stats = replace(sol.stats, status=nlp.SolveStatus.MAX_ITERATIONS)
+        return replace(sol, trajectory=replace(traj, positions=knots), stats=stats)
+
+    monkeypatch.setattr(nlp.BuiltNLP, "solve", stopped_short)
+    sol, used, rep, notes = candidates._verified(
+        ROBOT, shape, prob, plain, spec, lim, math.inf, None
+    )
+    assert rep.ok and sol.stats.salvaged and used.tilt_tolerance < lim.tilt_tolerance
+    (tight,) = [n for n in notes if n.kind == "nlp_tightened"]
+    assert "salvaged" in tight.text
+    _independent_dense_check(sol.trajectory, spec.obstacles, lim)
+
+
 def test_tightening_mends_only_what_lies_between_the_samples():
     """A joint limit failure is not tightened (the NLP bounds joints soundly); a clearance or
     floor failure raises the margin; a tilt scales the tolerance by its overshoot."""
