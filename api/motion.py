@@ -84,8 +84,9 @@ class MotionLawRequest(_Strict):
     )
 
     stroke: Number(
-        "length of a 1-D move along x [m] (a linear axis, seed 003); give this or waypoints",
-        gt=0,
+        "length of a 1-D move along x [m] (a linear axis, seed 003), at least 1e-6 m; give this "
+        "or waypoints",
+        ge=defaults.MOTION_MIN_STEP,
         le=100,
         optional=True,
     ) = None

@@ -183,6 +183,8 @@ BAND_MODEL_FRACTION = 0.8  # "nlp" holds its linear band-end pendulums to this f
 
 # motion laws without a robot (planner/motion, POST /v1/motion-laws)
 MOTION_DT = 1e-3  # [s] the drive's sample period of a returned motion law
+MOTION_MIN_STEP = 1e-6  # [m] successive stations closer than this are no move to plan (a
+# 5e-324 m stroke underflowed the FIR chain's jerk to a division by zero)
 MOTION_VELOCITY = 1.0  # [m/s] default path limits: seed 001 Fig. 5's double-S
 MOTION_ACCELERATION = 2.0  # [m/s^2]
 MOTION_JERK = 10.0  # [m/s^3]

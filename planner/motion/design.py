@@ -139,7 +139,7 @@ def _filtered_leg(points, spec: MotionSpec, filt, mode: tuple, base_duration):
                 "waypoints a stop",
                 field="method",
             )
-        length = float(np.linalg.norm(points[1] - points[0]))
+        length = float(laws.checked_steps(points)[0])
         lim = spec.limits
         dur = None if base_duration is None else base_duration + period
         widths = filters.fir_widths(length, period, lim.velocity, lim.acceleration, lim.jerk, dur)

@@ -79,14 +79,22 @@ def _line(points: np.ndarray, law: str) -> tuple[np.ndarray, np.ndarray, float]:
             field="law",
         )
     delta = points[1] - points[0]
-    length = float(np.linalg.norm(delta))
-    if length <= 0.0:
+    length = checked_steps(points)[0]
+    return points[0], delta / length, length
+
+
+def checked_steps(points) -> np.ndarray:
+    """(m - 1,) [m] the distances between a leg's successive points (m, d); InvalidInput when
+    one is shorter than MOTION_MIN_STEP (the points coincide, for a drive)."""
+    steps = np.linalg.norm(np.diff(np.asarray(points, dtype=float), axis=0), axis=1)
+    if np.any(steps < defaults.MOTION_MIN_STEP):
         raise InvalidInput(
-            "a leg starts and ends at the same point (0 m): merge the two waypoints and give "
-            "the merged one the sum of their stops",
+            f"two successive waypoints of a leg lie {float(steps.min()):.3g} m apart, less than "
+            f"{defaults.MOTION_MIN_STEP:g} m: merge them and give the merged one the sum of "
+            "their stops",
             field="waypoints",
         )
-    return points[0], delta / length, length
+    return steps
 
 
 def _sampled(line, progress: Callable, length: float, duration: float, dt: float) -> Leg:
@@ -297,10 +305,7 @@ def bspline(points, limits: Limits, duration: float | None, dt: float) -> Leg:
     """Seed 001 sec. 4.4: the uniform B-spline through the leg's points, its knot spacing the
     shortest within the limits, or ``duration`` / (m + 1)."""
     p = np.asarray(points, dtype=float)
-    if np.any(np.linalg.norm(np.diff(p, axis=0), axis=1) <= 0.0):
-        raise InvalidInput(
-            "two successive waypoints of a leg coincide: merge them", field="waypoints"
-        )
+    checked_steps(p)
     curve = bspline_curve(p)
     span = float(curve.t[-4])
     if duration is None:

@@ -62,6 +62,28 @@ def test_stations_with_stops_and_tilt(client):
         ({"limits": {"velocity": 0}}, "limits.velocity"),
         # schemathesis's find (a 500): a duration below one sample gave a one-sample law
         ({"duration": 1.4e-297, "method": "iir", "tau": 5494.0}, "duration"),
+        # and a stroke of 5e-324 m underflowed the FIR chain's jerk to a division by zero
+        ({"stroke": 5e-324, "method": "fir"}, "stroke"),
+        (
+            {
+                "stroke": None,
+                "method": "fir",
+                "waypoints": [{"position": [0, 0, 0]}, {"position": [1e-9, 0, 0]}],
+            },
+            "waypoints",
+        ),
+        (
+            {
+                "stroke": None,
+                "law": "bspline",
+                "waypoints": [
+                    {"position": [0, 0, 0]},
+                    {"position": [0, 0, 0]},
+                    {"position": [1, 0, 0]},
+                ],
+            },
+            "waypoints",
+        ),
     ],
 )
 def test_bad_input_gets_422_naming_the_field(client, change, field):
