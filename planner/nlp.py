@@ -42,7 +42,7 @@ from planner.cancel import Cancel
 from planner.defaults import GRAVITY
 from planner.geometry import Capsule, segment_distance_casadi
 from planner.runtime import Runtime
-from planner.spline import SplineTrajectory, made_consistent
+from planner.spline import SplineTrajectory, made_consistent, uniform_stretch
 from robots.base import ContainerGeometry, Robot
 
 
@@ -992,9 +992,11 @@ class BuiltNLP:
         vel, acc, jerk = traj.peaks()
         slower = max(
             1.0,
-            float(np.max(vel / lim.velocity)),
-            float(np.max(np.sqrt(acc / lim.accel))),
-            float(np.max(np.cbrt(jerk / lim.jerk))),
+            uniform_stretch(
+                float(np.max(vel / lim.velocity)),
+                float(np.max(acc / lim.accel)),
+                float(np.max(jerk / lim.jerk)),
+            ),
         )
         if slower > 1.0 + defaults.SALVAGE_VIOLATION:
             return None

@@ -138,6 +138,13 @@ class SplineTrajectory:
         return float(max(np.abs(err_p).max(), np.abs(err_v).max(), np.abs(err_a).max()))
 
 
+def uniform_stretch(velocity_ratio: float, acceleration_ratio: float, jerk_ratio: float) -> float:
+    """The uniform slow-down c that brings a motion's largest velocity, acceleration and jerk
+    ratios to their limits to 1 (SplineTrajectory.time_scaled: a stretch c divides q' by c, q''
+    by c^2 and the jerk by c^3)."""
+    return max(velocity_ratio, acceleration_ratio**0.5, jerk_ratio ** (1 / 3))
+
+
 def made_consistent(traj: SplineTrajectory) -> SplineTrajectory:
     """The C2 spline nearest to ``traj`` on its durations: its interior knot states and its jerks
     moved by the least (weighted) amount that makes every segment end exactly at the next knot,

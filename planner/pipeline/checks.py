@@ -25,6 +25,7 @@ from planner.runtime import Runtime
 from planner.spec import (
     PlanSpec,
 )
+from planner.spline import uniform_stretch
 from robots.base import Robot
 
 
@@ -162,8 +163,8 @@ def uniform_need(report: verify.Report) -> float:
     """The uniform slow-down that brings a motion within its velocity and jerk limits (a stretch
     c divides q' by c and the jerk by c^3), with 1 % to spare."""
     acc = 0.0 if report.acceleration_ratio is None else float(report.acceleration_ratio.max())
-    return 1.01 * max(
-        float(report.velocity_ratio.max()), acc**0.5, float(report.jerk_ratio.max()) ** (1 / 3)
+    return 1.01 * uniform_stretch(
+        float(report.velocity_ratio.max()), acc, float(report.jerk_ratio.max())
     )
 
 

@@ -29,6 +29,16 @@ def _endpoints(spec):
     return q0, qf, lim
 
 
+def _problem_and_guess(spec, n_segments=6):
+    """(q0, qf, lim, the candidate step's problem, its shape on ``n_segments``, the first
+    structured guess) of ``spec``."""
+    q0, qf, lim = _endpoints(spec)
+    prob = candidates.problem(ROBOT, q0, qf, spec, lim)
+    shape = nlp.Shape("pa10", n_segments, len(prob.obstacles))
+    _, g = guess.candidates(ROBOT, q0, qf, n_segments, lim.velocity, lim.jerk, spec.obstacles)[0]
+    return q0, qf, lim, prob, shape, g
+
+
 def _solve(spec):
     q0, qf, lim = _endpoints(spec)
     return pipeline.solve_nlp(ROBOT, q0, qf, spec, lim, deadline=1e18)[0], lim
@@ -183,10 +193,7 @@ def test_a_salvaged_coarse_stage_starts_the_full_stage(monkeypatch):
     16 full iterations instead of 119 from the raw guess with the exact Hessian); a coarse
     stage that failed outright leaves the full stage to start from the guess."""
     spec = seed_reference_spec()
-    q0, qf, lim = _endpoints(spec)
-    prob = candidates.problem(ROBOT, q0, qf, spec, lim)
-    shape = nlp.Shape("pa10", 6, len(prob.obstacles))
-    _, g = guess.candidates(ROBOT, q0, qf, 6, lim.velocity, lim.jerk, spec.obstacles)[0]
+    _, _, lim, prob, shape, g = _problem_and_guess(spec)
     pre = nlp.coarse_stage(ROBOT, shape, prob, g)
     assert pre.stats.success
     starts = []
@@ -212,10 +219,7 @@ def test_a_stage_left_unbuilt_at_its_deadline_is_not_built_to_be_salvaged():
     from planner import cache, runtime
 
     spec = seed_reference_spec()
-    q0, qf, lim = _endpoints(spec)
-    prob = candidates.problem(ROBOT, q0, qf, spec, lim)
-    shape = nlp.Shape("pa10", 9, len(prob.obstacles))
-    _, g = guess.candidates(ROBOT, q0, qf, 9, lim.velocity, lim.jerk, spec.obstacles)[0]
+    _, _, lim, prob, shape, g = _problem_and_guess(spec, 9)
     rt = runtime.Runtime(processes=1)
     try:
         unbuilt = nlp._unbuilt(g)
@@ -371,10 +375,7 @@ def test_a_tightened_re_solve_stopped_short_is_salvaged(monkeypatch):
     clearance margin); its nearly feasible iterate is salvaged and checked like the first one.
     Here the re-solve of the post-near-start case is made to end so, its knots 1e-6 rad off."""
     spec = post_near_start_spec()
-    q0, qf, lim = _endpoints(spec)
-    prob = candidates.problem(ROBOT, q0, qf, spec, lim)
-    shape = nlp.Shape("pa10", 6, len(prob.obstacles))
-    _, g = guess.candidates(ROBOT, q0, qf, 6, lim.velocity, lim.jerk, spec.obstacles)[0]
+    _, _, lim, prob, shape, g = _problem_and_guess(spec)
     plain = nlp.solve_staged(ROBOT, shape, prob, g)
     solve = nlp.BuiltNLP.solve
 
