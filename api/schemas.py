@@ -158,8 +158,9 @@ class SuppressionIn(_Strict):
         '"wrist_and_yaw" (seed 000 sec. 3.2)',
     )
     residual_tolerance_deg: Number(
-        f'largest simulated residual sway "nlp" and "dp" accept [deg]; default '
-        f"{defaults.RESIDUAL_TOLERANCE_DEG}",
+        f'largest simulated residual sway "nlp" and "dp" accept [deg]; "shape" keeps a '
+        "faster re-timing of its shaped motion whose residual is within it (or within 1.25 x "
+        f"the residual of the motion it replaces); default {defaults.RESIDUAL_TOLERANCE_DEG}",
         gt=0.0,
         le=10.0,
     ) = defaults.RESIDUAL_TOLERANCE_DEG

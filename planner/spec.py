@@ -47,7 +47,8 @@ class Suppression:
     decomposition: "container" shapes the container pivot's path and its yaw; "wrist_and_yaw"
     (seed 000 sec. 3.2) shapes the wrist's path and gives the yaw a rectangular rate profile
     over the unshaped time (eq. 21), shaped with the rotation shaper;
-    residual_tolerance_deg: largest simulated residual sway "dp" and "nlp" return [deg];
+    residual_tolerance_deg: largest simulated residual sway "dp" and "nlp" return [deg]; a
+    faster re-timing of a shaped motion within it is kept (method_shape.residual_allowed);
     max_sway_deg: "nlp" holds each horizontal sway component below this in transit [deg] (None:
     the default, lowered for a container to what keeps the wave below the rim);
     tilt: tilting compensation (seed 001 sec. 3.2, planner/tilt.py): the container's axis

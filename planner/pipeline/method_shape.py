@@ -176,6 +176,19 @@ def _inside(lim: nlp.Limits, j: int, q_j: np.ndarray) -> tuple[nlp.Limits, str]:
     return replace(lim, position_upper=hi), "upper"
 
 
+def residual_allowed(spec: PlanSpec, residual: float) -> float:
+    """The largest residual sway [rad] that a faster re-timing of a shaped motion may leave:
+    SHAPE_RETIME_RESIDUAL_GROWTH x ``residual`` [rad], that of the motion it would replace, or
+    the request's ``residual_tolerance_deg`` where that is larger (what methods "nlp" and "dp"
+    return as calm). Without that floor, a motion 0.05 deg from rest was refused for one 0.01
+    deg from rest (random scenes 14, 16, 21 and 28 of bench/scenes.py: the re-timing NLP's
+    motions 5-6 % faster, refused at 0.049-0.091 deg against 0.011-0.047 allowed)."""
+    return max(
+        defaults.SHAPE_RETIME_RESIDUAL_GROWTH * residual,
+        math.radians(spec.suppression.residual_tolerance_deg),
+    )
+
+
 def retime_for_shaping(
     robot,
     traj,
@@ -208,8 +221,8 @@ def retime_for_shaping(
     bounded. An iterate within SHAPE_RETIME_FINISH of the limits is finished by a uniform
     stretch to them and verified on the dense grid. A faster motion shakes the liquid more, and
     a shaper that leaves a residual by design (EI: V of the unshaped one) leaves more: the
-    fastest verified motion whose simulated residual is at most SHAPE_RETIME_RESIDUAL_GROWTH
-    times that of the first verified one (slowed only) is kept. The iteration stops once
+    fastest verified motion whose simulated residual is within residual_allowed of that of the
+    first verified one (slowed only) is kept. The iteration stops once
     SHAPE_RETIME_STALL iterations in a row gave no faster verified motion, or, before any,
     once the unshaped motion is stretched past MAX_UNIFORM_STRETCH on average (measured: a
     candidate whose shaped path ran E2 at 105 x its velocity limit took 4 iterations up to a
@@ -285,7 +298,7 @@ def retime_for_shaping(
     if not found:
         return None
     first = sway_of(robot, found[0][0].q, dt, pend)
-    allowed = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * first.residual
+    allowed = residual_allowed(spec, first.residual)
     for cand in reversed(found[1:]):  # fastest first
         sway = sway_of(robot, cand[0].q, dt, pend)
         if sway.residual <= allowed:
@@ -350,7 +363,7 @@ def repair_shaped(
     """The faster of the two re-timings of the NLP motion for a shaped motion ``shaped`` that
     breaks a velocity or jerk limit: the NLP of planner.shapetime (tried when the uniform
     slow-down ``need`` is at most MAX_UNIFORM_STRETCH, its residual held to
-    SHAPE_RETIME_RESIDUAL_GROWTH x that of ``shaped``) and the fixed-point iteration of
+    residual_allowed of that of ``shaped``) and the fixed-point iteration of
     retime_for_shaping. Returns (final, report, sway, what was done, library.Retiming) or None.
 
     Measured on the reference case (with the post): the NLP's motion is 6-12 % faster with ZV,
@@ -401,7 +414,7 @@ def repair_shaped(
         skipped = f"the re-timing NLP was skipped: {left:.1f} s of the deadline left"
         # nothing kept for a near repeat: the fixed point won by default, not by comparison
         return final, report, sway, f"{how}; {skipped}, {budget:.0f} s needed{later}", None
-    limit = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * sway_of(robot, shaped.q, dt, pend).residual
+    limit = residual_allowed(spec, sway_of(robot, shaped.q, dt, pend).residual)
     timed, why = timed_for_shaping(
         robot, traj, spec, lim, pend, dt, trans, rot, need, limit, deadline, rt, cancel
     )
@@ -474,7 +487,7 @@ def _warm_repair(
     ready = shapetime.is_built(robot, traj, trans, rot, half, need, lim, rt)
     if not ready or deadline - time.perf_counter() < defaults.SHAPE_TIMING_SOLVE_BUDGET:
         return None, None
-    limit = defaults.SHAPE_RETIME_RESIDUAL_GROWTH * sway_of(robot, shaped.q, dt, pend).residual
+    limit = residual_allowed(spec, sway_of(robot, shaped.q, dt, pend).residual)
     timed, why = timed_for_shaping(*motion, need, limit, deadline, rt, cancel, warm.solution)
     given_up(cancel)
     if timed is not None:

@@ -329,6 +329,25 @@ def test_without_time_for_the_retiming_nlp_the_iteration_alone_repairs(monkeypat
 
 
 @pytest.mark.slow
+def test_a_faster_retiming_within_the_residual_tolerance_is_kept():
+    """Method shape with ZV on the reference case: the re-timing NLP's motion (3.24 s) leaves
+    1.5 deg of residual sway, more than 1.25 x the unrepaired shaped motion's 1.16 deg, so by
+    default the fixed point's slower motion (3.63 s, 0.71 deg) is returned; a request that
+    accepts 2 deg of residual gets the faster one, within its tolerance, and says which."""
+    sup = Suppression("shape", "zv", "zv")
+    default = pipeline.plan(seed_reference_spec(suppression=sup))
+    lax = pipeline.plan(
+        seed_reference_spec(suppression=dataclasses.replace(sup, residual_tolerance_deg=2.0))
+    )
+    assert lax.metrics.motion_time < 0.95 * default.metrics.motion_time
+    assert default.metrics.residual_sway_deg < lax.metrics.residual_sway_deg <= 2.0
+    (repair,) = [n.text for n in lax.notes if n.kind == "shaping_retimed"]
+    assert "its shaped motion ends first" in repair
+    (repair,) = [n.text for n in default.notes if n.kind == "shaping_retimed"]
+    assert "was refused: residual" in repair
+
+
+@pytest.mark.slow
 def test_a_retiming_nlp_without_time_for_its_build_serves_the_next_request(monkeypatch):
     """A request without the time for the re-timing NLP's build (forced here: the build would
     need more than any deadline leaves; with the default 10 s deadline that depends on the
