@@ -122,7 +122,10 @@ SHAPE_RETIME_MARGIN = 0.002  # excess aimed below the limits
 SHAPE_RETIME_FINISH = 0.03  # an iterate this close to the limits is finished uniformly
 SHAPE_RETIME_SMOOTHING = 0.1  # [s] box filter of the step and of the stretch
 SHAPE_RETIME_RESIDUAL_GROWTH = 1.25  # a faster re-timing may leave this much more residual sway
-SHAPE_TIMING_STEP = 0.02  # [s] largest grid step of the shaped re-timing NLP (planner.shapetime)
+SHAPE_TIMING_STEP = 0.03  # [s] largest grid step of the shaped re-timing NLP (planner.shapetime);
+# bench/methods.py at 0.02 / 0.025 / 0.03 / 0.035: its solves 2.9 / 1.6 / 1.3 / 1.2 s and its motion
+# 3.670 / 3.690 / 3.680 / 3.700 s on the reference case (pendulum, ZVD); eight random scenes of
+# bench/scenes.py: 28.7 / 14.5 (0.03) / 10.2 s (0.035) of its solves, the motions 0-1 % longer
 SHAPE_TIMING_STEP_MULTIPLE = 25  # its number of steps is a multiple of this (few cached builds)
 SHAPE_TIMING_CACHE_SIZE = 4  # re-timing NLPs kept per process, least recently used evicted;
 # bench/nlp_memory.py: 150-330 MB each with its warm variant (the reference case's 200 MB)

@@ -38,7 +38,7 @@ def test_every_limit_and_clearance_hold(reference_shaped):
 
 @pytest.mark.slow
 def test_added_time_at_most_one_period(reference_shaped):
-    """Issue 4's target: at most one pendulum period. Measured: 0.87 periods (3.670 against
+    """Issue 4's target: at most one pendulum period. Measured: 0.88 periods (3.680 against
     2.890 s). Shaped as solved, the Cartesian path cuts the corner round the post, where S1 would
     run at 1.37 x its 1 rad/s, so the NLP's path is re-timed before shaping by the NLP of
     planner.shapetime (the shaped motion of the fastest input that holds every limit; the

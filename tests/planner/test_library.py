@@ -216,6 +216,6 @@ def test_a_near_repeat_builds_the_warm_re_timing_it_needs():
     repair = " ".join(n.text for n in near.notes if n.kind == "shaping_retimed")
     assert "re-timed the NLP path" in repair and "from a nearby plan's" in repair
     assert any(built.warm_ready for built in timings)
-    # its looser tolerance (SHAPE_TIMING_WARM_TOL) costs no motion time on the 19.5 ms grid
+    # its looser tolerance (SHAPE_TIMING_WARM_TOL) costs no motion time on the 29.9 ms grid
     assert near.metrics.motion_time <= first.metrics.motion_time + 1e-9
     assert near.metrics.residual_sway_deg <= 1.25 * first.metrics.residual_sway_deg

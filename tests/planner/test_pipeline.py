@@ -314,7 +314,7 @@ def test_a_shaped_path_out_of_a_joint_range_moves_that_bound_inside_the_path():
 def test_without_time_for_the_retiming_nlp_the_iteration_alone_repairs(monkeypatch):
     """The re-timing NLP's build cannot be stopped, so it is skipped when the deadline leaves too
     little time: the fixed-point re-timing alone then repairs the shaped motion (verified, slower:
-    3.89 against 3.67 s on the reference case with ZVD) and the notes say why."""
+    3.89 against 3.68 s on the reference case with ZVD) and the notes say why."""
     from planner import defaults
 
     monkeypatch.setattr(defaults, "SHAPE_TIMING_SOLVE_BUDGET", 1e6)
@@ -352,7 +352,7 @@ def test_a_retiming_nlp_without_time_for_its_build_serves_the_next_request(monke
     """A request without the time for the re-timing NLP's build (forced here: the build would
     need more than any deadline leaves; with the default 10 s deadline that depends on the
     machine) goes on without it and builds it in the background; the next request of the same
-    structure is re-timed by it: 3.67 s on the reference case with ZVD."""
+    structure is re-timed by it: 3.68 s on the reference case with ZVD."""
     from planner import defaults, runtime
 
     rt = runtime.default()
