@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import math
 import time
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import replace
 from functools import partial
 
@@ -364,10 +365,11 @@ def repair_shaped(
     breaks a velocity or jerk limit: the NLP of planner.shapetime (tried when the uniform
     slow-down ``need`` is at most MAX_UNIFORM_STRETCH, its residual held to
     residual_allowed of that of ``shaped``) and the fixed-point iteration of
-    retime_for_shaping. Returns (final, report, sway, what was done, library.Retiming) or None.
+    retime_for_shaping, the two side by side. Returns (final, report, sway, what was done,
+    library.Retiming) or None.
 
     Measured on the reference case (with the post): the NLP's motion is 6-12 % faster with ZV,
-    ZVD and EI on the seed pendulum and container, but only with ZVD on the pendulum (3.670
+    ZVD and EI on the seed pendulum and container, but only with ZVD on the pendulum (3.680
     against 3.890 s) is its residual within that bound (bench/methods.py). The NLP is
     skipped when the deadline leaves less than SHAPE_TIMING_SOLVE_BUDGET seconds, plus
     SHAPE_TIMING_BUILD_BUDGET when it is not built yet (a build cannot be stopped; it is then
@@ -384,13 +386,33 @@ def repair_shaped(
         if again is not None:
             return again
     trans, rot, window = shapers
-    found = []
-    retimed = retime_for_shaping(
-        robot, traj, spec, lim, pend, dt, trans, rot, window, deadline, cancel
-    )
+    motion = (robot, traj, spec, lim, pend, dt, trans, rot)  # what both re-timings take first
+    run_nlp = need <= defaults.MAX_UNIFORM_STRETCH and warm_why is None
+    if run_nlp:
+        half = 0.5 * pend.period
+        budget = defaults.SHAPE_TIMING_SOLVE_BUDGET
+        ready = shapetime.is_built(robot, traj, trans, rot, half, need, lim, rt)
+        if not ready:
+            budget += defaults.SHAPE_TIMING_BUILD_BUDGET
+        left = deadline - time.perf_counter()
+        run_nlp = left >= budget  # a build cannot be stopped once under way
+        if not run_nlp and not ready:
+            shapetime.build_in_background(robot, traj, trans, rot, half, need, lim, rt)
+    # the re-timing NLP (IPOPT releases the GIL) on a thread of its own while the fixed point
+    # runs here: the plan waits for the slower of the two instead of their sum (the fixed
+    # point takes 0.2-1.6 s on bench/scenes.py's random scenes); nothing else in this process
+    # solves with MUMPS meanwhile, which is not thread-safe (coin-or/Ipopt#733)
+    with ThreadPoolExecutor(1, thread_name_prefix="retiming-nlp") as pool:
+        job = None
+        if run_nlp:
+            limit = residual_allowed(spec, sway_of(robot, shaped.q, dt, pend).residual)
+            job = pool.submit(timed_for_shaping, *motion, need, limit, deadline, rt, cancel)
+        try:
+            retimed = retime_for_shaping(*motion, window, deadline, cancel)
+        finally:
+            timed, why = job.result() if job is not None else (None, "")
     given_up(cancel)
-    if retimed is not None:
-        found.append(_fixed_point_found(traj, retimed))
+    found = [] if retimed is None else [_fixed_point_found(traj, retimed)]
     if need > defaults.MAX_UNIFORM_STRETCH:
         return found[0] if found else None
     if warm_why is not None:  # run from both starts already, or no time left for it
@@ -398,15 +420,7 @@ def repair_shaped(
             return None
         final, report, sway, how, kept = found[0]
         return final, report, sway, f"{how}; {warm_why}", kept
-    half = 0.5 * pend.period
-    budget = defaults.SHAPE_TIMING_SOLVE_BUDGET
-    ready = shapetime.is_built(robot, traj, trans, rot, half, need, lim, rt)
-    if not ready:
-        budget += defaults.SHAPE_TIMING_BUILD_BUDGET
-    left = deadline - time.perf_counter()
-    if left < budget:  # a build cannot be stopped once under way
-        if not ready:
-            shapetime.build_in_background(robot, traj, trans, rot, half, need, lim, rt)
+    if not run_nlp:
         if not found:
             return None
         final, report, sway, how, _ = found[0]
@@ -414,10 +428,6 @@ def repair_shaped(
         skipped = f"the re-timing NLP was skipped: {left:.1f} s of the deadline left"
         # nothing kept for a near repeat: the fixed point won by default, not by comparison
         return final, report, sway, f"{how}; {skipped}, {budget:.0f} s needed{later}", None
-    limit = residual_allowed(spec, sway_of(robot, shaped.q, dt, pend).residual)
-    timed, why = timed_for_shaping(
-        robot, traj, spec, lim, pend, dt, trans, rot, need, limit, deadline, rt, cancel
-    )
     if timed is not None:
         out = _timing_found(traj, timed)
         if found and found[0][0].times[-1] <= out[0].times[-1]:
