@@ -348,6 +348,39 @@ def test_a_faster_retiming_within_the_residual_tolerance_is_kept():
 
 
 @pytest.mark.slow
+def test_the_two_re_timings_run_side_by_side(monkeypatch):
+    """The re-timing NLP runs on a thread of its own while the fixed point runs: here the fixed
+    point waits (at most 60 s) for the NLP to have begun, which it never would if the two ran
+    one after the other; the plan is the one they give in turn (3.68 s, the NLP's)."""
+    import threading
+
+    from planner import runtime
+    from planner.pipeline import method_shape
+
+    begun, seen = threading.Event(), {}
+    timed, fixed = method_shape.timed_for_shaping, method_shape.retime_for_shaping
+
+    def timed_seen(*args, **kwargs):
+        seen["nlp"] = threading.current_thread()
+        begun.set()
+        return timed(*args, **kwargs)
+
+    def fixed_seen(*args, **kwargs):
+        seen["side by side"] = begun.wait(60.0)
+        seen["fixed point"] = threading.current_thread()
+        return fixed(*args, **kwargs)
+
+    monkeypatch.setattr(method_shape, "timed_for_shaping", timed_seen)
+    monkeypatch.setattr(method_shape, "retime_for_shaping", fixed_seen)
+    spec = seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd"))
+    res = pipeline.plan(spec, runtime.Runtime(processes=1, library_size=0))
+    assert seen["side by side"] and seen["nlp"] is not seen["fixed point"]
+    (repair,) = [n.text for n in res.notes if n.kind == "shaping_retimed"]
+    assert "its shaped motion ends first" in repair
+    assert res.metrics.motion_time - res.metrics.motion_time_unshaped <= SEED_PENDULUM.period
+
+
+@pytest.mark.slow
 def test_a_retiming_nlp_without_time_for_its_build_serves_the_next_request(monkeypatch):
     """A request without the time for the re-timing NLP's build (forced here: the build would
     need more than any deadline leaves; with the default 10 s deadline that depends on the
