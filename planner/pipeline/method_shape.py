@@ -378,16 +378,16 @@ def repair_shaped(
     ``warm``: what won on a nearby plan (planner.library.Retiming): that re-timing alone, from
     where the nearby plan's ended (the fixed point for at most SHAPE_RETIME_WARM_ITERATIONS);
     both as above if it finds no verified motion."""
-    warm_why = None  # why the re-timing NLP failed in _warm_repair (then not run again)
+    earlier = None  # why the re-timing NLP from the nearby plan's solution failed
     if warm is not None:
-        again, warm_why = _warm_repair(
+        again, earlier = _warm_repair(
             robot, traj, spec, lim, pend, dt, shapers, shaped, need, deadline, rt, cancel, warm
         )
         if again is not None:
             return again
     trans, rot, window = shapers
     motion = (robot, traj, spec, lim, pend, dt, trans, rot)  # what both re-timings take first
-    run_nlp = need <= defaults.MAX_UNIFORM_STRETCH and warm_why is None
+    run_nlp = need <= defaults.MAX_UNIFORM_STRETCH
     if run_nlp:
         half = 0.5 * pend.period
         budget = defaults.SHAPE_TIMING_SOLVE_BUDGET
@@ -412,14 +412,10 @@ def repair_shaped(
         finally:
             timed, why = job.result() if job is not None else (None, "")
     given_up(cancel)
-    found = [] if retimed is None else [_fixed_point_found(traj, retimed)]
+    said = "" if earlier is None else f"; {earlier}"
+    found = [] if retimed is None else [_fixed_point_found(traj, retimed, after=said)]
     if need > defaults.MAX_UNIFORM_STRETCH:
         return found[0] if found else None
-    if warm_why is not None:  # run from both starts already, or no time left for it
-        if not found:
-            return None
-        final, report, sway, how, kept = found[0]
-        return final, report, sway, f"{how}; {warm_why}", kept
     if not run_nlp:
         if not found:
             return None
@@ -429,7 +425,7 @@ def repair_shaped(
         # nothing kept for a near repeat: the fixed point won by default, not by comparison
         return final, report, sway, f"{how}; {skipped}, {budget:.0f} s needed{later}", None
     if timed is not None:
-        out = _timing_found(traj, timed)
+        out = _timing_found(traj, timed, "" if earlier is None else f", from its guess{said}")
         if found and found[0][0].times[-1] <= out[0].times[-1]:
             why = f"the re-timing NLP's motion ({out[0].times[-1]:.3f} s) was not faster"
         else:
@@ -440,13 +436,14 @@ def repair_shaped(
     return final, report, sway, f"{how}; {why}", kept
 
 
-def _fixed_point_found(traj, retimed, warm: str = "") -> tuple:
-    """repair_shaped's result of a retime_for_shaping success."""
+def _fixed_point_found(traj, retimed, warm: str = "", after: str = "") -> tuple:
+    """repair_shaped's result of a retime_for_shaping success (``warm``: said of its start,
+    ``after``: said after what was done)."""
     final, report, _, iterations, sway, stretch = retimed
     how = (
         f"re-timed the NLP motion before shaping ({iterations} iteration"
         f"{'' if iterations == 1 else 's'}{warm}; slowed where the shaped motion was too fast, "
-        "sped up where it had headroom)"
+        f"sped up where it had headroom){after}"
     )
     kept = library.Retiming("fixed_point", traj.duration, stretch, motion_time=final.times[-1])
     return final, report, sway, how, kept
@@ -469,11 +466,11 @@ def _warm_repair(
     """The re-timing that won on a nearby plan, from where it ended there: the fixed point of
     retime_for_shaping from that plan's stretch (at most SHAPE_RETIME_WARM_ITERATIONS), or the
     re-timing NLP from that plan's primal-dual solution (when it is built and the deadline
-    leaves SHAPE_TIMING_SOLVE_BUDGET; its warm variant built now if need be), and when that
-    fails, the same NLP from its own guess (the nearby plan says it beats the fixed point).
-    Returns
-    (repair_shaped's result or None, why the re-timing NLP failed, or None when it was not
-    run)."""
+    leaves SHAPE_TIMING_SOLVE_BUDGET; its warm variant built now if need be). Returns
+    (repair_shaped's result or None, why the warm re-timing NLP failed, or None when it was not
+    run); after such a failure both re-timings run from their own starts (repair_shaped), the
+    NLP from its guess beside the fixed point (bench/latency.py plan: a warm solution 20 ms
+    slower than the cold one, refused for its residual; the cold one won)."""
     trans, rot, window = shapers
     motion = (robot, traj, spec, lim, pend, dt, trans, rot)  # what both re-timings take first
     if warm.kind == "fixed_point":
@@ -502,16 +499,7 @@ def _warm_repair(
     given_up(cancel)
     if timed is not None:
         return _timing_found(traj, timed, ", from a nearby plan's"), None
-    why = f"from the nearby plan's solution, {why}"
-    if deadline - time.perf_counter() < defaults.SHAPE_TIMING_SOLVE_BUDGET:
-        return None, why
-    # from its own guess, as on the nearby plan, before the slower fixed point (bench/latency.py
-    # plan: a warm solution 20 ms slower than the cold one, refused for its residual)
-    timed, cold_why = timed_for_shaping(*motion, need, limit, deadline, rt, cancel)
-    given_up(cancel)
-    if timed is None:
-        return None, f"{why}; from its guess, {cold_why}"
-    return _timing_found(traj, timed, f", from its guess; {why}"), None
+    return None, f"from the nearby plan's solution, {why}"
 
 
 def slowed_down(traj, k: float, dt: float, spec: PlanSpec) -> verify.Samples:

@@ -178,7 +178,8 @@ def test_a_refused_warm_re_timing_is_solved_again_from_its_guess(monkeypatch):
     """bench/latency.py plan: on one near repeat of the pendulum case the re-timing NLP from
     the nearby plan's solution ended 20 ms slower than from its guess, with a residual over its
     bound, and the fixed point (0.2 s slower a motion, 2 s more work) was taken. Such a refusal,
-    forced here, now runs the same NLP from its guess, which won on the nearby plan."""
+    forced here, now runs the same NLP from its guess (beside the fixed point), which won on
+    the nearby plan."""
     from planner.pipeline import method_shape
 
     real = method_shape.timed_for_shaping
