@@ -45,6 +45,7 @@ from scipy.interpolate import BSpline
 from planner import cache, defaults, runtime, shaping
 from planner.cancel import Cancel
 from planner.nlp import (
+    IPOPT_LOCK,
     IPOPT_STATUS,
     DeadlineCallback,
     Limits,
@@ -470,7 +471,8 @@ class _Problem:
                 start = {"x0": np.clip(x0, lbx, ubx), "lam_g0": lam_g, "lam_x0": lam_x}
             nlp.stop.deadline, nlp.stop.cancel = deadline, cancel
             t0 = time.perf_counter()
-            res = solver(p=self.par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **start)
+            with IPOPT_LOCK:
+                res = solver(p=self.par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **start)
             elapsed = time.perf_counter() - t0
             st = solver.stats()
         x = np.asarray(res["x"]).ravel()

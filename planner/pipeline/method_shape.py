@@ -400,9 +400,8 @@ def repair_shaped(
             shapetime.build_in_background(robot, traj, trans, rot, half, need, lim, rt)
     # the re-timing NLP (IPOPT releases the GIL) on a thread of its own while the fixed point
     # runs here: the plan waits for the slower of the two instead of their sum (the fixed
-    # point takes 0.2-1.6 s on bench/scenes.py's random scenes); nothing else of this plan
-    # solves with MUMPS meanwhile, which is not thread-safe (coin-or/Ipopt#733; the guesses
-    # are solved in processes for it, planner/workers.py)
+    # point takes 0.2-1.6 s on bench/scenes.py's random scenes); the fixed point solves no NLP,
+    # and any other solve of the process waits for planner.nlp.IPOPT_LOCK
     with ThreadPoolExecutor(1, thread_name_prefix="retiming-nlp") as pool:
         job = None
         if run_nlp:

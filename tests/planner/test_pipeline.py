@@ -381,6 +381,29 @@ def test_the_two_re_timings_run_side_by_side(monkeypatch):
 
 
 @pytest.mark.slow
+def test_every_ipopt_solve_holds_the_process_lock(monkeypatch):
+    """MUMPS is not thread-safe: each IPOPT iteration of a plan, the trajectory NLP's here and
+    the re-timing NLP's on its own thread, runs under planner.nlp.IPOPT_LOCK."""
+    import threading
+
+    from planner import nlp, runtime
+
+    seen = []
+    real = nlp.DeadlineCallback.eval
+
+    def eval_seen(self, arg):
+        seen.append((threading.current_thread().name, nlp.IPOPT_LOCK.locked()))
+        return real(self, arg)
+
+    monkeypatch.setattr(nlp.DeadlineCallback, "eval", eval_seen)
+    spec = seed_reference_spec(suppression=Suppression("shape", "zvd", "zvd"))
+    pipeline.plan(spec, runtime.Runtime(processes=1, library_size=0))
+    threads = {name.split("_")[0] for name, _ in seen}
+    assert {"MainThread", "retiming-nlp"} <= threads, threads
+    assert seen and all(held for _, held in seen)
+
+
+@pytest.mark.slow
 def test_a_retiming_nlp_without_time_for_its_build_serves_the_next_request(monkeypatch):
     """A request without the time for the re-timing NLP's build (forced here: the build would
     need more than any deadline leaves; with the default 10 s deadline that depends on the
