@@ -164,6 +164,12 @@ a process, the re-timing NLP runs on a thread beside the fixed point, and a serv
 SLOSH_WORKERS above 1 plans in threads, whose solves this lock takes in turn."""
 
 
+def run_ipopt(solver: ca.Function, **args) -> dict:
+    """``solver(**args)`` under IPOPT_LOCK: every IPOPT solve of the planner goes through here."""
+    with IPOPT_LOCK:
+        return solver(**args)
+
+
 class DeadlineCallback(ca.Callback):
     """IPOPT's iteration callback: asks it to stop at its next iteration once ``deadline``
     (time.perf_counter) has passed, ``cancel`` (planner.cancel.Cancel) is set or ``iterations``
@@ -1062,15 +1068,13 @@ class BuiltNLP:
             self._stop.arm(deadline, cancel, iterations)
             t0 = time.perf_counter()
             solver = self._solvers[warm is not None, exact]
-            with IPOPT_LOCK:
-                res = solver(p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **start)
+            res = run_ipopt(solver, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **start)
             st = solver.stats()
             its, evals = st.get("iter_count", 0), _eval_time(st)
             if not exact and st.get("return_status") == "Maximum_Iterations_Exceeded":
                 solver = self._solvers[True, True]
                 start = {"x0": res["x"], "lam_x0": res["lam_x"], "lam_g0": res["lam_g"]}
-                with IPOPT_LOCK:
-                    res = solver(p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **start)
+                res = run_ipopt(solver, p=par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **start)
                 st = solver.stats()
                 its, evals = its + st.get("iter_count", 0), evals + _eval_time(st)
             elapsed = time.perf_counter() - t0

@@ -45,13 +45,13 @@ from scipy.interpolate import BSpline
 from planner import cache, defaults, runtime, shaping
 from planner.cancel import Cancel
 from planner.nlp import (
-    IPOPT_LOCK,
     IPOPT_STATUS,
     DeadlineCallback,
     Limits,
     SolveStatus,
     Violation,
     ipopt_options,
+    run_ipopt,
     worst_row,
 )
 from planner.retime import spline_casadi, spline_parameters
@@ -471,8 +471,7 @@ class _Problem:
                 start = {"x0": np.clip(x0, lbx, ubx), "lam_g0": lam_g, "lam_x0": lam_x}
             nlp.stop.deadline, nlp.stop.cancel = deadline, cancel
             t0 = time.perf_counter()
-            with IPOPT_LOCK:
-                res = solver(p=self.par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **start)
+            res = run_ipopt(solver, p=self.par, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **start)
             elapsed = time.perf_counter() - t0
             st = solver.stats()
         x = np.asarray(res["x"]).ravel()
