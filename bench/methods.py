@@ -4,7 +4,10 @@ Cases: the seed 000 reference motion (sec. 3.1-3.2, obstacle as in the NLP issue
 pendulum (L = 0.2 m, omega 7.0 rad/s) and with the seed 000 experiment container (150 mm
 diameter, 170 mm of water). Every row is a complete, verified plan; the sway comes from the
 independent nonlinear simulator on the returned container path. The baseline of each case is
-"none" (the NLP motion as it is): times and residuals are also given as ratios to it.
+"none" (the NLP motion as it is): times and residuals are also given as ratios to it. The
+segments are left to the planner, as in a request without them (the fastest 6-segment candidate
+refined on 8, planner.pipeline.candidates; the NLPs of that refinement are built first, as a
+server's warm-up does).
 """
 
 from __future__ import annotations
@@ -56,6 +59,14 @@ def spec(liquid, suppression: Suppression) -> PlanSpec:
 def main() -> None:
     OUT.mkdir(exist_ok=True)
     histories = {}
+    robot = robots.get("pa10")
+    t0 = time.perf_counter()
+    for shape in pipeline.refine_shapes(robot, 1):  # as a server's warm-up builds them
+        nlp.get(robot, shape)
+    print(
+        f"the NLPs that refine a candidate on more segments: built in "
+        f"{time.perf_counter() - t0:.1f} s"
+    )
     for case, liquid in CASES.items():
         pend = pipeline.pendulum_of(liquid)
         print(f"\n{case}: omega {pend.omega:.3f} rad/s, period {pend.period:.3f} s")

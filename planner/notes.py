@@ -15,6 +15,7 @@ KINDS = frozenset(
         "robot_loaded",  # a request's own robot description was loaded for it
         "nlp_built",  # the NLP of this problem shape was built for this request
         "initial_guess",  # the plan came from a structured guess other than the straight one
+        "refinement_deferred",  # the NLP that refines a motion on more segments is being built
         "warm_start",  # the NLP was solved from a nearby plan solved before (planner.library)
         "nlp_tightened",  # the NLP was solved again with tighter bounds (faults between samples)
         "nlp_salvaged",  # IPOPT stopped short of convergence; its nearly feasible last iterate

@@ -23,7 +23,14 @@ from planner import defaults, library, runtime
 from planner.cancel import Cancel
 from planner.errors import DeadlineExceeded, PlannerError
 from planner.pipeline import candidates, inputs, result, rim
-from planner.pipeline.candidates import reachable, resolve_with, solve_nlp, tightened
+from planner.pipeline.candidates import (
+    reachable,
+    refine_segments,
+    refine_shapes,
+    resolve_with,
+    solve_nlp,
+    tightened,
+)
 from planner.pipeline.checks import Candidate, fine_dt, sway_of, uniform_need
 from planner.pipeline.inputs import (
     check_clear,
@@ -82,8 +89,10 @@ def plan(
             else candidates.warm_started(*head, nearby, deadline, ctx.rt, ctx.cancel)
         )
         if not cands:
-            more = defaults.MORE_SEGMENTS if spec.segments is None else ()
-            cands = candidates.solve_nlp(*head, deadline, ctx.rt, ctx.cancel, more)
+            left = spec.segments is None  # to the planner: the robot's default in ctx.spec
+            more = tuple(m for m in defaults.MORE_SEGMENTS if m > ctx.spec.segments) if left else ()
+            refine = candidates.refine_segments(ctx.robot) if left else None
+            cands = candidates.solve_nlp(*head, deadline, ctx.rt, ctx.cancel, more, refine)
         t_nlp = time.perf_counter()
         outcome, wave, notes = rim.keep_in(ctx, cands)
     except PlannerError:
@@ -112,6 +121,8 @@ __all__ = [
     "plan",
     "post_shape",
     "reachable",
+    "refine_segments",
+    "refine_shapes",
     "resolve",
     "resolve_with",
     "retime_for_shaping",

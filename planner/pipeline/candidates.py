@@ -154,6 +154,7 @@ def solve_nlp(
     rt: Runtime | None = None,
     cancel: Cancel | None = None,
     more_segments: tuple[int, ...] = (),
+    refine: int | None = None,
 ) -> list[Candidate]:
     """Solve from every structured guess; the trajectories that pass the dense check, fastest
     first (distinct local optima: post-shaping may favour a slower one).
@@ -172,7 +173,9 @@ def solve_nlp(
     verified, the NLP is solved again on each of ``more_segments`` cubic segments (a request
     that leaves its segments to the planner: 6 segments cannot follow every detour), from the
     structured guesses and the search's path; the candidates' trajectories carry their
-    segments."""
+    segments. With ``refine`` (segments, see refine_segments) the fastest verified candidate
+    round obstacles is solved again on that many segments from its own spline (_refined)."""
+    t_begin = time.perf_counter()
     rt = rt or runtime.default()
     prob = problem(robot, q0, qf, spec, lim)
     near = prob.obstacles
@@ -201,6 +204,9 @@ def solve_nlp(
         if found_path.waypoints is not None:
             found, last_n, statuses_n = rounds.solve([_searched_guess(found_path, n, lim)])
             last, statuses = last_n or last, statuses + statuses_n
+    found = sorted(found, key=lambda b: b.solution.trajectory.duration)
+    if found and near and refine is not None and refine > found[0].solution.trajectory.n_segments:
+        found[:1] = _refined(robot, found[0], refine, rounds, t_begin)
     if found:
         return sorted(found, key=lambda b: b.solution.trajectory.duration)
     if found_path is not None and found_path.exhausted:
@@ -243,6 +249,53 @@ def solve_nlp(
         f"(last: {last.stats.return_status}){where}{hint}{missed}",
         field=field,
     )
+
+
+def refine_segments(robot: Robot) -> int | None:
+    """The segments that the verified candidates of a request that leaves its segments to the
+    planner are refined on (solve_nlp's ``refine``): REFINE_SEGMENTS when the robot's default
+    has fewer, else None (no refinement)."""
+    return defaults.REFINE_SEGMENTS if robot.default_segments < defaults.REFINE_SEGMENTS else None
+
+
+def refine_shapes(robot: Robot, n_obstacles: int) -> list[nlp.Shape]:
+    """The NLPs (coarse and full) that refine a candidate of ``robot`` round ``n_obstacles``
+    obstacles (none without obstacles, or when the robot's default has enough segments)."""
+    n = refine_segments(robot)
+    if n is None or not n_obstacles:
+        return []
+    shape = nlp.Shape(robot.name, n, n_obstacles)
+    return [nlp.coarse(shape), shape]
+
+
+def _refined(
+    robot: Robot, best: Candidate, n: int, rounds: _Rounds, t_begin: float
+) -> list[Candidate]:
+    """The fastest candidate ``best`` solved again on ``n`` segments (both stages, in this
+    process) from its own spline split exactly (SplineTrajectory.refined): a feasible start in
+    the larger NLP, whose extra knots let the path bend closer round the obstacles. It may take
+    REFINE_TIME_FACTOR times the solve before it (at least REFINE_TIME_MIN). Returns the refined
+    candidate if it passes the dense check and is faster, else []. When this process has not
+    built the two NLPs yet, they are built in the background for the requests after this one
+    (a build takes seconds) and the candidate is returned with a note saying so."""
+    shapes = refine_shapes(robot, rounds.shape.n_obstacles)
+    if not all(cache.key(robot, s) in rounds.rt.nlps for s in shapes):
+        rounds.rt.in_background(lambda: [nlp.get(robot, s, rounds.rt) for s in shapes])
+        text = (
+            f"not refined on {n} cubic segments: the NLPs that refine a motion round "
+            f"{rounds.shape.n_obstacles} obstacles are being built for the requests after this one"
+        )
+        return [replace(best, notes=(*best.notes, Note("refinement_deferred", text)))]
+    now = time.perf_counter()
+    budget = max(defaults.REFINE_TIME_MIN, defaults.REFINE_TIME_FACTOR * (now - t_begin))
+    rounds = replace(
+        rounds, who=robot, here=True, shape=shapes[1], deadline=min(rounds.deadline, now + budget)
+    )
+    name = f"{best.name}, refined on {n} segments"
+    out, _, _ = rounds.solve([(name, best.solution.trajectory.refined(n))])
+    before = best.solution.trajectory.duration
+    faster = [c for c in out if c.solution.trajectory.duration < before - 1e-4]
+    return [best, *(replace(c, refined=True) for c in faster)]
 
 
 @dataclass(frozen=True)

@@ -8,11 +8,11 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, replace
 
-from planner import defaults
+from planner import defaults, nlp
 from planner.errors import DeadlineExceeded, SolverFailed, VerificationFailed
 from planner.notes import Note
 from planner.pipeline import method_dp, method_nlp, method_shape
-from planner.pipeline.candidates import given_up
+from planner.pipeline.candidates import given_up, refine_shapes
 from planner.pipeline.checks import (
     Candidate,
     Context,
@@ -46,29 +46,41 @@ class Method:
     # (robot, n_obstacles, runtime): builds what a default request needs beyond the
     # trajectory NLPs of the default shape (a server's warm-up calls it)
     warm: Callable[[Robot, int, Runtime], None] | None = None
+    # whether it runs on the candidates refined on more segments (candidates.refine_segments)
+    refined: bool = True
+    # whether its candidates' motions are ranked by their simulated residual too (_kept)
+    calm: bool = False
 
 
 # "shape" runs on several candidates: post-shaping may favour a slower local optimum
 REGISTRY: dict[str, Method] = {
     "none": Method("none", method_shape.suppress_and_verify),
-    "shape": Method("shape", method_shape.suppress_and_verify, defaults.SHAPED_CANDIDATES),
+    "shape": Method(
+        "shape", method_shape.suppress_and_verify, defaults.SHAPED_CANDIDATES, calm=True
+    ),
     # "nlp" from the next candidate when its pendulum NLP fails from one: measured on 20 near
     # repeats of the 0.2 m pendulum case solved from their guesses (bench/latency.py plan 20
     # nlp), 2 failed from the first candidate, their pendulum NLPs stalled
+    # "nlp" and "dp" on the candidates as solved on the robot's default segments: on the
+    # reference case (bench/methods.py, 2026-12-25) their motions from the refined candidate
+    # were slower (pendulum: nlp 3.26 s instead of 3.15 s, dp 4.04 s instead of 3.56 s)
     "nlp": Method(
         "nlp",
         method_nlp.sway_and_verify,
         own_timing=True,
         warm=method_nlp.warm,
         fallbacks=defaults.SWAY_FALLBACK_CANDIDATES,
+        refined=False,
     ),
-    "dp": Method("dp", method_dp.retime_and_verify, warm=method_dp.warm),
+    "dp": Method("dp", method_dp.retime_and_verify, warm=method_dp.warm, refined=False),
 }
 
 
 def warm_up(robot: Robot, n_obstacles: int, rt: Runtime) -> None:
     """Build in ``rt``'s caches of this process what a default request of every method needs
     for a scene of ``n_obstacles``, beyond the trajectory NLPs of the default shape."""
+    for shape in refine_shapes(robot, n_obstacles):  # see candidates.solve_nlp
+        nlp.get(robot, shape, rt)
     for method in REGISTRY.values():
         if method.warm is not None:
             method.warm(robot, n_obstacles, rt)
@@ -90,10 +102,12 @@ def run_method(ctx: Context, candidates: list[Candidate]) -> Outcome:
     if spec.suppression.method == "auto":
         return run_auto(ctx, candidates)
     method = REGISTRY[spec.suppression.method]
-    outcome, errors, resorts = None, [], []
+    if not method.refined:
+        candidates = [c for c in candidates if not c.refined] or candidates
+    results, errors, resorts = [], [], []
     for i, cand in enumerate(candidates[: method.candidates + method.fallbacks]):
         given_up(ctx.cancel)
-        if outcome is not None and (time.perf_counter() > deadline or i >= method.candidates):
+        if results and (time.perf_counter() > deadline or i >= method.candidates):
             break
         try:
             result = method.suppress(ctx, cand)
@@ -104,8 +118,8 @@ def run_method(ctx: Context, candidates: list[Candidate]) -> Outcome:
         except DeadlineExceeded as e:  # a verified motion of an earlier candidate still counts
             errors.append(f"{cand.name}: {e}")
             break
-        if outcome is None or result.final.times[-1] < outcome.final.times[-1]:
-            outcome = result
+        results.append(result)
+    outcome = _kept(ctx, method, results)
     for resort in resorts if outcome is None else ():  # only when no candidate verified
         if time.perf_counter() > deadline:
             break
@@ -122,6 +136,28 @@ def run_method(ctx: Context, candidates: list[Candidate]) -> Outcome:
     if outcome.sway is None:  # "nlp" and "dp" simulated their final motion already
         outcome = replace(outcome, sway=sway_of(ctx.robot, outcome.final.q, ctx.dt, ctx.pend))
     return outcome
+
+
+def _kept(ctx: Context, method: Method, results: list[Outcome]) -> Outcome | None:
+    """The fastest of a method's verified motions from several candidates; with
+    ``method.calm``, the fastest of those whose simulated residual is within
+    method_shape.residual_allowed of the calmest one's (the rule a faster re-timing of one
+    shaped motion meets). Measured on the reference case (bench/methods.py): ZVD on the
+    pendulum shapes the candidate refined on 8 segments to 3.65 s with 0.62 deg of residual,
+    the 6-segment one to 3.68 s with 0.144 deg; the container's to 3.24 s / 0.517 deg and
+    3.35 s / 0.530 deg."""
+    if not results:
+        return None
+    if method.calm and len(results) > 1:
+        results = [
+            r
+            if r.sway is not None
+            else replace(r, sway=sway_of(ctx.robot, r.final.q, ctx.dt, ctx.pend))
+            for r in results
+        ]
+        allowed = method_shape.residual_allowed(ctx.spec, min(r.sway.residual for r in results))
+        results = [r for r in results if r.sway.residual <= allowed]
+    return min(results, key=lambda r: r.final.times[-1])
 
 
 def worst_over_band(ctx: Context, outcome: Outcome) -> float:
