@@ -52,9 +52,18 @@ def _plan(args) -> int:
     return _run(
         args,
         schemas.PlanRequest.model_validate_json,
-        lambda req: pipeline.plan(convert.plan_spec(req, args.deadline)),
+        lambda req: _planned(pipeline, convert.plan_spec(req, args.deadline)),
         lambda req, result: convert.plan_response(result, req.include, req.spill_margin),
     )
+
+
+def _planned(pipeline, spec):
+    """The plan of ``spec`` in this one-shot process, with the NLPs that refine its candidates
+    built first (a server builds them at its warm-up or in the background)."""
+    if pipeline.refines(spec.suppression.method):
+        robot, _ = pipeline.robot_of(spec.robot)
+        pipeline.build_refinement(robot, spec)
+    return pipeline.plan(spec)
 
 
 def _motion_law(args) -> int:

@@ -299,7 +299,10 @@ class PlanRequest(_Strict):
     segments: Integer(
         "cubic-spline segments of the NLP; default the robot's (6; 8 for a robot with "
         "acceleration limits), then 8 and 10 when no initial guess gives a verified motion on "
-        "those; a request that sets it gets that many only",
+        "those; with method none, round obstacles, the fastest candidate on fewer than 8 is "
+        "also refined on 8 (the reference case: 2.883 s on 6, 2.70 s refined; the note "
+        "refinement_deferred when its NLP is still being built); a request that sets it gets "
+        "that many only",
         ge=3,
         le=24,
         optional=True,

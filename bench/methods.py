@@ -5,9 +5,9 @@ pendulum (L = 0.2 m, omega 7.0 rad/s) and with the seed 000 experiment container
 diameter, 170 mm of water). Every row is a complete, verified plan; the sway comes from the
 independent nonlinear simulator on the returned container path. The baseline of each case is
 "none" (the NLP motion as it is): times and residuals are also given as ratios to it. The
-segments are left to the planner, as in a request without them (the fastest 6-segment candidate
-refined on 8, planner.pipeline.candidates; the NLPs of that refinement are built first, as a
-server's warm-up does).
+segments are left to the planner, as in a request without them (method "none" refines the
+fastest 6-segment candidate on 8, planner.pipeline.candidates; the NLPs of that refinement are
+built first, as a server's warm-up does).
 """
 
 from __future__ import annotations

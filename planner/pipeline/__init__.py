@@ -22,8 +22,9 @@ from dataclasses import replace
 from planner import defaults, library, runtime
 from planner.cancel import Cancel
 from planner.errors import DeadlineExceeded, PlannerError
-from planner.pipeline import candidates, inputs, result, rim
+from planner.pipeline import candidates, inputs, methods, result, rim
 from planner.pipeline.candidates import (
+    build_refinement,
     reachable,
     refine_segments,
     refine_shapes,
@@ -48,7 +49,7 @@ from planner.pipeline.method_shape import (
     shapers_for,
     timed_for_shaping,
 )
-from planner.pipeline.methods import warm_up
+from planner.pipeline.methods import refines, warm_up
 from planner.runtime import Runtime
 from planner.spec import PlanResult, PlanSpec
 
@@ -91,7 +92,8 @@ def plan(
         if not cands:
             left = spec.segments is None  # to the planner: the robot's default in ctx.spec
             more = tuple(m for m in defaults.MORE_SEGMENTS if m > ctx.spec.segments) if left else ()
-            refine = candidates.refine_segments(ctx.robot) if left else None
+            refines = left and methods.refines(spec.suppression.method)
+            refine = candidates.refine_segments(ctx.robot) if refines else None
             cands = candidates.solve_nlp(*head, deadline, ctx.rt, ctx.cancel, more, refine)
         t_nlp = time.perf_counter()
         outcome, wave, notes = rim.keep_in(ctx, cands)
@@ -111,6 +113,7 @@ def plan(
 
 # the steps that tests and bench scripts call on their own
 __all__ = [
+    "build_refinement",
     "Candidate",
     "PlannerError",
     "check_clear",
@@ -122,6 +125,7 @@ __all__ = [
     "post_shape",
     "reachable",
     "refine_segments",
+    "refines",
     "refine_shapes",
     "resolve",
     "resolve_with",

@@ -268,6 +268,16 @@ def refine_shapes(robot: Robot, n_obstacles: int) -> list[nlp.Shape]:
     return [nlp.coarse(shape), shape]
 
 
+def build_refinement(robot: Robot, spec: PlanSpec, rt: Runtime | None = None) -> None:
+    """Build in this process the NLPs that would refine the candidates of ``spec`` (none when
+    it sets its segments): a one-shot process (the CLI) has no later request to build them for
+    in the background, as a server's plans do."""
+    if spec.segments is None:
+        n_obstacles = len(reachable(robot, spec, spec.clearance_margin))
+        for shape in refine_shapes(robot, n_obstacles):
+            nlp.get(robot, shape, rt)
+
+
 def _refined(
     robot: Robot, best: Candidate, n: int, rounds: _Rounds, t_begin: float
 ) -> list[Candidate]:
@@ -295,7 +305,7 @@ def _refined(
     out, _, _ = rounds.solve([(name, best.solution.trajectory.refined(n))])
     before = best.solution.trajectory.duration
     faster = [c for c in out if c.solution.trajectory.duration < before - 1e-4]
-    return [best, *(replace(c, refined=True) for c in faster)]
+    return [best, *faster]
 
 
 @dataclass(frozen=True)

@@ -44,7 +44,6 @@ class Candidate:
     retiming: library.Retiming | None = None
     # what method "nlp" solved on that plan (its pendulum NLP starts from it)
     sway: library.SwayStart | None = None
-    refined: bool = False  # solved again on more segments from another (candidates._refined)
 
 
 @dataclass(frozen=True)

@@ -46,33 +46,33 @@ class Method:
     # (robot, n_obstacles, runtime): builds what a default request needs beyond the
     # trajectory NLPs of the default shape (a server's warm-up calls it)
     warm: Callable[[Robot, int, Runtime], None] | None = None
-    # whether it runs on the candidates refined on more segments (candidates.refine_segments)
-    refined: bool = True
-    # whether its candidates' motions are ranked by their simulated residual too (_kept)
-    calm: bool = False
+    # whether its candidates are refined on more segments (candidates.refine_segments) when
+    # the request leaves its segments to the planner
+    refines: bool = False
 
 
 # "shape" runs on several candidates: post-shaping may favour a slower local optimum
 REGISTRY: dict[str, Method] = {
-    "none": Method("none", method_shape.suppress_and_verify),
-    "shape": Method(
-        "shape", method_shape.suppress_and_verify, defaults.SHAPED_CANDIDATES, calm=True
-    ),
+    # only "none" refines: on the first 25 random scenes of bench/scenes.py (2026-12-25)
+    # method "shape" returned the same motions with the refinement, their median plan time
+    # 6.3 s against 4.1 s the day before (a shaped refined motion was slower or much less
+    # calm: the reference pendulum with ZVD 3.65 s / 0.62 deg instead of 3.68 s / 0.144 deg)
+    "none": Method("none", method_shape.suppress_and_verify, refines=True),
+    "shape": Method("shape", method_shape.suppress_and_verify, defaults.SHAPED_CANDIDATES),
     # "nlp" from the next candidate when its pendulum NLP fails from one: measured on 20 near
     # repeats of the 0.2 m pendulum case solved from their guesses (bench/latency.py plan 20
     # nlp), 2 failed from the first candidate, their pendulum NLPs stalled
-    # "nlp" and "dp" on the candidates as solved on the robot's default segments: on the
-    # reference case (bench/methods.py, 2026-12-25) their motions from the refined candidate
-    # were slower (pendulum: nlp 3.26 s instead of 3.15 s, dp 4.04 s instead of 3.56 s)
+    # nor "nlp" and "dp": from the refined candidate of the reference case (bench/methods.py,
+    # 2026-12-25) their motions were slower (pendulum: nlp 3.26 s instead of 3.15 s, dp 4.04 s
+    # instead of 3.56 s)
     "nlp": Method(
         "nlp",
         method_nlp.sway_and_verify,
         own_timing=True,
         warm=method_nlp.warm,
         fallbacks=defaults.SWAY_FALLBACK_CANDIDATES,
-        refined=False,
     ),
-    "dp": Method("dp", method_dp.retime_and_verify, warm=method_dp.warm, refined=False),
+    "dp": Method("dp", method_dp.retime_and_verify, warm=method_dp.warm),
 }
 
 
@@ -84,6 +84,12 @@ def warm_up(robot: Robot, n_obstacles: int, rt: Runtime) -> None:
     for method in REGISTRY.values():
         if method.warm is not None:
             method.warm(robot, n_obstacles, rt)
+
+
+def refines(name: str) -> bool:
+    """Whether method ``name`` plans from candidates refined on more segments (Method.refines;
+    "auto" does not: none of its methods does)."""
+    return name in REGISTRY and REGISTRY[name].refines
 
 
 def own_timing(name: str) -> bool:
@@ -102,8 +108,6 @@ def run_method(ctx: Context, candidates: list[Candidate]) -> Outcome:
     if spec.suppression.method == "auto":
         return run_auto(ctx, candidates)
     method = REGISTRY[spec.suppression.method]
-    if not method.refined:
-        candidates = [c for c in candidates if not c.refined] or candidates
     results, errors, resorts = [], [], []
     for i, cand in enumerate(candidates[: method.candidates + method.fallbacks]):
         given_up(ctx.cancel)
@@ -119,7 +123,7 @@ def run_method(ctx: Context, candidates: list[Candidate]) -> Outcome:
             errors.append(f"{cand.name}: {e}")
             break
         results.append(result)
-    outcome = _kept(ctx, method, results)
+    outcome = min(results, key=lambda r: r.final.times[-1]) if results else None
     for resort in resorts if outcome is None else ():  # only when no candidate verified
         if time.perf_counter() > deadline:
             break
@@ -136,28 +140,6 @@ def run_method(ctx: Context, candidates: list[Candidate]) -> Outcome:
     if outcome.sway is None:  # "nlp" and "dp" simulated their final motion already
         outcome = replace(outcome, sway=sway_of(ctx.robot, outcome.final.q, ctx.dt, ctx.pend))
     return outcome
-
-
-def _kept(ctx: Context, method: Method, results: list[Outcome]) -> Outcome | None:
-    """The fastest of a method's verified motions from several candidates; with
-    ``method.calm``, the fastest of those whose simulated residual is within
-    method_shape.residual_allowed of the calmest one's (the rule a faster re-timing of one
-    shaped motion meets). Measured on the reference case (bench/methods.py): ZVD on the
-    pendulum shapes the candidate refined on 8 segments to 3.65 s with 0.62 deg of residual,
-    the 6-segment one to 3.68 s with 0.144 deg; the container's to 3.24 s / 0.517 deg and
-    3.35 s / 0.530 deg."""
-    if not results:
-        return None
-    if method.calm and len(results) > 1:
-        results = [
-            r
-            if r.sway is not None
-            else replace(r, sway=sway_of(ctx.robot, r.final.q, ctx.dt, ctx.pend))
-            for r in results
-        ]
-        allowed = method_shape.residual_allowed(ctx.spec, min(r.sway.residual for r in results))
-        results = [r for r in results if r.sway.residual <= allowed]
-    return min(results, key=lambda r: r.final.times[-1])
 
 
 def worst_over_band(ctx: Context, outcome: Outcome) -> float:

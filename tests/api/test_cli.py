@@ -50,3 +50,18 @@ def test_a_plan_prints_the_response():
     assert t["total"] >= t["ik"] + t["nlp"] + t["suppression"] + t["simulation"] - 1e-9
     # Ruckig's time optimum is 2.514 s (bench/optimality.py), rounded up to the 10 ms grid
     assert body["metrics"]["motion_time"] == pytest.approx(2.52)
+
+
+@pytest.mark.slow
+def test_a_one_shot_plan_round_a_post_is_refined():
+    """The CLI has no later request to build the refining NLPs for in the background: it
+    builds them before its plan, so the reference case with its segments left to the planner
+    (method "none") ends within issue 19's 2.75 s at its first and only plan."""
+    req = seed_reference_request(suppression={"method": "none"}, deadline=TEST_DEADLINE)
+    req.pop("segments", None)
+    r = _cli("plan", "-", stdin=json.dumps(req))
+    assert r.returncode == 0, r.stdout + r.stderr
+    body = json.loads(r.stdout)
+    assert body["metrics"]["motion_time"] <= 2.75
+    assert len(body["knots"]["times"]) == 9
+    assert any("refined on 8 segments" in n for n in body["notes"])

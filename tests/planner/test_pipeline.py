@@ -560,11 +560,11 @@ def test_the_last_resort_solves_the_guesses_afresh_with_the_tighter_limits(monke
 
 @pytest.mark.slow
 def test_left_to_the_planner_the_motion_round_a_post_is_refined_on_more_segments():
-    """Issue 19's better optimum: the reference case (every capsule, the floor) on 6 segments
-    ends at 2.883 s; a request that leaves its segments to the planner gets that optimum solved
-    again on 8 segments from its own spline split exactly, at most 2.75 s, and the 6-segment
-    candidate beside it. The first such request of a process has the refining NLPs built in the
-    background and says so; a request that sets its segments gets that many only."""
+    """Issue 19's better optimum: the reference case (every capsule, the floor; method "none")
+    on 6 segments ends at 2.883 s; a request that leaves its segments to the planner gets that
+    optimum solved again on 8 segments from its own spline split exactly, at most 2.75 s. The
+    first such request of a process has the refining NLPs built in the background and says so;
+    a request that sets its segments gets that many only, and method "shape" none."""
     from planner import runtime
 
     rt = runtime.Runtime(processes=1, library_size=0)  # no warm start from the plan before
@@ -583,32 +583,8 @@ def test_left_to_the_planner_the_motion_round_a_post_is_refined_on_more_segments
         assert refined.metrics.min_clearance >= spec.clearance_margin - 1e-9
         six = pipeline.plan(seed_reference_spec(segments=6), rt)
         assert len(six.knot_times) == 7 and six.metrics.motion_time > 2.75
+        # method "shape" plans from the candidates as solved: no refinement, no build of it
+        shaped = pipeline.plan(dataclasses.replace(spec, suppression=Suppression("shape")), rt)
+        assert not any("refine" in n.text for n in shaped.notes)
     finally:
         rt.close()
-
-
-def test_nlp_and_dp_run_on_the_candidates_as_solved_and_the_others_on_the_refined_first(
-    monkeypatch,
-):
-    """Methods "nlp" and "dp" gave slower motions from the refined candidate on the reference
-    case (bench/methods.py), so they get the candidates as solved on the robot's default
-    segments; "none" and "shape" get the refined one first (the list is fastest first)."""
-    from planner import runtime
-    from planner.pipeline import checks, inputs, methods
-
-    ctx = inputs.prepare(seed_reference_spec(), math.inf, runtime.default()).context
-    refined = checks.Candidate(None, "inward, refined on 8 segments", ctx.lim, refined=True)
-    solved = checks.Candidate(None, "inward", ctx.lim)
-    for name, first in (("dp", "inward"), ("nlp", "inward"), ("none", refined.name)):
-        seen = []
-
-        def suppress(ctx, cand, seen=seen):
-            seen.append(cand.name)
-            raise errors.VerificationFailed("stub")
-
-        stub = dataclasses.replace(methods.REGISTRY[name], suppress=suppress, fallbacks=0)
-        monkeypatch.setitem(methods.REGISTRY, name, stub)
-        with pytest.raises(errors.VerificationFailed):
-            methods.run_method(ctx.with_method(name), [refined, solved])
-        assert seen[0] == first
-        assert refined.name not in seen or methods.REGISTRY[name].refined
