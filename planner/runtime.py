@@ -2,13 +2,15 @@
 worker pool, in one object that the service creates and passes down (``plan(spec, rt)``).
 
 Library use (the CLI, the benches, the tests) and each worker process take :func:`default`,
-made on first use; nothing here changes the process's environment.
+made on first use; nothing here changes the process's environment (the build thread lowers
+its own CPU priority only).
 """
 
 from __future__ import annotations
 
 import atexit
 import concurrent.futures as cf
+import os
 import threading
 import time
 from collections.abc import Callable, Sequence
@@ -87,8 +89,11 @@ class Runtime:
             memory_bound=worker_bound,
         )
         self.warm = tuple(warm)
-        # a build for a later request (one without the time for it goes on without it)
-        self._background = cf.ThreadPoolExecutor(1, thread_name_prefix="build")
+        # a build for a later request (one without the time for it goes on without it), on a
+        # thread that yields the cores to the plans under way
+        self._background = cf.ThreadPoolExecutor(
+            1, thread_name_prefix="build", initializer=_lowest_priority
+        )
 
     def race(
         self,
@@ -214,6 +219,16 @@ def _fit_default() -> int:
     before = _DEFAULT.memory_evictions
     _DEFAULT.fit()
     return _DEFAULT.memory_evictions - before
+
+
+def _lowest_priority() -> None:
+    """Give the calling thread the lowest CPU priority (nice 19, Linux: a thread is a task of
+    its own); elsewhere, or where refused, it keeps its priority. A background build releases
+    the GIL, so it competes with a plan's threads for the cores only."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, threading.get_native_id(), 19)
+    except (AttributeError, OSError):
+        pass
 
 
 def _start_worker(

@@ -218,3 +218,24 @@ def _runtime_of(_x: int, cancel=None, rt=None) -> tuple[int, int | None]:
 
 def _die(_x: int) -> None:
     os.kill(os.getpid(), signal.SIGKILL)
+
+
+@pytest.mark.skipif(not hasattr(os, "getpriority"), reason="thread priorities are POSIX")
+def test_a_background_build_yields_the_cores_to_the_plans():
+    """The build thread (Runtime.in_background) runs at nice 19, the plan's own threads at the
+    process's priority: a build for later requests no longer slows the near repeats sent
+    while it runs (bench/latency.py plan, 2026-12-25: the pendulum's repeat 4 1.26 s and
+    under 1.12 s against 1.38 and 1.91 s)."""
+    import threading
+
+    rt = Runtime(processes=1)
+    try:
+
+        def nice():
+            return os.getpriority(os.PRIO_PROCESS, threading.get_native_id())
+
+        here = nice()
+        assert rt.in_background(nice).result(timeout=30) == 19
+        assert nice() == here  # this thread keeps its own
+    finally:
+        rt.close()
