@@ -40,10 +40,11 @@ SEGMENTS = 6
 MORE_SEGMENTS = (8, 10)  # tried in turn when no guess gives a verified motion on the robot's
 # default segments and the request leaves them to the planner (planner.pipeline.candidates)
 REFINE_SEGMENTS = 8  # a request that leaves its segments to the planner, with obstacles in
-# reach: its verified candidates on fewer segments are solved again on this many, from their
-# own splines split exactly (the reference case: 2.883 s on 6 segments, 2.691 s refined to 8,
-# 47 IPOPT iterations, 0.22 s; the plain 8-segment solve from the guesses misses 2 of the 40
-# scenes of bench/scenes.py random that 6 segments plan)
+# reach: its fastest verified candidate on fewer segments is solved again on this many, from
+# its own spline split exactly (the reference case: 2.883 s on 6 segments, 2.691 s refined to 8,
+# 47 IPOPT iterations, 0.22 s; the plain 8-segment solve from the guesses misses 3 of the 40
+# scenes of bench/scenes.py random that 6 segments plan: 37 verified, median 6.1 s; method
+# "none" refines, planner.pipeline.methods)
 REFINE_TIME_FACTOR = 1.0  # the refinement may take this x the solve before it ...
 REFINE_TIME_MIN = 0.5  # [s] ... and at least this long, then its solves stop
 NLP_CACHE_SIZE = 12  # built NLPs kept per process (server and each worker), LRU evicted;
