@@ -76,7 +76,9 @@ ANSWER_RESERVE = 0.5  # [s] of a server's deadline kept for the last checks and 
 MAX_DEADLINE = 120.0  # [s] the longest deadline a request may ask for; also IPOPT's own wall-time
 # cap, a backstop only: a solve stops at its request's deadline (nlp.DeadlineCallback)
 GUESS_GRACE_FACTOR = 4.0  # once a guess has won a round, the others go on this x its time ...
-GUESS_GRACE_MIN = 1.0  # [s] ... and at least this long, then stop (planner.runtime.race)
+GUESS_GRACE_MIN = 0.3  # [s] ... and at least this long, then stop (planner.runtime.race);
+# bench/scenes.py random, 2026-12-25, one hour: 1.0 s -> 0.3 s took the median plan 5.6 ->
+# 3.7 s with every motion the same (a factor of 2 as well: 3.6 s, scene 13 7.9 % slower)
 GUESS_PROCESSES = min(4, os.cpu_count() or 1)  # worker processes that solve a plan's guesses
 # side by side (planner.workers): one per core, at most 4 (the reference case has 3 guesses)
 LIBRARY_SIZE = 64  # solved plans kept per process for near repeats (planner.library), LRU
