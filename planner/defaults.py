@@ -46,7 +46,8 @@ REFINE_SEGMENTS = 8  # a request that leaves its segments to the planner, with o
 # scenes of bench/scenes.py random that 6 segments plan: 37 verified, median 6.1 s; method
 # "none" refines, planner.pipeline.methods)
 REFINE_TIME_FACTOR = 1.0  # the refinement may take this x the solve before it ...
-REFINE_TIME_MIN = 0.5  # [s] ... and at least this long, then its solves stop
+REFINE_TIME_MIN = 1.0  # [s] ... and at least this long, then its solves stop (a near repeat's
+# refinement, after a warm start of 5 iterations: 0.39 s, and once stopped at 0.5 s)
 NLP_CACHE_SIZE = 12  # built NLPs kept per process (server and each worker), LRU evicted;
 # bench/nlp_memory.py: 25-280 MB each (6 segments, 1 post: 106 MB; the pendulum NLP 283 MB)
 NLP_CACHE_BYTES = 1.0e9  # ... and at most this many bytes of them (BuiltNLP.memory_estimate)

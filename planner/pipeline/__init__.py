@@ -28,6 +28,7 @@ from planner.pipeline.candidates import (
     reachable,
     refine_segments,
     refine_shapes,
+    refined,
     resolve_with,
     solve_nlp,
     tightened,
@@ -89,12 +90,13 @@ def plan(
             if nearby is None
             else candidates.warm_started(*head, nearby, deadline, ctx.rt, ctx.cancel)
         )
+        left = spec.segments is None  # to the planner: the robot's default in ctx.spec
         if not cands:
-            left = spec.segments is None  # to the planner: the robot's default in ctx.spec
             more = tuple(m for m in defaults.MORE_SEGMENTS if m > ctx.spec.segments) if left else ()
-            refines = left and methods.refines(spec.suppression.method)
-            refine = candidates.refine_segments(ctx.robot) if refines else None
-            cands = candidates.solve_nlp(*head, deadline, ctx.rt, ctx.cancel, more, refine)
+            cands = candidates.solve_nlp(*head, deadline, ctx.rt, ctx.cancel, more)
+        refine = candidates.refine_segments(ctx.robot)
+        if left and refine is not None and methods.refines(spec.suppression.method):
+            cands = candidates.refined(*head, cands, refine, t_ik, deadline, ctx.rt, ctx.cancel)
         t_nlp = time.perf_counter()
         outcome, wave, notes = rim.keep_in(ctx, cands)
     except PlannerError:
@@ -127,6 +129,7 @@ __all__ = [
     "refine_segments",
     "refines",
     "refine_shapes",
+    "refined",
     "resolve",
     "resolve_with",
     "retime_for_shaping",

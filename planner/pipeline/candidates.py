@@ -154,7 +154,6 @@ def solve_nlp(
     rt: Runtime | None = None,
     cancel: Cancel | None = None,
     more_segments: tuple[int, ...] = (),
-    refine: int | None = None,
 ) -> list[Candidate]:
     """Solve from every structured guess; the trajectories that pass the dense check, fastest
     first (distinct local optima: post-shaping may favour a slower one).
@@ -173,9 +172,7 @@ def solve_nlp(
     verified, the NLP is solved again on each of ``more_segments`` cubic segments (a request
     that leaves its segments to the planner: 6 segments cannot follow every detour), from the
     structured guesses and the search's path; the candidates' trajectories carry their
-    segments. With ``refine`` (segments, see refine_segments) the fastest verified candidate
-    round obstacles is solved again on that many segments from its own spline (_refined)."""
-    t_begin = time.perf_counter()
+    segments."""
     rt = rt or runtime.default()
     prob = problem(robot, q0, qf, spec, lim)
     near = prob.obstacles
@@ -204,9 +201,6 @@ def solve_nlp(
         if found_path.waypoints is not None:
             found, last_n, statuses_n = rounds.solve([_searched_guess(found_path, n, lim)])
             last, statuses = last_n or last, statuses + statuses_n
-    found = sorted(found, key=lambda b: b.solution.trajectory.duration)
-    if found and near and refine is not None and refine > found[0].solution.trajectory.n_segments:
-        found[:1] = _refined(robot, found[0], refine, rounds, t_begin)
     if found:
         return sorted(found, key=lambda b: b.solution.trajectory.duration)
     if found_path is not None and found_path.exhausted:
@@ -278,34 +272,57 @@ def build_refinement(robot: Robot, spec: PlanSpec, rt: Runtime | None = None) ->
             nlp.get(robot, shape, rt)
 
 
-def _refined(
-    robot: Robot, best: Candidate, n: int, rounds: _Rounds, t_begin: float
+def refined(
+    robot: Robot,
+    q0,
+    qf,
+    spec: PlanSpec,
+    lim: nlp.Limits,
+    cands: list[Candidate],
+    n: int,
+    t_begin: float,
+    deadline: float,
+    rt: Runtime,
+    cancel: Cancel | None = None,
 ) -> list[Candidate]:
-    """The fastest candidate ``best`` solved again on ``n`` segments (both stages, in this
-    process) from its own spline split exactly (SplineTrajectory.refined): a feasible start in
-    the larger NLP, whose extra knots let the path bend closer round the obstacles. It may take
-    REFINE_TIME_FACTOR times the solve before it (at least REFINE_TIME_MIN). Returns the refined
-    candidate if it passes the dense check and is faster, else []. When this process has not
-    built the two NLPs yet, they are built in the background for the requests after this one
-    (a build takes seconds) and the candidate is returned with a note saying so."""
-    shapes = refine_shapes(robot, rounds.shape.n_obstacles)
-    if not all(cache.key(robot, s) in rounds.rt.nlps for s in shapes):
-        rounds.rt.in_background(lambda: [nlp.get(robot, s, rounds.rt) for s in shapes])
+    """Step 2b (a request that leaves its segments to the planner, a method that refines):
+    the fastest candidate ``cands[0]``, from the guesses or warm-started from a nearby plan,
+    solved again on ``n`` segments round the obstacles in reach (both stages, in this process)
+    from its own spline split exactly (SplineTrajectory.refined): a feasible start in the
+    larger NLP, whose extra knots let the path bend closer round the obstacles. It may take
+    REFINE_TIME_FACTOR times the step before it (since ``t_begin``, at least REFINE_TIME_MIN).
+    Returns ``cands`` with the refined candidate first if it passes the dense check and is
+    faster. When this process has not built the two NLPs yet, they are built in the
+    background for the requests after this one (a build takes seconds) and the candidate gets
+    a note saying so. Nothing changes without obstacles or when the candidate has ``n``
+    segments or more."""
+    prob = problem(robot, q0, qf, spec, lim)
+    best = cands[0]
+    if not prob.obstacles or best.solution.trajectory.n_segments >= n:
+        return cands
+    shapes = refine_shapes(robot, len(prob.obstacles))
+    if not all(cache.key(robot, s) in rt.nlps for s in shapes):
+        rt.in_background(lambda: [nlp.get(robot, s, rt) for s in shapes])
         text = (
             f"not refined on {n} cubic segments: the NLPs that refine a motion round "
-            f"{rounds.shape.n_obstacles} obstacles are being built for the requests after this one"
+            f"{len(prob.obstacles)} obstacles are being built for the requests after this one"
         )
-        return [replace(best, notes=(*best.notes, Note("refinement_deferred", text)))]
+        return [replace(best, notes=(*best.notes, Note("refinement_deferred", text))), *cands[1:]]
     now = time.perf_counter()
     budget = max(defaults.REFINE_TIME_MIN, defaults.REFINE_TIME_FACTOR * (now - t_begin))
-    rounds = replace(
-        rounds, who=robot, here=True, shape=shapes[1], deadline=min(rounds.deadline, now + budget)
-    )
-    name = f"{best.name}, refined on {n} segments"
+    until = min(deadline, now + budget)
+    rounds = _Rounds(robot, True, shapes[1], prob, spec, lim, until, rt, cancel)
+    name = f"{best.name.removesuffix(WARM)}, refined on {n} segments"
     out, _, _ = rounds.solve([(name, best.solution.trajectory.refined(n))])
+    given_up(cancel)
     before = best.solution.trajectory.duration
-    faster = [c for c in out if c.solution.trajectory.duration < before - 1e-4]
-    return [best, *faster]
+    warm = tuple(note for note in best.notes if note.kind == "warm_start")  # where it began
+    faster = [
+        replace(c, notes=(*warm, *c.notes))
+        for c in out
+        if c.solution.trajectory.duration < before - 1e-4
+    ]
+    return sorted([*faster, *cands], key=lambda b: b.solution.trajectory.duration)
 
 
 @dataclass(frozen=True)

@@ -561,24 +561,28 @@ def test_the_last_resort_solves_the_guesses_afresh_with_the_tighter_limits(monke
 @pytest.mark.slow
 def test_left_to_the_planner_the_motion_round_a_post_is_refined_on_more_segments():
     """Issue 19's better optimum: the reference case (every capsule, the floor; method "none")
-    on 6 segments ends at 2.883 s; a request that leaves its segments to the planner gets that
-    optimum solved again on 8 segments from its own spline split exactly, at most 2.75 s. The
-    first such request of a process has the refining NLPs built in the background and says so;
-    a request that sets its segments gets that many only, and method "shape" none."""
+    on 6 segments ends at 2.883 s; a request that leaves its segments to the planner gets its
+    fastest candidate solved again on 8 segments from its own spline split exactly, at most
+    2.75 s. The first such request of a process has the refining NLPs built in the background
+    and says so; a near repeat of it, warm-started from its 6-segment plan, is refined (the
+    CLI's test covers the candidates from the guesses); a request that sets its segments gets
+    that many only, and method "shape" none."""
     from planner import runtime
 
-    rt = runtime.Runtime(processes=1, library_size=0)  # no warm start from the plan before
+    rt = runtime.Runtime(processes=1)
     try:
         spec = seed_reference_spec(segments=None)
         first = pipeline.plan(spec, rt)
         assert len(first.knot_times) == 7
         assert any(n.kind == "refinement_deferred" for n in first.notes)
         rt.wait_for_background()
-        refined = pipeline.plan(spec, rt)
+        goal = ContainerPose(spec.goal.position + np.array([0.002, 0.0, 0.0]), spec.goal.yaw)
+        refined = pipeline.plan(dataclasses.replace(spec, goal=goal), rt)
+        texts = " ".join(n.text for n in refined.notes)
+        assert "warm-started" in texts and "inward, refined on 8 segments" in texts
         assert len(refined.knot_times) == 9
         assert refined.metrics.motion_time <= 2.75 < first.metrics.motion_time
         assert not any(n.kind == "refinement_deferred" for n in refined.notes)
-        assert "inward, refined on 8 segments" in " ".join(n.text for n in refined.notes)
         # verified like every motion: the dense check on the returned samples
         assert refined.metrics.min_clearance >= spec.clearance_margin - 1e-9
         six = pipeline.plan(seed_reference_spec(segments=6), rt)
