@@ -559,16 +559,18 @@ def test_the_last_resort_solves_the_guesses_afresh_with_the_tighter_limits(monke
 
 
 @pytest.mark.slow
-def test_left_to_the_planner_the_motion_round_a_post_is_refined_on_more_segments():
+def test_left_to_the_planner_the_motion_round_a_post_is_refined_on_more_segments(monkeypatch):
     """Issue 19's better optimum: the reference case (every capsule, the floor; method "none")
     on 6 segments ends at 2.883 s; a request that leaves its segments to the planner gets its
     fastest candidate solved again on 8 segments from its own spline split exactly, at most
     2.75 s. The first such request of a process has the refining NLPs built in the background
     and says so; a near repeat of it, warm-started from its 6-segment plan, is refined (the
     CLI's test covers the candidates from the guesses); a request that sets its segments gets
-    that many only, and method "shape" none."""
-    from planner import runtime
+    that many only, and method "shape" none. The refinement's time budget is lifted: the test
+    checks what it does, not how fast (0.39 s in-process on the reference case)."""
+    from planner import defaults, runtime
 
+    monkeypatch.setattr(defaults, "REFINE_TIME_MIN", 120.0)
     rt = runtime.Runtime(processes=1)
     try:
         spec = seed_reference_spec(segments=None)
