@@ -26,7 +26,6 @@ from planner.pipeline import candidates, inputs, methods, result, rim
 from planner.pipeline.candidates import (
     build_refinement,
     reachable,
-    refine_segments,
     refine_shapes,
     refined,
     resolve_with,
@@ -94,9 +93,8 @@ def plan(
         if not cands:
             more = tuple(m for m in defaults.MORE_SEGMENTS if m > ctx.spec.segments) if left else ()
             cands = candidates.solve_nlp(*head, deadline, ctx.rt, ctx.cancel, more)
-        refine = candidates.refine_segments(ctx.robot)
-        if left and refine is not None and methods.refines(spec.suppression.method):
-            cands = candidates.refined(*head, cands, refine, t_ik, deadline, ctx.rt, ctx.cancel)
+        if left and methods.refines(spec.suppression.method):
+            cands = candidates.refined(*head, cands, t_ik, deadline, ctx.rt, ctx.cancel)
         t_nlp = time.perf_counter()
         outcome, wave, notes = rim.keep_in(ctx, cands)
     except PlannerError:
@@ -126,7 +124,6 @@ __all__ = [
     "plan",
     "post_shape",
     "reachable",
-    "refine_segments",
     "refines",
     "refine_shapes",
     "refined",

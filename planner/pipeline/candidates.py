@@ -245,20 +245,13 @@ def solve_nlp(
     )
 
 
-def refine_segments(robot: Robot) -> int | None:
-    """The segments that the verified candidates of a request that leaves its segments to the
-    planner are refined on (solve_nlp's ``refine``): REFINE_SEGMENTS when the robot's default
-    has fewer, else None (no refinement)."""
-    return defaults.REFINE_SEGMENTS if robot.default_segments < defaults.REFINE_SEGMENTS else None
-
-
 def refine_shapes(robot: Robot, n_obstacles: int) -> list[nlp.Shape]:
     """The NLPs (coarse and full) that refine a candidate of ``robot`` round ``n_obstacles``
-    obstacles (none without obstacles, or when the robot's default has enough segments)."""
-    n = refine_segments(robot)
-    if n is None or not n_obstacles:
+    obstacles on REFINE_SEGMENTS segments (none without obstacles, or when the robot's default
+    has as many)."""
+    if robot.default_segments >= defaults.REFINE_SEGMENTS or not n_obstacles:
         return []
-    shape = nlp.Shape(robot.name, n, n_obstacles)
+    shape = nlp.Shape(robot.name, defaults.REFINE_SEGMENTS, n_obstacles)
     return [nlp.coarse(shape), shape]
 
 
@@ -279,7 +272,6 @@ def refined(
     spec: PlanSpec,
     lim: nlp.Limits,
     cands: list[Candidate],
-    n: int,
     t_begin: float,
     deadline: float,
     rt: Runtime,
@@ -287,20 +279,22 @@ def refined(
 ) -> list[Candidate]:
     """Step 2b (a request that leaves its segments to the planner, a method that refines):
     the fastest candidate ``cands[0]``, from the guesses or warm-started from a nearby plan,
-    solved again on ``n`` segments round the obstacles in reach (both stages, in this process)
-    from its own spline split exactly (SplineTrajectory.refined): a feasible start in the
-    larger NLP, whose extra knots let the path bend closer round the obstacles. It may take
-    REFINE_TIME_FACTOR times the step before it (since ``t_begin``, at least REFINE_TIME_MIN).
+    solved again on the segments of refine_shapes round the obstacles in reach (both stages,
+    in this process) from its own spline split exactly (SplineTrajectory.refined): a feasible
+    start in the larger NLP, whose extra knots let the path bend closer round the obstacles.
+    It may take REFINE_TIME_FACTOR times the step before it (since ``t_begin``, at least
+    REFINE_TIME_MIN).
     Returns ``cands`` with the refined candidate first if it passes the dense check and is
     faster. When this process has not built the two NLPs yet, they are built in the
     background for the requests after this one (a build takes seconds) and the candidate gets
-    a note saying so. Nothing changes without obstacles or when the candidate has ``n``
-    segments or more."""
+    a note saying so. Nothing changes without obstacles, for a robot whose default has as many
+    segments, or when the candidate has as many or more."""
     prob = problem(robot, q0, qf, spec, lim)
     best = cands[0]
-    if not prob.obstacles or best.solution.trajectory.n_segments >= n:
-        return cands
     shapes = refine_shapes(robot, len(prob.obstacles))
+    n = shapes[1].n_segments if shapes else 0
+    if not shapes or best.solution.trajectory.n_segments >= n:
+        return cands
     if not all(cache.key(robot, s) in rt.nlps for s in shapes):
         rt.in_background(lambda: [nlp.get(robot, s, rt) for s in shapes])
         text = (

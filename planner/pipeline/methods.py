@@ -46,7 +46,7 @@ class Method:
     # (robot, n_obstacles, runtime): builds what a default request needs beyond the
     # trajectory NLPs of the default shape (a server's warm-up calls it)
     warm: Callable[[Robot, int, Runtime], None] | None = None
-    # whether its candidates are refined on more segments (candidates.refine_segments) when
+    # whether its candidates are refined on more segments (candidates.refined) when
     # the request leaves its segments to the planner
     refines: bool = False
 
@@ -79,7 +79,7 @@ REGISTRY: dict[str, Method] = {
 def warm_up(robot: Robot, n_obstacles: int, rt: Runtime) -> None:
     """Build in ``rt``'s caches of this process what a default request of every method needs
     for a scene of ``n_obstacles``, beyond the trajectory NLPs of the default shape."""
-    for shape in refine_shapes(robot, n_obstacles):  # see candidates.solve_nlp
+    for shape in refine_shapes(robot, n_obstacles):  # see candidates.refined
         nlp.get(robot, shape, rt)
     for method in REGISTRY.values():
         if method.warm is not None:
