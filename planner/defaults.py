@@ -59,6 +59,11 @@ SOLVE_FEASIBILITY_TOL = 1e-6  # largest constraint violation accepted from IPOPT
 SALVAGE_VIOLATION = 1e-3  # and from an unconverged iterate made consistent (BuiltNLP.salvaged):
 # 1 mm of the 10 mm clearance margin; the dense check judges the motion either way
 WARM_BOUND_PUSH = 1e-6  # and how far it pushes that solution off its bounds
+WARM_EXACT_MIN_JOINTS = 7  # a warm start of an arm with this many joints or more uses the exact
+# Hessian from its first iteration (BuiltNLP.solve): the Panda's near repeats took 20-45 IPOPT
+# iterations with the approximate one (it leaves out the clearance rows' curvature), 4-12 with
+# the exact; the PA10's and the UR5's took as many or more with it (5-29, one UR5 repeat 64
+# against 5), each iteration dearer
 
 # verification on a dense grid
 VERIFY_DT = 1e-3  # [s]

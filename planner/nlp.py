@@ -1054,9 +1054,10 @@ class BuiltNLP:
         dual solution ``warm`` of a previous solve of this NLP (``guess`` is then ignored), with
         the exact Hessian if ``exact``. A solve with the approximate Hessian that runs out of
         iterations is finished by the exact one from where it stopped (near some optima the
-        approximate one converges only linearly). IPOPT stops at its first iteration after
-        ``deadline`` (time.perf_counter), once ``cancel`` is set or after ``iterations``
-        iterations in all, status TIME_LIMIT."""
+        approximate one converges only linearly); a warm start of a redundant arm
+        (WARM_EXACT_MIN_JOINTS) uses the exact one from the start. IPOPT stops at its first
+        iteration after ``deadline`` (time.perf_counter), once ``cancel`` is set or after
+        ``iterations`` iterations in all, status TIME_LIMIT."""
         lbx, ubx, lbg, ubg = self.bounds(prob)
         par = self.parameters(prob)
         with self._lock:
@@ -1064,7 +1065,8 @@ class BuiltNLP:
                 start = {"x0": np.clip(self.pack(guess, prob), lbx, ubx)}
             else:
                 start = {"x0": warm.x, "lam_x0": warm.lam_x, "lam_g0": warm.lam_g}
-            exact = exact or self.shape.clearance_curvature
+            redundant = self.nj >= defaults.WARM_EXACT_MIN_JOINTS
+            exact = exact or self.shape.clearance_curvature or (warm is not None and redundant)
             self._stop.arm(deadline, cancel, iterations)
             t0 = time.perf_counter()
             solver = self._solvers[warm is not None, exact]
