@@ -110,6 +110,29 @@ def test_golden_robot_example(client, snapshot_json, name):
     assert _stable(_without_build_note(r.json())) == snapshot_json
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ROBOT_EXAMPLES)
+def test_a_robot_example_s_near_repeat_warm_starts_in_a_few_iterations(client, name):
+    """Its goal moved 3 mm, the example is solved from the example's own NLP solution (the plan
+    above, or planned here): the Panda's took 15-25 IPOPT iterations with the approximate Hessian
+    and takes 4-9 with the exact one (nlp.WARM_EXACT_MIN_JOINTS), the UR5's 5-8 either way."""
+    req = {**json.loads((EXAMPLES / f"{name}.json").read_text()), "deadline": TEST_DEADLINE}
+    first = client.post("/v1/plans", json=req)
+    assert first.status_code == 200, first.text
+    goal = {
+        **req["goal"],
+        "position": [req["goal"]["position"][0] + 0.003, *req["goal"]["position"][1:]],
+    }
+    r = client.post("/v1/plans", json={**req, "goal": goal})
+    assert r.status_code == 200, r.text
+    warm = [n for n in r.json()["notes"] if n.startswith("warm-started from a plan")]
+    assert warm, r.json()["notes"]
+    iterations = int(warm[0].split("(")[-1].split(" IPOPT")[0])
+    assert iterations <= 12, warm[0]
+    motion = r.json()["metrics"]["motion_time"]
+    assert motion == pytest.approx(first.json()["metrics"]["motion_time"], rel=0.02)
+
+
 def test_the_golden_comparison_sees_a_real_difference():
     """The tolerant comparison is not a blind one."""
     want = {"a": [1.0, 2.0], "solver": {"iterations": 100}, "notes": ["x"]}
