@@ -35,6 +35,10 @@ IK_TOL = 1e-10  # [m, rad] residual of a converged IK
 IK_ITERATIONS = 60
 IK_NEAR_ITERATIONS = 20  # of ik_near, from a reference one search step away
 IK_SEEDS = 8  # random seeds besides the reference (then 4 x as many)
+IK_NULL_GAIN = 1.0  # a redundant arm's null space moves this fraction of its way to the
+IK_NULL_SETTLED = 1e-8  # reference a step, until that way is this short [rad] (or 10 steps are
+# left); the Panda's interior solutions of tests/robots took 9-26 steps with 1, 10-32 with 0.8,
+# 19-52 with 0.5
 IK_COARSE = 25  # ik_path solves every IK_COARSE-th pose in sequence, then all from them
 IK_SEED_REACH = 0.3  # [rad] ik_path from a seed: no joint ends further than this from its seed
 IK_SEED_STEP = 2.0  # ... and no step between samples over this many times the seed's largest
@@ -461,7 +465,25 @@ class URDFArm(CapsuleArm):
             ax = None if axes is None else axes[act]
             e, jac = self._residual(q[act], pos[act], yaw[act], ax)
             err = np.linalg.norm(e, axis=1)
-            done = err < IK_TOL
+            drift = np.zeros((act.size, self.n_joints))
+            if null_pull and self.n_joints > 6 and it < iterations - 10:  # then pure Gauss-Newton
+                # the pull towards the reference projected exactly on the null space: the
+                # damped projector of the step below leaked it into the pose, a residual of
+                # 1.4e-7 that held the Panda example's start above IK_TOL until the pull's
+                # last iteration (55 steps of 60, 31-35 ms)
+                qa, toward = q[act], ref[act] - q[act]
+                free = np.ones_like(qa, dtype=bool)
+                for _ in range(2):  # the second pass without the joints the limits block
+                    jf = jac * free[:, None, :]
+                    null = free[:, :, None] * np.eye(self.n_joints) - np.linalg.pinv(jf) @ jf
+                    drift = (null @ toward[..., None])[..., 0]
+                    blocked = ((qa <= lo) & (drift < 0)) | ((qa >= hi) & (drift > 0))
+                    if not np.any(blocked):
+                        break
+                    free &= ~blocked
+            # converged: the pose reached and the pull settled (the pose's configuration
+            # nearest the reference along its self-motion)
+            done = (err < IK_TOL) & (np.abs(drift).max(axis=1) <= IK_NULL_SETTLED)
             if groups is None:
                 keep = np.full(act.size, not np.all(done))
             else:
@@ -470,7 +492,7 @@ class URDFArm(CapsuleArm):
                 keep = ~reached[groups[act]]
             if not np.any(keep):
                 break
-            act, e, jac, err = act[keep], e[keep], jac[keep], err[keep]
+            act, e, jac, err, drift = act[keep], e[keep], jac[keep], err[keep], drift[keep]
             qa = q[act]
             damp = (1e-6 + np.minimum(err, 1.0) ** 2 * 1e-2)[:, None, None] * eye
             for _ in range(2):  # the second pass without the joints blocked by a limit
@@ -481,10 +503,7 @@ class URDFArm(CapsuleArm):
                 if not np.any(blocked):
                     break
                 jac = jac * ~blocked[:, None, :]
-            if null_pull and self.n_joints > 6 and it < iterations - 10:  # then pure Gauss-Newton
-                null = np.eye(self.n_joints) - jt @ np.linalg.solve(jjt, jac)
-                pull = 0.2 * (err > 1e-7)  # near the pose: converge (the pull has worked)
-                step += pull[:, None] * (null @ (ref[act] - qa)[..., None])[..., 0]
+            step += IK_NULL_GAIN * drift
             scale = np.minimum(1.0, 0.5 / np.maximum(np.abs(step).max(axis=1), 1e-12))
             q[act] = np.clip(qa + scale[:, None] * step, lo, hi)
         e, _ = self._residual(q, pos, yaw, axes)

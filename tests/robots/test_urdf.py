@@ -123,6 +123,41 @@ def test_ik_round_trips_1000_upright_poses(name):
     assert worst < 1e-6
 
 
+def test_a_redundant_arm_s_ik_is_pulled_to_its_reference_and_converges():
+    """The Panda's null space is pulled towards the reference posture without leaking into the
+    pose: the answer is the configuration of that pose nearest the reference along its
+    self-motion (the pull's projected gradient vanishes there), and the Gauss-Newton steps
+    converge while the pull runs. With the damped projector the pull held the example's start
+    at a residual of 1.4e-7 until the pull's last iteration (55 steps of 60; now 15)."""
+    arm = robots.get("panda")
+    pos, yaw = _upright_poses(arm, np.random.default_rng(5), 30)
+    steps = []
+    real = arm._residual
+
+    def counted(q, *args, **kwargs):
+        steps.append(len(q))
+        return real(q, *args, **kwargs)
+
+    reached, counts = 0, []
+    for i in range(len(pos)):  # one pose at a time, from the reference alone
+        arm._residual = counted
+        steps.clear()
+        try:
+            q, err = arm._newton(arm.reference[None], pos[i : i + 1], yaw[i : i + 1], arm.reference)
+        finally:
+            del arm._residual
+        margin = np.minimum(q[0] - arm.position_lower, arm.position_upper - q[0]).min()
+        if err[0] > 1e-10 or margin < 0.01:  # not reached from this seed, or near a limit
+            continue
+        reached += 1
+        counts.append(len(steps))
+        _, jac = arm._residual(q, pos[i : i + 1], yaw[i : i + 1])
+        null = np.eye(arm.n_joints) - np.linalg.pinv(jac[0]) @ jac[0]
+        assert np.abs(null @ (arm.reference - q[0])).max() < 1e-6
+    assert reached >= 8
+    assert max(counts) <= 30, counts  # 53-55 with the damped projector
+
+
 @pytest.mark.parametrize("name", ARMS)
 def test_ik_batch_gives_the_answers_of_one_ik_a_pose(name):
     """The batched IK takes each pose's steps as ik() of that pose alone: the same answers, an
