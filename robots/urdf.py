@@ -461,10 +461,12 @@ class URDFArm(CapsuleArm):
         lo, hi = self.position_lower, self.position_upper
         eye = np.eye(6)
         act = np.arange(len(q))  # the rows still stepping
+        norms = np.empty(len(q))  # each row's residual norm at its q
         for it in range(iterations):
             ax = None if axes is None else axes[act]
             e, jac = self._residual(q[act], pos[act], yaw[act], ax)
             err = np.linalg.norm(e, axis=1)
+            norms[act] = err
             drift = np.zeros((act.size, self.n_joints))
             if null_pull and self.n_joints > 6 and it < iterations - 10:  # then pure Gauss-Newton
                 # the pull towards the reference projected exactly on the null space: the
@@ -491,7 +493,7 @@ class URDFArm(CapsuleArm):
                 np.logical_or.at(reached, groups[act], done)
                 keep = ~reached[groups[act]]
             if not np.any(keep):
-                break
+                return q, norms  # no row stepped since its residual above
             act, e, jac, err, drift = act[keep], e[keep], jac[keep], err[keep], drift[keep]
             qa = q[act]
             damp = (1e-6 + np.minimum(err, 1.0) ** 2 * 1e-2)[:, None, None] * eye
@@ -506,8 +508,10 @@ class URDFArm(CapsuleArm):
             step += IK_NULL_GAIN * drift
             scale = np.minimum(1.0, 0.5 / np.maximum(np.abs(step).max(axis=1), 1e-12))
             q[act] = np.clip(qa + scale[:, None] * step, lo, hi)
-        e, _ = self._residual(q, pos, yaw, axes)
-        return q, np.linalg.norm(e, axis=1)
+        # out of iterations: the rows that stepped last, at where they ended
+        e, _ = self._residual(q[act], pos[act], yaw[act], None if axes is None else axes[act])
+        norms[act] = np.linalg.norm(e, axis=1)
+        return q, norms
 
     def _seeds(self, reference: np.ndarray, count: int, salt: int) -> np.ndarray:
         """(m, count + 2, n) seeds of m poses: each pose's reference (m, n), the robot's
