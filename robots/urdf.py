@@ -469,15 +469,18 @@ class URDFArm(CapsuleArm):
             norms[act] = err
             drift = np.zeros((act.size, self.n_joints))
             if null_pull and self.n_joints > 6 and it < iterations - 10:  # then pure Gauss-Newton
-                # the pull towards the reference projected exactly on the null space: the
-                # damped projector of the step below leaked it into the pose, a residual of
-                # 1.4e-7 that held the Panda example's start above IK_TOL until the pull's
-                # last iteration (55 steps of 60, 31-35 ms)
+                # the pull towards the reference projected on the null space with a damping of
+                # 1e-12 (exact to that): the step's damped projector (1e-6) leaked it into the
+                # pose, a residual of 1.4e-7 that held the Panda example's start above IK_TOL
+                # until the pull's last iteration (55 steps of 60, 31-35 ms); numpy's pinv
+                # (an SVD a row) was as exact and 2 x slower on a batch of 300 poses
                 qa, toward = q[act], ref[act] - q[act]
                 free = np.ones_like(qa, dtype=bool)
                 for _ in range(2):  # the second pass without the joints the limits block
                     jf = jac * free[:, None, :]
-                    null = free[:, :, None] * np.eye(self.n_joints) - np.linalg.pinv(jf) @ jf
+                    jft = np.swapaxes(jf, 1, 2)
+                    exact = jft @ np.linalg.solve(jf @ jft + 1e-12 * eye, jf)
+                    null = free[:, :, None] * np.eye(self.n_joints) - exact
                     drift = (null @ toward[..., None])[..., 0]
                     blocked = ((qa <= lo) & (drift < 0)) | ((qa >= hi) & (drift > 0))
                     if not np.any(blocked):
