@@ -179,6 +179,8 @@ SPILL_MODES = 3  # sloshing modes of the multi-mode wave model (the 4th adds < 0
 SPILL_ATTEMPTS = 3  # slower re-runs of a method whose motion would spill
 
 # tilting compensation (suppression.tilt, planner/tilt.py)
+TILT_FOLLOW_DEG = 1.0  # [deg] "nlp" with a tilt: the axis follows its pendulum at the samples
+TILT_FOLLOW_ACCEPT = 1.15  # ... corrected until the simulated one is within this of it there
 TILT_COMPENSATION_MAX_DEG = 30.0  # [deg] the compensating tilt saturates (smoothly) at this
 TILT_GRID_DT = 0.02  # [s] grid of the jerk-bounded tilt's linear program (planner.tilt)
 TILT_MAP_STEP = 0.05  # the tilt offset (sin of the angle) of its central-difference joint map

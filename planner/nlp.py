@@ -19,7 +19,10 @@ Constraints, each a named block so that a failure can say which block and knot:
 - ``floor``: every distinct moving capsule end above the floor plane at the samples;
 - with ``Shape.sway`` (method "nlp"): ``pivot`` (the lifted pivot velocity J(q) q' at each sample),
   ``sway`` (the container's linearised pendulum, one exact step per sample interval) and
-  ``residual`` (its end state within the tolerance); see :meth:`BuiltNLP._sway_rows`.
+  ``residual`` (its end state within the tolerance); see :meth:`BuiltNLP._sway_rows`;
+- with ``Shape.sway_tilt`` (method "nlp" with a tilt): ``follow`` (the container axis within
+  TILT_FOLLOW_DEG of the pendulum at each sample, :meth:`BuiltNLP._follow_rows`), the ``tilt``
+  rows then only bounding the tilt by TILT_COMPENSATION_MAX_DEG.
 
 The NLP is built once per :class:`Shape` with every number as a parameter or a bound, and cached,
 with every IPOPT variant it runs (from a guess or warm from a primal-dual solution, with the
@@ -60,6 +63,9 @@ class Shape:
     # ... and that many more pendulums, detuned to the frequency band's ends (SwayModel.band),
     # whose end states must be near rest too: robustness to frequency error (issue 23)
     sway_band: int = 0
+    # ... and the container's axis follows that pendulum at the samples (tilting compensation,
+    # seed 001 sec. 3.2, planned with the motion: the "follow" block), instead of upright
+    sway_tilt: bool = False
     # the Lagrangian Hessian IPOPT steps with holds the clearance rows' second derivatives
     # (exact Newton steps); without them it is an approximation, see BuiltNLP._hessian
     clearance_curvature: bool = False
@@ -135,6 +141,9 @@ class SwayModel:
     band: tuple[float, ...] = ()
     band_residual: float = math.inf
     band_offset: tuple[np.ndarray, ...] = ()  # (4,) each: their defect corrections, as offset
+    # a Shape with sway_tilt: (n_samples, 2) [m] added to the bob's offset (u_x, u_y) at each
+    # sample in the follow rows (the simulated minus the modelled, as offset); None: zeros
+    follow_offset: np.ndarray | None = None
 
 
 class SolveStatus(Enum):
@@ -325,6 +334,8 @@ class _Block:
 VARIABLE_SCALE = {"h": 0.5, "P": 1.0, "V": 1.0, "A": 4.0, "J": 10.0}
 # method "nlp": the pendulum states [u_x, w_x, u_y, w_y] in units of [0.1 L m, 1 m/s, ...]
 SWAY_SCALE = np.array([0.1, 1.0, 0.1, 1.0])
+# the follow rows' squared sine of the angle off the axis, in units of sin(1 deg)^2
+FOLLOW_ROW_SCALE = 1.0 / math.sin(math.radians(1.0)) ** 2
 
 
 BLOCKS = (
@@ -338,6 +349,7 @@ BLOCKS = (
     "pivot",
     "sway",
     "residual",
+    "follow",
 )  # the constraint blocks, in the order of g
 
 
@@ -406,6 +418,7 @@ class _Samples:
     labels: list = field(default_factory=list)
     velocities: list = field(default_factory=list)
     pivot: list = field(default_factory=list)  # ((variable, expression), step [s], label)
+    axes: list = field(default_factory=list)  # the container axis (3,) at each sample
 
 
 class BuiltNLP:
@@ -507,7 +520,9 @@ class BuiltNLP:
                 for jj in range(nj):
                     self._add(blocks["sample"], tied[jj], f"{label} {names[jj]}", "eq")
                 frames, rot = self.robot.fk_casadi()(q)
-                self._add(blocks["tilt"], rot[2, 2], label, "tilt")
+                tilt_kind = "tilt_max" if self.shape.sway_tilt else "tilt"
+                self._add(blocks["tilt"], rot[2, 2], label, tilt_kind)
+                out.axes.append(rot[:, 2])
                 out.labels.append(label)
                 if self.shape.sway:  # the pivot's velocity J(q) q' at the sample, lifted
                     qd = vel + a * tau + j * tau**2 / 2
@@ -567,9 +582,11 @@ class BuiltNLP:
     def _assemble(self, v: _Symbols, samples: _Samples, blocks: dict[str, _Block]) -> None:
         """The pendulum's blocks (method "nlp"), then x, p, f, g and the decision layout."""
         shape, n, nj, sc = self.shape, self.n, self.nj, VARIABLE_SCALE
-        self._n_sway_par = 8 + 5 * shape.sway_band + (1 if shape.sway_band else 0)
-        sway_par = ca.SX.sym("sway", self._n_sway_par)
         lifted = samples.configs
+        self._n_follow_par = 8 + 5 * shape.sway_band + (1 if shape.sway_band else 0)
+        follow = 2 * len(lifted) if shape.sway_tilt else 0  # the follow rows' corrections
+        self._n_sway_par = self._n_follow_par + follow
+        sway_par = ca.SX.sym("sway", self._n_sway_par)
         x_main = ca.vertcat(
             v.h_s, ca.vec(v.p_s), ca.vec(v.v_s), ca.vec(v.a_s), ca.vec(v.j_s), *lifted
         )
@@ -580,6 +597,8 @@ class BuiltNLP:
             sway_vars, explicit, band_ends = self._sway_rows(
                 [*samples.pivot, goal], blocks, sway_par
             )
+            if shape.sway_tilt:
+                self._follow_rows(samples, sway_vars, sway_par, blocks["follow"])
         self.blocks = [b for b in blocks.values() if b.rows]
         g = ca.vertcat(*[r for b in self.blocks for r in b.rows])
         self.n_samples = len(lifted)
@@ -822,6 +841,25 @@ class BuiltNLP:
         expr = [e for (_, e), _, _ in pivot[:-1]]
         return variables, [ca.vertcat(*expr), ca.horzcat(*explicit)], band_ends
 
+    def _follow_rows(self, samples: _Samples, sway_vars: list, par, block: _Block) -> None:
+        """Tilting compensation planned with the motion (seed 001 sec. 3.2): at each sample the
+        container axis points from the pendulum's bob to its pivot, so the liquid barely moves
+        relative to the container. The bob hangs at (u_x, u_y) off the pivot, so the axis is
+        (-u_x, -u_y, sqrt(L^2 - u^2)) / L: rows a_x + u_x / L and a_y + u_y / L within
+        sin(TILT_FOLLOW_DEG). Tilting about the pivot (the container frame's origin) leaves
+        the pendulum's motion as it was: its model and rows are the upright ones. The bob's
+        offset of each row is corrected by SwayModel.follow_offset (the simulated nonlinear
+        pendulum minus the model at the samples of a previous solve): at the seed cup's 13-16
+        deg of sway the linear model's offsets were 0.6 deg off the simulated ones."""
+        length = par[2]
+        scale = ca.DM(SWAY_SCALE) * ca.vertcat(length, 1, length, 1)
+        at = self._n_follow_par
+        for k, (axis, label) in enumerate(zip(samples.axes, samples.labels, strict=True)):
+            state = scale * sway_vars[k]
+            off = [axis[c // 2] + (state[c] + par[at + 2 * k + c // 2]) / length for c in (0, 2)]
+            row = (off[0] ** 2 + off[1] ** 2) * FOLLOW_ROW_SCALE
+            self._add(block, row, f"{label} off the axis", "follow")
+
     @staticmethod
     def _add(block: _Block, expr, label: str, kind) -> None:
         block.rows.append(expr)
@@ -858,9 +896,12 @@ class BuiltNLP:
             "sway": sway,
         }
         lbx, ubx = self.layout.join(lower), self.layout.join(upper)
+        follow = math.sin(math.radians(defaults.TILT_FOLLOW_DEG))
         table = {
             "eq": (0.0, 0.0),
             "tilt": (math.cos(defaults.TILT_NLP_FRACTION * lim.tilt_tolerance), np.inf),
+            "tilt_max": (math.cos(math.radians(defaults.TILT_COMPENSATION_MAX_DEG)), np.inf),
+            "follow": (-np.inf, follow**2 * FOLLOW_ROW_SCALE),
             "clear": (lim.clearance_margin, np.inf),
             "floor": (prob.floor + lim.clearance_margin, np.inf),
             "residual": (-0.5, 0.5),
@@ -904,12 +945,22 @@ class BuiltNLP:
     def _sway_parameters(self, prob: Problem) -> np.ndarray:
         m = self._sway(prob)
         par = np.concatenate([[m.omega, m.damping_ratio, m.length], m.offset, [m.residual]])
-        if not self.shape.sway_band:
+        if self.shape.sway_band:
+            par = np.concatenate([par, self._band_parameters(m)])
+        if not self.shape.sway_tilt:
             return par
+        follow = np.zeros((self.n_samples, 2))
+        if m.follow_offset is not None:
+            if m.follow_offset.shape != follow.shape:
+                raise ValueError(f"this NLP shape needs {follow.shape} follow offsets")
+            follow = m.follow_offset
+        return np.concatenate([par, follow.ravel()])
+
+    def _band_parameters(self, m: SwayModel) -> np.ndarray:
         if len(m.band) != self.shape.sway_band or not math.isfinite(m.band_residual):
             raise ValueError(f"this NLP shape needs {self.shape.sway_band} band frequencies")
         offsets = m.band_offset or tuple(np.zeros(4) for _ in m.band)
-        return np.concatenate([par, m.band, [m.band_residual], *offsets])
+        return np.concatenate([m.band, [m.band_residual], *offsets])
 
     @staticmethod
     def _sway_scale(model: SwayModel) -> np.ndarray:
@@ -950,12 +1001,16 @@ class BuiltNLP:
         scaled = states.reshape(-1, 4) / self._sway_scale(self._sway(prob))
         return np.concatenate([main, vel, scaled.ravel()])
 
-    def _sample_configs(self, traj: SplineTrajectory) -> np.ndarray:
-        """(n_samples, n_joints) the trajectory at this shape's sample instants."""
+    def sample_times(self, traj: SplineTrajectory) -> np.ndarray:
+        """(n_samples,) this shape's sample instants on ``traj`` [s] (the goal left out)."""
         m = self.shape.samples_per_segment
         knots = traj.knot_times
         t = [knots[i] + traj.durations[i] * s / m for i in range(self.n) for s in range(1, m + 1)]
-        return traj.evaluate(np.array(t[:-1]))[0]
+        return np.array(t[:-1])
+
+    def _sample_configs(self, traj: SplineTrajectory) -> np.ndarray:
+        """(n_samples, n_joints) the trajectory at this shape's sample instants."""
+        return traj.evaluate(self.sample_times(traj))[0]
 
     def unpack(self, x: np.ndarray, prob: Problem) -> SplineTrajectory:
         nj = self.nj

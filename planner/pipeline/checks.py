@@ -84,7 +84,9 @@ class Outcome:
     motion's dense check; notes: what the method did; sway: the final motion's simulated sway
     (None until simulated); retiming: how method "shape" re-timed the NLP motion (None: it
     did not), kept for the near repeats of this plan (planner.library); plain and sway_start:
-    method "nlp"'s plain NLP candidate and what its pendulum NLP solved, kept for the same."""
+    method "nlp"'s plain NLP candidate and what its pendulum NLP solved, kept for the same;
+    tilted: the motion tilts the container itself (method "nlp" plans the tilting
+    compensation inside its NLP), so no tilt is added after it."""
 
     candidate: Candidate
     final: verify.Samples
@@ -95,6 +97,7 @@ class Outcome:
     retiming: library.Retiming | None = None
     plain: Candidate | None = None
     sway_start: library.SwayStart | None = None
+    tilted: bool = False
 
 
 def dense_check(robot: Robot, s: verify.Samples, spec: PlanSpec, lim: nlp.Limits, axes=None):

@@ -17,6 +17,7 @@ from planner import (
     slosh,
     spill,
     spline,
+    tilt,
     verify,
 )
 from planner.errors import (
@@ -79,15 +80,19 @@ def _at_rest_on_grid(traj: spline.SplineTrajectory, dt: float, k: int) -> verify
     return verify.Samples(t, *traj.evaluate(t))
 
 
-def sway_model(spec: PlanSpec, pend: Pendulum) -> nlp.SwayModel:
-    """The pendulum of method "nlp" for a request, before any correction by the simulator."""
+def sway_model(spec: PlanSpec, pend: Pendulum, tilted: bool = False) -> nlp.SwayModel:
+    """The pendulum of method "nlp" for a request, before any correction by the simulator.
+    With the container's axis following it (``tilted``) the rim rule judges the sway relative
+    to the container, so the sway itself is bounded only where the tilt saturates
+    (TILT_COMPENSATION_MAX_DEG), unless the request bounds it (measured on the reference case
+    with the seed cup: the 7.1 deg bound on each component of the upright NLP made the tilted
+    motion 3.38 s instead of 3.22-3.26 s)."""
     tol = math.radians(spec.suppression.residual_tolerance_deg)
+    bound = sway_bound(spec, pend)
+    if tilted and spec.suppression.max_sway_deg is None:
+        bound = math.radians(defaults.TILT_COMPENSATION_MAX_DEG) / math.sqrt(2)
     return nlp.SwayModel(
-        pend.omega,
-        pend.damping_ratio,
-        pend.length,
-        defaults.SWAY_MODEL_FRACTION * tol,
-        sway_bound(spec, pend),
+        pend.omega, pend.damping_ratio, pend.length, defaults.SWAY_MODEL_FRACTION * tol, bound
     )
 
 
@@ -114,14 +119,20 @@ def sway_warm_start(
 
 
 def sway_shapes(
-    robot_name: str, n_obstacles: int, banded: bool = False, n: int = defaults.SWAY_SEGMENTS
+    robot_name: str,
+    n_obstacles: int,
+    banded: bool = False,
+    n: int = defaults.SWAY_SEGMENTS,
+    tilted: bool = False,
 ) -> tuple:
     """The two NLPs method "nlp" solves for a scene of ``n_obstacles``: the plain one on ``n``
     segments (its warm start) and the one with the pendulum inside (with the band's two
-    pendulums when ``banded``); the warm-up builds them with the defaults."""
+    pendulums when ``banded``, the container's axis following the pendulum when ``tilted``);
+    the warm-up builds them with the defaults."""
+    band_ = 2 if banded else 0
     return (
         nlp.Shape(robot_name, n, n_obstacles),
-        nlp.Shape(robot_name, n, n_obstacles, sway=True, sway_band=2 if banded else 0),
+        nlp.Shape(robot_name, n, n_obstacles, sway=True, sway_band=band_, sway_tilt=tilted),
     )
 
 
@@ -152,10 +163,13 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
     near = prob.obstacles
     notes = [*cand.notes, Note("method", f"nlp: pendulum inside the NLP, {n} segments")]
     asked = spec.suppression.omega_range
-    sway_shape = sway_shapes(robot.name, len(near), asked is not None, n)[1]
+    tilted = spec.suppression.tilt
+    sway_shape = sway_shapes(robot.name, len(near), asked is not None, n, tilted)[1]
+    if tilted:
+        notes.append(Note("tilt", "nlp: the container's axis follows its pendulum in the NLP"))
     built, hit = nlp.get(robot, sway_shape, ctx.rt)
     tol = math.radians(spec.suppression.residual_tolerance_deg)
-    model = sway_model(spec, pend)
+    model = sway_model(spec, pend, tilted)
     original = verify.Samples.of_spline(cand.solution.trajectory.on_grid(spec.sample_period), dt)
     allowed, ends = math.inf, []
     if asked is not None:  # robust over the request's band: its two ends near rest too
@@ -228,7 +242,7 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
             break
         sol = sol_k
         final = _at_rest_on_grid(sol.trajectory, dt, k)
-        report = dense_check(robot, final, spec, lim)
+        report = dense_check(robot, final, spec, lim, axes=_commanded_axes(robot, final, tilted))
         sway = sway_of(robot, final.q, dt, pend)
         residual = sway.residual
         tried.append(
@@ -245,13 +259,20 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
                 + " deg"
             )
         band_ok = all(r <= allowed for r in band_res)
+        follow_ok = True
+        if tilted:  # the bob's offsets at the samples corrected by the simulated ones
+            follow, off_axis = _follow_offset(built, sol, model, sway)
+            follow_ok = off_axis <= defaults.TILT_FOLLOW_ACCEPT * math.radians(
+                defaults.TILT_FOLLOW_DEG
+            )
+            tried[-1] += f", {math.degrees(off_axis):.2f} deg off the axis at the samples"
         if not report.failures and residual <= tol and (band_ok or passed is None):
             kept = library.SwayStart(sol, model.offset, model.band_offset)  # as solved
             passed = (Candidate(sol, cand.name, cand.limits), final, original, report, sway, kept)
-            if residual <= defaults.SWAY_ACCEPT_FRACTION * tol and band_ok:
+            if residual <= defaults.SWAY_ACCEPT_FRACTION * tol and band_ok and follow_ok:
                 break
         offset = _sway_end_state(robot, sol.trajectory, pend) - built.sway_states(sol.x, model)[-1]
-        model = replace(model, offset=offset)
+        model = replace(model, offset=offset, follow_offset=follow if tilted else None)
         if ends:  # the band's pendulums corrected by their simulations too
             modelled = built.band_end_states(sol.x, replace(prob, sway=model))
             model = replace(
@@ -269,8 +290,34 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
     best, final, original, report, sway, kept = passed
     solves = [Note("nlp_solve", t) for t in tried]
     return Outcome(
-        best, final, original, report, (*notes, *solves), sway, plain=cand, sway_start=kept
+        best,
+        final,
+        original,
+        report,
+        (*notes, *solves),
+        sway,
+        plain=cand,
+        sway_start=kept,
+        tilted=tilted,
     )
+
+
+def _follow_offset(built, sol: nlp.Solution, model: nlp.SwayModel, sway) -> tuple:
+    """The follow rows' correction for the next solve of a tilted NLP: (n_samples, 2) [m] the
+    simulated nonlinear pendulum's bob offsets (u_x, u_y) at the NLP's samples minus the
+    model's, and the simulated pendulum's largest angle off the container axis there [rad]."""
+    t = built.sample_times(sol.trajectory)
+    d = np.column_stack([np.interp(t, sway.times, sway.directions[:, c]) for c in range(3)])
+    modelled = built.sway_states(sol.x, model)[: t.size][:, [0, 2]]
+    simulated = model.length * d[:, :2]
+    axes = built.robot.fk(sol.trajectory.evaluate(t)[0]).container_rotation[:, :, 2]
+    return simulated - modelled, float(tilt.relative_angles(d, axes).max())
+
+
+def _commanded_axes(robot: Robot, final: verify.Samples, tilted: bool) -> np.ndarray | None:
+    """The container axes (m, 3) a motion tilted in its NLP commands (its own; the liquid's
+    sway relative to them is what the rim rule and the metrics judge), None when upright."""
+    return robot.fk(final.q).container_rotation[:, :, 2] if tilted else None
 
 
 def _nearby_start(built, kept, q0, qf, prob: nlp.Problem, n: int) -> nlp.Solution | None:

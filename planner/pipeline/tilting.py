@@ -177,6 +177,24 @@ def _rates(x: np.ndarray, h: float) -> list[np.ndarray]:
     return [v, v, a, a, j, j]
 
 
+def _planned_note(ctx: Context, outcome: Outcome) -> Note:
+    """What a tilt planned inside the NLP gave: the liquid's peak off the container axis in
+    transit, against its peak sway in the world (the sway an upright container would see on
+    this path)."""
+    t, pos, axes = sway_grid(ctx.robot, outcome.final.q, ctx.dt, axes=True)
+    sway = simulate(t, pos, ctx.pend)
+    relative = float(tilt.relative_in_transit(sway, t, axes).max())
+    world = float(tilt.relative_in_transit(sway, t, np.tile([0.0, 0.0, 1.0], (t.size, 1))).max())
+    tilt_deg = math.degrees(float(np.arccos(np.clip(axes[:, 2], -1.0, 1.0)).max()))
+    return Note(
+        "tilt",
+        f"tilt: planned in the NLP; the liquid stays within {math.degrees(relative):.2f} deg of "
+        f"the container axis in transit ({100 * relative / max(world, 1e-12):.0f} % of its "
+        f"{math.degrees(world):.2f} deg off the vertical), the container up to {tilt_deg:.1f} "
+        "deg off upright",
+    )
+
+
 def _relative_peak(ctx: Context, motion: verify.Samples) -> float:
     """Peak angle [rad] in transit of the simulated pendulum off the container axis."""
     t, pos, axes = sway_grid(ctx.robot, motion.q, ctx.dt, axes=True)
@@ -197,12 +215,16 @@ def run_tilted(ctx: Context, candidates: list[Candidate]) -> tuple[Outcome, list
     TILT_MAX_SLOWDOWN). With a verified tilt in hand, a re-plan that would not end before
     the deadline (taking as long as the one before) is not started, and one the deadline stops
     is dropped: the tilt in hand comes back, its note saying that a longer deadline would
-    give a closer one. Returns (outcome, notes)."""
+    give a closer one. A motion that tilts the container itself (``Outcome.tilted``: method
+    "nlp" plans the tilt inside its NLP) is returned as it is, with a note of its relative
+    sway. Returns (outcome, notes)."""
     spec = ctx.spec
     began = time.perf_counter()
     outcome = run_method(ctx, candidates)
     if not spec.suppression.tilt:
         return outcome, []
+    if outcome.tilted:  # method "nlp" tilted the container in its NLP
+        return outcome, [_planned_note(ctx, outcome)]
     first, upright = outcome, _relative_peak(ctx, outcome.final)
     best, notes, cut = None, [], None
     slows = (1.0,) if own_timing(spec.suppression.method) else (1.0, *defaults.TILT_SLOWDOWNS)

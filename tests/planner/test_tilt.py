@@ -13,7 +13,7 @@ from planner.slosh import Container, modes
 from planner.spec import Suppression
 from robots import registry
 from robots.base import container_rotations
-from tests.factories import rest_to_rest, seed_reference_spec
+from tests.factories import SEED_PENDULUM, rest_to_rest, seed_reference_spec
 
 SEED_CUP = Container(radius=0.075, fill_height=0.17, height=0.25)
 
@@ -134,6 +134,33 @@ def test_a_tilted_plan_keeps_the_liquid_still_relative_to_the_container():
     robot = registry.get("pa10")
     assert np.all(np.abs(tilted.qd) <= robot.velocity_limits * (1 + 1e-6))
     assert any(n.kind == "tilt" for n in tilted.notes)
+
+
+@pytest.mark.slow
+def test_nlp_plans_the_tilt_inside_its_nlp_and_the_liquid_follows_the_container():
+    """Method "nlp" with a tilt (the container's axis tied to its pendulum at the NLP's samples,
+    planner.nlp "follow" rows), the reference case with the 0.2 m pendulum: re-simulated from
+    the returned joints alone (FK and the nonlinear pendulum, not the planner's metrics), the
+    liquid stays within 1.2 deg of the container axis in transit, at most 10 % of the upright
+    plan's sway, in a motion at most 1.1 x as long, calm at rest, upright at both ends.
+    Measured when written: 1.06 against 12.17 deg, 3.19 against 3.13 s."""
+    spec = seed_reference_spec(suppression=Suppression("nlp"))
+    upright = pipeline.plan(spec)
+    tilted = pipeline.plan(replace(spec, suppression=Suppression("nlp", tilt=True)))
+    robot = registry.get("pa10")
+    kin = robot.fk(tilted.q)
+    sway = simulate(tilted.times, kin.container_position, SEED_PENDULUM)
+    axes = kin.container_rotation[:, :, 2]
+    relative = math.degrees(tilt.relative_in_transit(sway, tilted.times, axes).max())
+    assert relative <= 1.2
+    assert relative <= 0.1 * upright.metrics.max_relative_sway_deg
+    assert relative == pytest.approx(tilted.metrics.max_relative_sway_deg, abs=0.05)
+    assert tilted.metrics.motion_time <= 1.1 * upright.metrics.motion_time
+    tol = spec.suppression.residual_tolerance_deg
+    assert sway.residual_deg <= tol
+    assert tilted.metrics.max_tilt_deg > 5.0  # it did tilt, as far as the liquid swings
+    np.testing.assert_allclose(axes[[0, -1]], [[0, 0, 1.0]] * 2, atol=1e-6)
+    assert any("planned in the NLP" in n.text for n in tilted.notes)
 
 
 def _lp_case(jerk: float):
