@@ -16,7 +16,11 @@ A third table asks how much of the swing a tilt along seed 001 eq. 13's quasi-st
 apparent gravity would leave on the upright plan's own path (a model-only figure: no IK, no
 joint check), next to the tilt that follows the linear pendulum (planner/tilt.py).
 
-    python bench/tilt.py
+Method nlp plans the tilt inside its NLP (the container axis tied to its pendulum at the
+samples); the other methods tilt their verified motion afterwards.
+
+    python bench/tilt.py              # every table
+    python bench/tilt.py nlp shape    # the first table's rows of these methods only
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from __future__ import annotations
 import json
 import math
 import pathlib
+import sys
 import time
 from dataclasses import replace
 
@@ -42,8 +47,10 @@ CASES = (
     ("reference", "none", "zvd"),
     ("reference", "dp", "zvd"),
     ("reference", "nlp", "zvd"),
+    ("reference+pendulum", "nlp", "zvd"),
     ("panda_transfer", "shape", "ei2"),
     ("ur5_transfer", "shape", "zvd"),
+    ("ur5_transfer", "nlp", "zvd"),
 )
 FRONTIER = (("reference", "shape", "zvd"), ("reference+pendulum", "shape", "zvd"))
 SLOWDOWNS = (1.0, 1.1, 1.15, 1.2, 1.3, 1.4, 1.5)
@@ -79,7 +86,7 @@ def quasi_static_row(example: str, r, spec) -> str:
     )
 
 
-def main() -> None:
+def main(methods: tuple[str, ...] = ()) -> None:
     print(
         "| example | method | shaper | tilt | motion [s] | / upright | relative sway [deg] | "
         "lower by | residual [deg] | wave transit / rest [mm] | tilt [deg] | re-plans | "
@@ -88,6 +95,8 @@ def main() -> None:
     print("|---|---|---|---|---|---|---|---|---|---|---|---|---|")
     quasi = []
     for example, method, shaper in CASES:
+        if methods and method not in methods:
+            continue
         base = None
         for on in (False, True):
             spec = request(example, method, shaper, on)
@@ -121,6 +130,8 @@ def main() -> None:
                 f"{m.max_tilt_deg:.1f} | {replans} | {took:.1f} |",
                 flush=True,
             )
+    if methods:
+        return
     print()
     print("The jerk-bounded tilt on the method's motion slowed by a factor:")
     print(
@@ -155,4 +166,4 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    main(tuple(sys.argv[1:]))
