@@ -49,11 +49,13 @@ class Retiming:
 class SwayStart:
     """What method "nlp" solved, for a warm start of the same: its pendulum NLP's last solution
     (primal-dual, SWAY_SEGMENTS segments) and the simulator's corrections of the model's end
-    states it was solved with: offset (4,) [m, m/s], band_offset one (4,) per band pendulum."""
+    states it was solved with: offset (4,) [m, m/s], band_offset one (4,) per band pendulum;
+    follow_offset (n_samples, 2) [m] those of a tilted NLP's follow rows (None: upright)."""
 
     solution: nlp.Solution
     offset: np.ndarray
     band_offset: tuple = ()
+    follow_offset: np.ndarray | None = None
 
 
 @dataclass(frozen=True)

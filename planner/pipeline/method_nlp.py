@@ -188,7 +188,13 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
     sol, passed, tried = None, None, []
     nearby = _nearby_start(built, cand.sway, q0, qf, replace(prob, sway=model), n)
     if nearby is not None:  # a near repeat: first from the kept plan's solution and corrections
-        model = replace(model, offset=cand.sway.offset, band_offset=cand.sway.band_offset)
+        prior = cand.sway  # of the same NLP shape (_nearby_start), so its follow rows' too
+        model = replace(
+            model,
+            offset=prior.offset,
+            band_offset=prior.band_offset,
+            follow_offset=prior.follow_offset,
+        )
         sol_k = built.solve(
             replace(prob, sway=model), None, hit, warm=nearby, deadline=deadline, cancel=ctx.cancel
         )
@@ -197,7 +203,7 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
             sol = sol_k
             tried.append("started from a nearby plan's pendulum NLP solution and corrections")
         else:
-            model = replace(model, offset=np.zeros(4), band_offset=())
+            model = replace(model, offset=np.zeros(4), band_offset=(), follow_offset=None)
             tried.append(
                 f"from a nearby plan's pendulum NLP solution: {sol_k.stats.return_status}; "
                 "solved from the plain motion instead"
@@ -267,7 +273,9 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
             )
             tried[-1] += f", {math.degrees(off_axis):.2f} deg off the axis at the samples"
         if not report.failures and residual <= tol and (band_ok or passed is None):
-            kept = library.SwayStart(sol, model.offset, model.band_offset)  # as solved
+            kept = library.SwayStart(  # the corrections it was solved with
+                sol, model.offset, model.band_offset, model.follow_offset
+            )
             passed = (Candidate(sol, cand.name, cand.limits), final, original, report, sway, kept)
             if residual <= defaults.SWAY_ACCEPT_FRACTION * tol and band_ok and follow_ok:
                 break
