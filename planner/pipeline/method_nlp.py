@@ -165,8 +165,6 @@ def sway_and_verify(ctx: Context, cand: Candidate) -> Outcome:
     asked = spec.suppression.omega_range
     tilted = spec.suppression.tilt
     sway_shape = sway_shapes(robot.name, len(near), asked is not None, n, tilted)[1]
-    if tilted:
-        notes.append(Note("tilt", "nlp: the container's axis follows its pendulum in the NLP"))
     built, hit = nlp.get(robot, sway_shape, ctx.rt)
     tol = math.radians(spec.suppression.residual_tolerance_deg)
     model = sway_model(spec, pend, tilted)
