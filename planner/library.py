@@ -59,11 +59,20 @@ class SwayStart:
 
 
 @dataclass(frozen=True)
+class DPStart:
+    """What method "dp" re-timed, for a warm start of the same: its horizon [s] and the DDP's
+    inputs s''' (N,) [1/s^2] on its N steps (planner.retime.Retiming)."""
+
+    horizon: float
+    inputs: np.ndarray
+
+
+@dataclass(frozen=True)
 class Entry:
     """A verified plan: start and goal q0, qf (n_joints,) [rad]; the NLP solution its final
     motion came from, the candidate's name, the limits its NLP was solved with and its notes;
     the NLP's shape; what method "shape" did (None for other methods or a motion that passed
-    as it was); what method "nlp" solved (None for other methods)."""
+    as it was); what method "nlp" solved and what "dp" re-timed (None for other methods)."""
 
     q0: np.ndarray
     qf: np.ndarray
@@ -75,6 +84,7 @@ class Entry:
     retiming: Retiming | None = None
     motion_time: float = 0.0  # [s] of the plan's final motion
     sway: SwayStart | None = None
+    dp: DPStart | None = None
 
     def distance(self, q0: np.ndarray, qf: np.ndarray) -> float:
         """The largest joint difference [rad] of start and goal to this entry's."""

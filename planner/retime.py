@@ -266,6 +266,7 @@ def retime(
     band: tuple[Pendulum, ...] = (),
     band_tolerance: float = math.inf,
     rt: Runtime | None = None,
+    start: np.ndarray | None = None,
 ) -> Retiming:
     """The minimum-energy re-timing of ``traj``'s path over ``horizon`` seconds that leaves the
     pendulum at rest (seed 002), starting from the uniform slow-down (u = 0); the iteration
@@ -275,7 +276,9 @@ def retime(
     none: its crane had no joint limits). band: more pendulums (the frequency band's ends)
     simulated alongside, their end states in the terminal penalty of eq. 29 in units of
     ``band_tolerance`` [rad]: a re-timing calm over the band, not only at the nominal. rt: the
-    runtime whose cache holds the compiled model (default: this process's)."""
+    runtime whose cache holds the compiled model (default: this process's). start: (N,) the
+    inputs to start from instead of u = 0 (a nearby plan's, on as many steps), kept only if its
+    cost is lower."""
     t0 = traj.duration
     n_steps = defaults.DP_STEP_MULTIPLE * max(
         math.ceil(horizon / (defaults.DP_DT * defaults.DP_STEP_MULTIPLE)), 1
@@ -310,6 +313,10 @@ def retime(
 
     zero = LQGains(np.zeros((n_steps, x0.size)), np.zeros(n_steps))
     xs, u, cost = run(np.zeros(n_steps), np.zeros((x0.size, n_steps)), zero, 0.0)
+    if start is not None and start.shape == (n_steps,):
+        warm = run(np.asarray(start, dtype=float), np.zeros((x0.size, n_steps)), zero, 0.0)
+        if warm[2] < cost:
+            xs, u, cost = warm
     iterations, step = 0, 1.0
     while iterations < defaults.DP_MAX_ITER and time.perf_counter() < deadline:
         iterations += 1

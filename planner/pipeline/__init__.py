@@ -106,7 +106,14 @@ def plan(
     if any(kept.solution is c.solution for c in cands):  # not a slowed one
         time_s = out.metrics.motion_time
         candidates.remember(
-            *head, kept, outcome.retiming, time_s, ctx.rt, outcome.sway_start, key=kept_as
+            *head,
+            kept,
+            outcome.retiming,
+            time_s,
+            ctx.rt,
+            outcome.sway_start,
+            key=kept_as,
+            dp=outcome.dp_start,
         )
     return out
 

@@ -96,7 +96,15 @@ def warm_started(
     )
     notes = (Note("warm_start", text), *notes)
     return [
-        Candidate(sol, entry.name + WARM, used, notes, retiming=entry.retiming, sway=entry.sway)
+        Candidate(
+            sol,
+            entry.name + WARM,
+            used,
+            notes,
+            retiming=entry.retiming,
+            sway=entry.sway,
+            dp=entry.dp,
+        )
     ]
 
 
@@ -112,9 +120,11 @@ def remember(
     rt: Runtime,
     sway: library.SwayStart | None = None,
     key=None,
+    dp: library.DPStart | None = None,
 ) -> None:
     """Keep the candidate a verified plan came from in ``rt``'s library (planner.library), with
-    what method "shape" did to it (``retiming``) or method "nlp" solved from it (``sway``) and
+    what method "shape" did to it (``retiming``), method "nlp" solved from it (``sway``) or
+    method "dp" re-timed (``dp``) and
     its final motion time [s], for its near repeats, under ``key`` (library.key of ``spec`` if
     None)."""
     n_obstacles = len(reachable(robot, spec, lim.clearance_margin))
@@ -129,6 +139,7 @@ def remember(
         retiming=retiming,
         motion_time=motion_time,
         sway=sway,
+        dp=dp,
     )
     key = library.key(robot, spec) if key is None else key
     rt.library.add(key, entry, warm=cand.name.endswith(WARM))

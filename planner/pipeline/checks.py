@@ -44,6 +44,8 @@ class Candidate:
     retiming: library.Retiming | None = None
     # what method "nlp" solved on that plan (its pendulum NLP starts from it)
     sway: library.SwayStart | None = None
+    # what method "dp" re-timed on that plan (its first horizon and inputs)
+    dp: library.DPStart | None = None
 
 
 @dataclass(frozen=True)
@@ -98,6 +100,7 @@ class Outcome:
     plain: Candidate | None = None
     sway_start: library.SwayStart | None = None
     tilted: bool = False
+    dp_start: library.DPStart | None = None  # what method "dp" re-timed, kept for the same
 
 
 def dense_check(robot: Robot, s: verify.Samples, spec: PlanSpec, lim: nlp.Limits, axes=None):

@@ -11,6 +11,7 @@ import numpy as np
 from planner import (
     band,
     defaults,
+    library,
     retime,
     verify,
 )
@@ -33,7 +34,8 @@ def warm(robot: Robot, n_obstacles: int, rt: Runtime) -> None:
 def retime_and_verify(ctx: Context, cand: Candidate) -> Outcome:
     """Method "dp" (seed 002): re-time the NLP's path so that the pendulum ends at rest. The
     horizon grows from the NLP's duration in quarter periods; the first re-timing whose joint
-    motion passes the dense check and whose simulated residual is within the tolerance wins."""
+    motion passes the dense check and whose simulated residual is within the tolerance wins.
+    A near repeat first tries the horizon that won on the nearby plan, from its inputs."""
     robot, _, _, spec, lim, pend, dt, deadline = ctx.parts
     traj = cand.solution.trajectory
     original = verify.Samples.of_spline(traj.on_grid(spec.sample_period), dt)
@@ -44,14 +46,19 @@ def retime_and_verify(ctx: Context, cand: Candidate) -> Outcome:
     if asked is not None:  # calm over the request's band: pendulums at its ends in the penalty
         ends = tuple(band.detuned(pend, w) for w in asked)
         band_tol = defaults.SWAY_MODEL_FRACTION * band_allowance(robot, original, dt, pend, tol)
-    for k in range(1, (2 if ends else 1) * defaults.DP_HORIZONS + 1):
+    ladder = [
+        math.ceil((traj.duration + k * step) / spec.sample_period - 1e-9) * spec.sample_period
+        for k in range(1, (2 if ends else 1) * defaults.DP_HORIZONS + 1)
+    ]
+    prior = cand.dp if cand.dp is not None and cand.dp.horizon > traj.duration else None
+    starts = [(prior.horizon, prior.inputs)] if prior is not None else []
+    starts += [(h, None) for h in ladder if prior is None or abs(h - prior.horizon) > 1e-9]
+    for horizon, inputs in starts:
         if time.perf_counter() > deadline:
             raise DeadlineExceeded(
                 f"dp: no re-timing passed within the {spec.deadline:.1f} s deadline "
                 f"({'; '.join(tried) or 'none tried'})"
             )
-        n = math.ceil((traj.duration + k * step) / spec.sample_period - 1e-9)
-        horizon = n * spec.sample_period
         ret = retime.retime(
             robot,
             traj,
@@ -63,6 +70,7 @@ def retime_and_verify(ctx: Context, cand: Candidate) -> Outcome:
             band=ends,
             band_tolerance=band_tol,
             rt=ctx.rt,
+            start=inputs,
         )
         if ret.terminal_sway > tol:
             tried.append(
@@ -89,6 +97,8 @@ def retime_and_verify(ctx: Context, cand: Candidate) -> Outcome:
             )
             continue
         did = f"dp: re-timed over {horizon:.2f} s in {ret.iterations} iterations"
+        if inputs is not None:
+            did += " (from a nearby plan's re-timing)"
         notes = [*cand.notes, Note("method", did)]
         if ends:
             calm = (
@@ -97,7 +107,8 @@ def retime_and_verify(ctx: Context, cand: Candidate) -> Outcome:
                 + " deg)"
             )
             notes.append(Note("robust_band", calm))
-        return Outcome(cand, final, original, report, tuple(notes), sway)
+        kept = library.DPStart(horizon, ret.inputs)
+        return Outcome(cand, final, original, report, tuple(notes), sway, dp_start=kept)
     raise VerificationFailed(
         "dp: no re-timing of the NLP path met the limits and the residual tolerance "
         f"({'; '.join(tried)})"

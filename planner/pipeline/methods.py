@@ -191,4 +191,18 @@ def run_auto(ctx: Context, candidates: list[Candidate]) -> Outcome:
         + "; ".join(tried)
         + ")",
     )
-    return replace(out, candidate=replace(out.candidate, method=name), notes=(*out.notes, note))
+    # what every method did is kept for the near repeats (planner.library), not only the
+    # winner's: each of them warm-starts there from its own (measured over HTTP on the
+    # reference case with the seed cup: auto's near repeats 5.3-6.1 s when only shape's re-timing
+    # was kept, its nlp solved from the plain motion each time)
+    retiming = out.retiming or next((f[1].retiming for f in found if f[1].retiming), None)
+    sway_start = out.sway_start or next((f[1].sway_start for f in found if f[1].sway_start), None)
+    dp_start = out.dp_start or next((f[1].dp_start for f in found if f[1].dp_start), None)
+    return replace(
+        out,
+        candidate=replace(out.candidate, method=name),
+        notes=(*out.notes, note),
+        retiming=retiming,
+        sway_start=sway_start,
+        dp_start=dp_start,
+    )

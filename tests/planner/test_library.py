@@ -162,6 +162,38 @@ def test_a_near_repeat_of_method_nlp_starts_its_pendulum_nlp_from_the_kept_one()
 
 
 @pytest.mark.slow
+def test_method_dp_and_auto_keep_every_method_s_start_for_their_near_repeats():
+    """Method "dp" keeps its horizon and inputs with the plan: a repeat with the goal moved 4 mm
+    starts its recursion there and converges in fewer iterations to as fast and calm a motion
+    (over HTTP on 2026-12-25: 16-22 iterations instead of 35-45, 0.73-1.12 s a repeat instead
+    of 1.5-1.8 s). Method "auto" keeps what each of its methods did, not only the winner's
+    (its repeats 5.3-6.1 s before, 0.88-1.67 s after)."""
+    spec = seed_reference_spec(
+        liquid=Container(radius=0.075, fill_height=0.17),
+        suppression=Suppression("dp"),
+        deadline=120.0,
+    )
+
+    def dp_iterations(result):
+        text = next(n.text for n in result.notes if n.text.startswith("dp: re-timed"))
+        return text, int(re.search(r"in (\d+) iterations", text)[1])
+
+    first = pipeline.plan(spec)
+    near = pipeline.plan(_moved_goal(spec, 0.004))
+    text, its = dp_iterations(near)
+    assert "from a nearby plan's re-timing" in text
+    assert its < dp_iterations(first)[1]
+    assert near.metrics.motion_time <= 1.01 * first.metrics.motion_time
+    assert near.metrics.residual_sway_deg <= spec.suppression.residual_tolerance_deg
+    auto = dataclasses.replace(spec, suppression=Suppression("auto"))
+    pipeline.plan(auto)
+    robot = registry.get("pa10")
+    q0 = robot.ik(auto.start)
+    entry = runtime.default().library.near(key(robot, auto), q0, robot.ik(auto.goal, reference=q0))
+    assert entry is not None and entry.sway is not None and entry.dp is not None
+
+
+@pytest.mark.slow
 def test_a_warm_start_of_another_scene_is_never_tried():
     """An entry is found only for the same obstacles: the post moved 1 cm plans cold."""
     spec = seed_reference_spec(deadline=120.0)
