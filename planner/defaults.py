@@ -58,6 +58,7 @@ IPOPT_TOL = 1e-6
 SOLVE_FEASIBILITY_TOL = 1e-6  # largest constraint violation accepted from IPOPT
 SALVAGE_VIOLATION = 1e-3  # and from an unconverged iterate made consistent (BuiltNLP.salvaged):
 # 1 mm of the 10 mm clearance margin; the dense check judges the motion either way
+WARM_MAX_ITER = 30  # IPOPT iterations of a near repeat's warm start, then from its knots alone
 WARM_BOUND_PUSH = 1e-6  # and how far it pushes that solution off its bounds
 WARM_EXACT_MIN_JOINTS = 7  # a warm start of an arm with this many joints or more uses the exact
 # Hessian from its first iteration (BuiltNLP.solve): the Panda's near repeats took 20-45 IPOPT

@@ -460,13 +460,32 @@ def _full_task(task, cancel=None, rt: Runtime | None = None) -> tuple:
 
 def _warm_task(task, cancel=None, rt: Runtime | None = None) -> tuple:
     """warm_started's solve (in a worker: its own runtime): the NLP from a kept solution
-    ``kept`` with its knots ``moved``, then, if it succeeded, the dense check (with its
-    re-solves); returns (solution, checked or None) as _full_task."""
+    ``kept`` with its knots ``moved`` and its multipliers, for at most WARM_MAX_ITER
+    iterations; if that does not converge, from the moved knots alone (IPOPT's cold start);
+    then, if it succeeded, the dense check (with its re-solves); returns (solution, checked or
+    None) as _full_task.
+
+    Measured on the reference case (method none, 6 segments, the goal moved 3-24 mm in 3 mm
+    steps, in-process): from the multipliers 5, 7, 26, 114 iterations, then 360 (the iteration
+    limit, 2.3-3.4 s) from 15 mm on; from the moved knots alone 13-19 iterations (0.07-0.10
+    s) at every distance, the same 2.882-2.885 s motions."""
     who, shape, prob, moved, kept, spec, lim, deadline = task
     robot = _robot(who)
     built, hit = nlp.get(robot, shape, rt)
     start = replace(kept, x=built.pack(moved, prob))
-    sol = built.solve(prob, moved, hit, warm=start, deadline=deadline, cancel=cancel)
+    sol = built.solve(
+        prob,
+        moved,
+        hit,
+        warm=start,
+        deadline=deadline,
+        cancel=cancel,
+        iterations=defaults.WARM_MAX_ITER,
+    )
+    if not sol.stats.success and not (cancel is not None and cancel.is_set()):
+        first = sol.stats.iterations
+        sol = built.solve(prob, moved, True, deadline=deadline, cancel=cancel)
+        sol = replace(sol, stats=replace(sol.stats, iterations=first + sol.stats.iterations))
     if cancel is not None and cancel.is_set():  # given up: not worth its dense check
         return sol, None
     return _checked(robot, shape, prob, sol, spec, lim, deadline, rt)
