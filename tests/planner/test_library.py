@@ -131,6 +131,29 @@ def test_a_near_repeat_warm_starts_and_is_as_good_as_a_cold_plan():
 
 
 @pytest.mark.slow
+def test_a_near_repeat_whose_warm_start_stalls_is_solved_from_its_moved_knots():
+    """The reference case (method none, 6 segments), then its goal moved 18 mm: from the kept
+    multipliers IPOPT ran to its 360-iteration limit there (2.3-3.4 s, measured 2026-12-25),
+    nearing another optimum; now it stops after WARM_MAX_ITER and solves from the moved knots
+    alone (13-19 iterations at every distance), to a motion within 1 % of the kept one."""
+    spec = seed_reference_spec(
+        liquid=Container(radius=0.075, fill_height=0.17), suppression=Suppression("none")
+    )
+    first = pipeline.plan(spec)
+    near = pipeline.plan(_moved_goal(spec, 0.018))
+    text = next(n.text for n in near.notes if n.kind == "warm_start")
+    its = int(re.search(r"\((\d+) IPOPT iterations", text)[1])
+    assert its <= 80  # 30 from the multipliers at most, then 13-19 from the knots
+    assert (
+        abs(near.metrics.motion_time - first.metrics.motion_time)
+        <= 0.01 * first.metrics.motion_time
+    )
+    m = near.metrics
+    assert m.max_velocity_ratio <= 1.0 + 1e-6 and m.max_jerk_ratio <= 1.0 + 1e-6
+    assert m.min_clearance >= spec.clearance_margin - 1e-6
+
+
+@pytest.mark.slow
 def test_a_near_repeat_of_method_nlp_starts_its_pendulum_nlp_from_the_kept_one():
     """Method "nlp" keeps what its pendulum NLP solved (its solution and the simulator's
     corrections) with the plan: a repeat with the goal moved 4 mm solves that NLP from it in a
