@@ -180,11 +180,10 @@ def _rates(x: np.ndarray, h: float) -> list[np.ndarray]:
 def _planned_note(ctx: Context, outcome: Outcome) -> Note:
     """What a tilt planned inside the NLP gave: the liquid's peak off the container axis in
     transit, against its peak sway in the world (the sway an upright container would see on
-    this path)."""
-    t, pos, axes = sway_grid(ctx.robot, outcome.final.q, ctx.dt, axes=True)
-    sway = simulate(t, pos, ctx.pend)
-    relative = float(tilt.relative_in_transit(sway, t, axes).max())
-    world = float(tilt.relative_in_transit(sway, t, np.tile([0.0, 0.0, 1.0], (t.size, 1))).max())
+    this path), from the outcome's own simulated sway (on the grid of sway_grid)."""
+    t, _, axes = sway_grid(ctx.robot, outcome.final.q, ctx.dt, axes=True)
+    relative = float(tilt.relative_in_transit(outcome.sway, t, axes).max())
+    world = outcome.sway.peak
     tilt_deg = math.degrees(float(np.arccos(np.clip(axes[:, 2], -1.0, 1.0)).max()))
     return Note(
         "tilt",
